@@ -1,0 +1,1 @@
+//! Procedural arms: the twist arm and the bent arm (two bones along x).

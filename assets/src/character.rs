@@ -1,0 +1,1 @@
+//! The built-in character: a skeleton of 20+ joints, a skinned mesh and walk/run clips.

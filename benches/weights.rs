@@ -1,0 +1,1 @@
+fn main() {} // placeholder: replaced by the issue that owns this benchmark

@@ -1,0 +1,1 @@
+//! Sinew animation: skeletons, clips, sampling, blending, local-to-model, skinning palettes.

@@ -1,0 +1,1 @@
+//! Sinew C ABI for other engines.

@@ -1,0 +1,1 @@
+//! Sinew CPU deformers over vertex streams: skinning (LBS, DQS), morph, lattice, image warp, cage.

@@ -1,0 +1,1 @@
+//! Sinew ECS runtime on bevy_ecs: components, system sets, headless driver.

@@ -1,0 +1,1 @@
+//! Sinew glTF 2.0 import and export.

@@ -1,0 +1,1 @@
+//! Sinew GPU path on wgpu: compute deformers, renderer, offscreen capture.

@@ -1,0 +1,1 @@
+//! Sinew viewer: a winit window over sinew-gpu.

@@ -1,0 +1,1 @@
+//! Sinew weights: bone heat, bounded biharmonic weights, harmonic and mean value coordinates.
