@@ -5,6 +5,10 @@ use clap::{Parser, Subcommand};
 
 mod bake;
 mod demo;
+mod demo_arms;
+mod demo_crowd;
+mod demo_gpu;
+mod demo_lattice_warp;
 mod gen_assets;
 mod inspect;
 mod render;

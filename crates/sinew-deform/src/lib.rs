@@ -1,1 +1,19 @@
-//! Sinew CPU deformers over vertex streams: skinning (LBS, DQS), morph, lattice, image warp, cage.
+//! Sinew's CPU deformers: plain functions over structure-of-arrays vertex streams, in the style
+//! of ozz-animation's jobs (validated inputs, explicit outputs, no hidden allocation, no global
+//! state, deterministic regardless of thread count).
+//!
+//! - [`skin`]: linear blend skinning and dual quaternion skinning.
+//! - [`morph`]: morph targets (weighted position/normal/tangent deltas).
+//! - [`lattice`]: free-form deformation lattices (Bernstein and B-spline).
+//! - [`warp`]: 2D moving-least-squares warps and image resampling.
+//! - [`cage`]: cage deformation by mean value or harmonic coordinates.
+//! - [`skin2d`]: 2D skinned image warps (handles with transforms blended by weights).
+//!
+//! This crate knows nothing of ECS, glTF or the GPU.
+
+pub mod cage;
+pub mod lattice;
+pub mod morph;
+pub mod skin;
+pub mod skin2d;
+pub mod warp;

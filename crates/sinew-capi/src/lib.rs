@@ -1,1 +1,0 @@
-//! Sinew C ABI for other engines.
