@@ -1,1 +1,31 @@
-//! Sinew GPU path on wgpu: compute deformers, renderer, offscreen capture.
+//! Sinew's GPU path on wgpu: compute deformers, a forward renderer, offscreen capture to PNG.
+//!
+//! - [`GpuContext`] opens an adapter; having none is an ordinary [`GpuError::NoAdapter`] whose
+//!   message says how to get one (a GPU driver, or Mesa's software Vulkan).
+//! - [`DeformBatch`] runs morph → skin (LBS | DQS, two-phase for scaled joints) → lattice as WGSL
+//!   compute shaders (top-level `shaders/`) over many mesh instances at once: one dispatch per
+//!   stage, buffers created once, per-frame inputs uploaded in one write each. Its output is
+//!   a vertex buffer the renderer draws from directly.
+//! - [`Renderer`] draws lit meshes, line and point overlays (skeletons, lattice cages, warp
+//!   handles) and textured 2D grids (warped images), to a window surface or offscreen
+//!   ([`OffscreenTarget`], read back to an RGBA image).
+//!
+//! This crate knows nothing of glTF files, clips or the ECS: callers hand it vertex streams,
+//! influences and palettes (`sinew_math::SkinPalette`) as plain slices.
+
+mod context;
+mod deform;
+mod error;
+mod render;
+
+pub use context::{GpuContext, REQUIRE_GPU_ENV, require_gpu};
+pub use deform::{
+    DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeDesc, LatticeEntry, MeshDesc, MorphDesc,
+    SkinDesc, bernstein_binding, read_buffer, vertex_bytes,
+};
+pub use error::GpuError;
+pub use render::{
+    Camera, DEPTH_FORMAT, DrawMesh, GridVertex, LineVertex, OFFSCREEN_FORMAT, OffscreenTarget,
+    OrbitCamera, PointSprite, Renderer, Scene, TexturedGrid, depth_view, index_buffer,
+    read_texture_rgba,
+};

@@ -1,0 +1,122 @@
+// Skinning: LBS (v' = Σ w_j M_j v) and DQS (Kavan et al. 2008, pivot = heaviest influence,
+// first on ties), with the two-phase variant for scaled joints: the stretch S_j of
+// M_j = [R_j S_j | t_j] is blended linearly on the rest vertex, then DQS with (R_j, t_j).
+// Normals: LBS and the stretch use the cofactor (inverse transpose) of the blended 3x3;
+// DQS rotates by the blended rotation.
+
+/// One palette entry: the affine matrix (rows), its rigid part as a dual quaternion (x, y, z, w),
+/// and the stretch S_j (rows).
+struct Joint {
+    m0: vec4<f32>,
+    m1: vec4<f32>,
+    m2: vec4<f32>,
+    real: vec4<f32>,
+    dual: vec4<f32>,
+    s0: vec4<f32>,
+    s1: vec4<f32>,
+    s2: vec4<f32>,
+}
+
+@group(0) @binding(0) var<storage, read> instances: array<Instance>;
+@group(0) @binding(1) var<storage, read> vertex_instance: array<u32>;
+@group(0) @binding(2) var<storage, read> src: array<Vertex>;
+@group(0) @binding(3) var<storage, read_write> dst: array<Vertex>;
+// (joint index, bitcast weight) pairs, K per vertex.
+@group(0) @binding(4) var<storage, read> influences: array<vec2<u32>>;
+@group(0) @binding(5) var<storage, read> palette: array<Joint>;
+@group(0) @binding(6) var<uniform> params: Params;
+
+fn lbs(inst: Instance, base: u32, p: vec3<f32>, n: vec3<f32>) -> Vertex {
+    var r0 = vec4<f32>(0.0);
+    var r1 = vec4<f32>(0.0);
+    var r2 = vec4<f32>(0.0);
+    for (var k = 0u; k < inst.influences; k = k + 1u) {
+        let inf = influences[base + k];
+        let w = bitcast<f32>(inf.y);
+        if (w != 0.0) {
+            let j = palette[inst.joint_offset + inf.x];
+            r0 = r0 + w * j.m0;
+            r1 = r1 + w * j.m1;
+            r2 = r2 + w * j.m2;
+        }
+    }
+    let ph = vec4<f32>(p, 1.0);
+    let q = vec3<f32>(dot(r0, ph), dot(r1, ph), dot(r2, ph));
+    let m = cofactor_apply(r0.xyz, r1.xyz, r2.xyz, n);
+    return Vertex(vec4<f32>(q, 1.0), vec4<f32>(safe_normalize(m, n), 0.0));
+}
+
+fn quat_rotate(d0: vec3<f32>, a0: f32, v: vec3<f32>) -> vec3<f32> {
+    return v + 2.0 * cross(d0, cross(d0, v) + a0 * v);
+}
+
+fn dqs(inst: Instance, base: u32, p_in: vec3<f32>, n_in: vec3<f32>) -> Vertex {
+    // Pivot: heaviest influence, first on ties.
+    var pivot = 0u;
+    var best = -1.0;
+    for (var k = 0u; k < inst.influences; k = k + 1u) {
+        let w = bitcast<f32>(influences[base + k].y);
+        if (w > best) {
+            best = w;
+            pivot = k;
+        }
+    }
+    let pivot_real = palette[inst.joint_offset + influences[base + pivot].x].real;
+
+    var b0 = vec4<f32>(0.0);
+    var be = vec4<f32>(0.0);
+    var s0 = vec3<f32>(0.0);
+    var s1 = vec3<f32>(0.0);
+    var s2 = vec3<f32>(0.0);
+    for (var k = 0u; k < inst.influences; k = k + 1u) {
+        let inf = influences[base + k];
+        let w = bitcast<f32>(inf.y);
+        if (w != 0.0) {
+            let j = palette[inst.joint_offset + inf.x];
+            let sw = select(w, -w, dot(j.real, pivot_real) < 0.0);
+            b0 = b0 + sw * j.real;
+            be = be + sw * j.dual;
+            if (inst.stretch != 0u) {
+                s0 = s0 + w * j.s0.xyz;
+                s1 = s1 + w * j.s1.xyz;
+                s2 = s2 + w * j.s2.xyz;
+            }
+        }
+    }
+    var p = p_in;
+    var n = n_in;
+    if (inst.stretch != 0u) {
+        p = vec3<f32>(dot(s0, p_in), dot(s1, p_in), dot(s2, p_in));
+        n = safe_normalize(cofactor_apply(s0, s1, s2, n_in), n_in);
+    }
+    let len = length(b0);
+    let c0 = b0 / len;
+    let ce = be / len;
+    let d0 = c0.xyz;
+    let a0 = c0.w;
+    let de = ce.xyz;
+    let ae = ce.w;
+    let q = quat_rotate(d0, a0, p) + 2.0 * (a0 * de - ae * d0 + cross(d0, de));
+    let m = quat_rotate(d0, a0, n);
+    return Vertex(vec4<f32>(q, 1.0), vec4<f32>(safe_normalize(m, n), 0.0));
+}
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let v = vertex_index(gid, params);
+    if (v >= params.total_vertices) {
+        return;
+    }
+    let inst = instances[vertex_instance[v]];
+    let vin = src[v];
+    if (inst.influences == 0u) {
+        dst[v] = vin;
+        return;
+    }
+    let base = inst.influence_offset + (v - inst.vertex_offset) * inst.influences;
+    if (inst.method == 1u) {
+        dst[v] = dqs(inst, base, vin.position.xyz, vin.normal.xyz);
+    } else {
+        dst[v] = lbs(inst, base, vin.position.xyz, vin.normal.xyz);
+    }
+}
