@@ -1,1 +1,991 @@
-//! (module under construction)
+//! Free-form deformation lattices (FFD).
+//!
+//! A [`Lattice`] is a box placed in space by an [`Affine3A`] that maps the unit cube `[0, 1]³`
+//! onto it, with a resolution `(l, m, n)` of control points (at least 2 per axis). Control
+//! points are stored as **displacements** from their rest position on the regular grid, so an
+//! all-zero lattice is exactly the identity for both bases:
+//!
+//! - [`LatticeBasis::Bernstein`]: Sederberg & Parry 1986, degree `res − 1` per axis, global
+//!   support: `x' = x + Σ_ijk B_i^l(s) B_j^m(t) B_k^n(u) d_ijk`.
+//! - [`LatticeBasis::BSpline`]: uniform cubic B-spline as in Blender's lattice: per axis a 4-wide
+//!   stencil around the point, control point indices clamped to `[0, res − 1]` at the borders.
+//!
+//! Displacements are in the same space as the box (the space of the vertices given to
+//! [`deform`]). Points **outside the box are left unchanged** (positions, normals and tangents
+//! are copied); a point counts as inside when its box coordinates lie in `[0, 1]` within
+//! `1e-5` (and are then clamped into the box).
+//!
+//! Workflow: [`LatticeBinding::bind`] once per mesh (a lattice may deform any number of meshes,
+//! each with its own binding) computes per vertex its box coordinates and its sparse, separable
+//! basis weights and their derivatives. Each frame [`deform`] (or [`deform_par`]) is then a
+//! sparse weighted sum over the current displacements, without allocation. Normals are
+//! transformed by the inverse-transpose of the Jacobian (from the analytic basis derivatives),
+//! tangents by the Jacobian; both are renormalised.
+//!
+//! Bound evaluation writes `out = input + displacement(bound point)`: when the input is the
+//! bound positions (the usual case) this is exactly the FFD. When the lattice is applied to
+//! positions that change every frame (after skinning), call [`LatticeBinding::rebind`] (or
+//! [`LatticeBinding::rebind_par`]) first; it reuses the binding's storage.
+
+use glam::{Affine3A, Mat3A, Vec3, Vec3A, Vec4};
+use rayon::prelude::*;
+
+/// Vertices per parallel work item in the `_par` functions. Fixed, so the split never depends
+/// on the thread count (the per-vertex math is independent anyway: results are bit-identical).
+pub const PAR_CHUNK: usize = 4096;
+
+/// Tolerance (in box coordinates) under which a point slightly outside `[0, 1]` still counts as
+/// inside the box.
+pub const INSIDE_TOLERANCE: f32 = 1e-5;
+
+/// Errors of the lattice deformer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LatticeError {
+    /// A resolution below 2 or above 65535 control points along an axis.
+    #[error(
+        "lattice resolution along axis {axis} is {value}; each axis needs 2..=65535 control points"
+    )]
+    Resolution {
+        /// Axis (0 = x, 1 = y, 2 = z).
+        axis: usize,
+        /// The rejected resolution.
+        value: usize,
+    },
+    /// The placement transform cannot be inverted (flat box) or is not finite.
+    #[error("lattice placement is not invertible (determinant {det})")]
+    SingularPlacement {
+        /// Determinant of the placement's linear part.
+        det: f32,
+    },
+    /// A displacement array of the wrong length.
+    #[error("lattice has {expected} control points but {got} displacements were given")]
+    DisplacementCount {
+        /// Control points of the lattice.
+        expected: usize,
+        /// Displacements given.
+        got: usize,
+    },
+    /// A control point index outside the lattice.
+    #[error("control point ({i}, {j}, {k}) is outside the {l}x{m}x{n} lattice")]
+    ControlPointIndex {
+        /// Index along x.
+        i: usize,
+        /// Index along y.
+        j: usize,
+        /// Index along z.
+        k: usize,
+        /// Resolution along x.
+        l: usize,
+        /// Resolution along y.
+        m: usize,
+        /// Resolution along z.
+        n: usize,
+    },
+    /// A displacement with NaN or infinite components.
+    #[error("displacement of control point {index} is not finite")]
+    NonFiniteDisplacement {
+        /// Flat control point index (`i + l·(j + m·k)`).
+        index: usize,
+    },
+    /// A vertex position with NaN or infinite components.
+    #[error("vertex {index} has a non-finite position")]
+    NonFinitePosition {
+        /// Vertex index.
+        index: usize,
+    },
+    /// A vertex stream whose length differs from the binding's vertex count.
+    #[error("{stream} stream has {got} elements, the binding has {expected} vertices")]
+    StreamLength {
+        /// Which stream (`"input positions"`, `"output normals"`, ...).
+        stream: &'static str,
+        /// Its length.
+        got: usize,
+        /// The binding's vertex count.
+        expected: usize,
+    },
+    /// An output stream was requested without the matching input stream.
+    #[error("output {stream} requested but no input {stream} were given")]
+    MissingInput {
+        /// `"normals"` or `"tangents"`.
+        stream: &'static str,
+    },
+    /// The binding was made for a lattice with another resolution, basis or placement.
+    #[error("binding was made for a different lattice layout or placement; rebind it")]
+    BindingMismatch,
+}
+
+/// The basis functions of a lattice.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum LatticeBasis {
+    /// Bernstein polynomials of degree `res − 1` per axis (Sederberg & Parry; global support).
+    Bernstein,
+    /// Uniform cubic B-splines, 4-wide stencil per axis, indices clamped at the borders (Blender).
+    BSpline,
+}
+
+/// A free-form deformation lattice: a placed box, a resolution and one displacement per control
+/// point (flat index `i + l·(j + m·k)`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lattice {
+    placement: Affine3A,
+    inverse: Affine3A,
+    resolution: [usize; 3],
+    basis: LatticeBasis,
+    displacements: Vec<Vec3A>,
+}
+
+impl Lattice {
+    /// A lattice whose box is the image of the unit cube under `placement`, with all
+    /// displacements zero (the identity).
+    pub fn new(
+        placement: Affine3A,
+        resolution: [usize; 3],
+        basis: LatticeBasis,
+    ) -> Result<Self, LatticeError> {
+        for (axis, &value) in resolution.iter().enumerate() {
+            if !(2..=u16::MAX as usize).contains(&value) {
+                return Err(LatticeError::Resolution { axis, value });
+            }
+        }
+        let det = placement.matrix3.determinant();
+        if !det.is_finite() || det.abs() < 1e-12 || !placement.translation.is_finite() {
+            return Err(LatticeError::SingularPlacement { det });
+        }
+        let inverse = placement.inverse();
+        let count = resolution[0] * resolution[1] * resolution[2];
+        Ok(Self {
+            placement,
+            inverse,
+            resolution,
+            basis,
+            displacements: vec![Vec3A::ZERO; count],
+        })
+    }
+
+    /// An axis-aligned lattice spanning `min..max`.
+    pub fn from_bounds(
+        min: Vec3,
+        max: Vec3,
+        resolution: [usize; 3],
+        basis: LatticeBasis,
+    ) -> Result<Self, LatticeError> {
+        let placement =
+            Affine3A::from_scale_rotation_translation(max - min, glam::Quat::IDENTITY, min);
+        Self::new(placement, resolution, basis)
+    }
+
+    /// The transform taking the unit cube to the box.
+    pub fn placement(&self) -> Affine3A {
+        self.placement
+    }
+
+    /// Control points per axis `(l, m, n)`.
+    pub fn resolution(&self) -> [usize; 3] {
+        self.resolution
+    }
+
+    /// The basis.
+    pub fn basis(&self) -> LatticeBasis {
+        self.basis
+    }
+
+    /// Number of control points `l·m·n`.
+    pub fn len(&self) -> usize {
+        self.displacements.len()
+    }
+
+    /// Always false (a lattice has at least 8 control points); for API symmetry with `len`.
+    pub fn is_empty(&self) -> bool {
+        self.displacements.is_empty()
+    }
+
+    /// Flat index of control point `(i, j, k)`.
+    pub fn index(&self, i: usize, j: usize, k: usize) -> Result<usize, LatticeError> {
+        let [l, m, n] = self.resolution;
+        if i >= l || j >= m || k >= n {
+            return Err(LatticeError::ControlPointIndex { i, j, k, l, m, n });
+        }
+        Ok(i + l * (j + m * k))
+    }
+
+    /// Rest (undisplaced) position of control point `(i, j, k)`.
+    pub fn rest_point(&self, i: usize, j: usize, k: usize) -> Result<Vec3, LatticeError> {
+        self.index(i, j, k)?;
+        let [l, m, n] = self.resolution;
+        let s = Vec3::new(
+            i as f32 / (l - 1) as f32,
+            j as f32 / (m - 1) as f32,
+            k as f32 / (n - 1) as f32,
+        );
+        Ok(self.placement.transform_point3(s))
+    }
+
+    /// Current position of control point `(i, j, k)` (rest + displacement).
+    pub fn control_point(&self, i: usize, j: usize, k: usize) -> Result<Vec3, LatticeError> {
+        let idx = self.index(i, j, k)?;
+        Ok(self.rest_point(i, j, k)? + Vec3::from(self.displacements[idx]))
+    }
+
+    /// Displacement of control point `(i, j, k)`.
+    pub fn displacement(&self, i: usize, j: usize, k: usize) -> Result<Vec3, LatticeError> {
+        Ok(Vec3::from(self.displacements[self.index(i, j, k)?]))
+    }
+
+    /// Sets the displacement of control point `(i, j, k)`.
+    pub fn set_displacement(
+        &mut self,
+        i: usize,
+        j: usize,
+        k: usize,
+        d: Vec3,
+    ) -> Result<(), LatticeError> {
+        let idx = self.index(i, j, k)?;
+        if !d.is_finite() {
+            return Err(LatticeError::NonFiniteDisplacement { index: idx });
+        }
+        self.displacements[idx] = d.into();
+        Ok(())
+    }
+
+    /// Moves control point `(i, j, k)` to the absolute position `p`.
+    pub fn set_control_point(
+        &mut self,
+        i: usize,
+        j: usize,
+        k: usize,
+        p: Vec3,
+    ) -> Result<(), LatticeError> {
+        let rest = self.rest_point(i, j, k)?;
+        self.set_displacement(i, j, k, p - rest)
+    }
+
+    /// Replaces every displacement (flat order `i + l·(j + m·k)`), e.g. from an animation track.
+    pub fn set_displacements(&mut self, d: &[Vec3]) -> Result<(), LatticeError> {
+        if d.len() != self.displacements.len() {
+            return Err(LatticeError::DisplacementCount {
+                expected: self.displacements.len(),
+                got: d.len(),
+            });
+        }
+        if let Some(index) = d.iter().position(|v| !v.is_finite()) {
+            return Err(LatticeError::NonFiniteDisplacement { index });
+        }
+        for (dst, src) in self.displacements.iter_mut().zip(d) {
+            *dst = (*src).into();
+        }
+        Ok(())
+    }
+
+    /// All displacements (flat order).
+    pub fn displacements(&self) -> &[Vec3A] {
+        &self.displacements
+    }
+
+    /// Mutable access to all displacements, for animating them in place. Non-finite values are
+    /// the caller's responsibility here (they propagate into the deformed vertices).
+    pub fn displacements_mut(&mut self) -> &mut [Vec3A] {
+        &mut self.displacements
+    }
+
+    /// Resets every displacement to zero (identity).
+    pub fn reset(&mut self) {
+        self.displacements.fill(Vec3A::ZERO);
+    }
+
+    /// Box coordinates of a point (`[0, 1]³` inside the box).
+    pub fn local_coords(&self, p: Vec3) -> Vec3 {
+        self.inverse.transform_point3(p)
+    }
+
+    /// Deforms a single point directly (no binding); points outside the box are returned
+    /// unchanged. Meant for tools and tests; meshes should use a [`LatticeBinding`].
+    pub fn deform_point(&self, p: Vec3) -> Vec3 {
+        let s = self.local_coords(p);
+        match self.basis {
+            LatticeBasis::BSpline => match stencil4(self, s) {
+                Some(st) => p + Vec3::from(eval4(&self.displacements, &st).0),
+                None => p,
+            },
+            LatticeBasis::Bernstein => {
+                let Some(s) = inside(s) else { return p };
+                let [l, m, n] = self.resolution;
+                let mut acc = Vec3A::ZERO;
+                for k in 0..n {
+                    let wk = bernstein(n - 1, k, s.z as f64);
+                    for j in 0..m {
+                        let wj = bernstein(m - 1, j, s.y as f64);
+                        for i in 0..l {
+                            let w = (bernstein(l - 1, i, s.x as f64) * wj * wk) as f32;
+                            acc += w * self.displacements[i + l * (j + m * k)];
+                        }
+                    }
+                }
+                p + Vec3::from(acc)
+            }
+        }
+    }
+
+    fn layout_key(&self) -> ([usize; 3], LatticeBasis, Affine3A) {
+        (self.resolution, self.basis, self.placement)
+    }
+}
+
+/// Separable 4-wide stencil of one vertex: per axis the 4 (clamped) control point indices,
+/// already multiplied by the axis stride, their basis weights and the weights' derivatives with
+/// respect to the box coordinate along that axis.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Stencil4 {
+    idx: [[u32; 4]; 3],
+    w: [[f32; 4]; 3],
+    dw: [[f32; 4]; 3],
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Stencils {
+    /// B-spline, or Bernstein with 4 control points on every axis.
+    Four(Vec<Stencil4>),
+    /// Bernstein with another resolution: per vertex `[w_x(l), w_y(m), w_z(n), dw_x, dw_y, dw_z]`.
+    General { stride: usize, data: Vec<f32> },
+}
+
+/// Per-vertex binding of one mesh to one lattice layout (resolution, basis, placement).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatticeBinding {
+    key: ([usize; 3], LatticeBasis, Affine3A),
+    local: Vec<Vec3>,
+    inside: Vec<bool>,
+    stencils: Stencils,
+}
+
+/// Input vertex streams (structure of arrays).
+#[derive(Debug, Clone, Copy)]
+pub struct LatticeInput<'a> {
+    /// Positions, in the lattice's space.
+    pub positions: &'a [Vec3],
+    /// Optional unit normals.
+    pub normals: Option<&'a [Vec3]>,
+    /// Optional tangents (xyz + handedness w).
+    pub tangents: Option<&'a [Vec4]>,
+}
+
+/// Output vertex streams; each present stream must have the binding's vertex count.
+#[derive(Debug)]
+pub struct LatticeOutput<'a> {
+    /// Deformed positions.
+    pub positions: &'a mut [Vec3],
+    /// Deformed, renormalised normals (needs input normals).
+    pub normals: Option<&'a mut [Vec3]>,
+    /// Deformed, renormalised tangents; w is flipped where the deformation inverts orientation
+    /// (needs input tangents).
+    pub tangents: Option<&'a mut [Vec4]>,
+}
+
+impl LatticeBinding {
+    /// Binds `positions` to `lattice` (its resolution, basis and current placement).
+    pub fn bind(lattice: &Lattice, positions: &[Vec3]) -> Result<Self, LatticeError> {
+        let mut b = Self {
+            key: lattice.layout_key(),
+            local: Vec::new(),
+            inside: Vec::new(),
+            stencils: Stencils::Four(Vec::new()),
+        };
+        b.rebind(lattice, positions)?;
+        Ok(b)
+    }
+
+    /// Parallel [`LatticeBinding::bind`] (identical result).
+    pub fn bind_par(lattice: &Lattice, positions: &[Vec3]) -> Result<Self, LatticeError> {
+        let mut b = Self {
+            key: lattice.layout_key(),
+            local: Vec::new(),
+            inside: Vec::new(),
+            stencils: Stencils::Four(Vec::new()),
+        };
+        b.rebind_par(lattice, positions)?;
+        Ok(b)
+    }
+
+    /// Recomputes the binding for new positions (and/or a moved lattice box), reusing storage:
+    /// no allocation when the vertex count and layout do not grow.
+    pub fn rebind(&mut self, lattice: &Lattice, positions: &[Vec3]) -> Result<(), LatticeError> {
+        let _span = tracing::trace_span!("lattice_bind", vertices = positions.len()).entered();
+        self.prepare(lattice, positions)?;
+        match &mut self.stencils {
+            Stencils::Four(st) => {
+                for ((p, (loc, ins)), st) in positions
+                    .iter()
+                    .zip(self.local.iter_mut().zip(self.inside.iter_mut()))
+                    .zip(st.iter_mut())
+                {
+                    bind_four(lattice, *p, loc, ins, st);
+                }
+            }
+            Stencils::General { stride, data } => {
+                for ((p, (loc, ins)), d) in positions
+                    .iter()
+                    .zip(self.local.iter_mut().zip(self.inside.iter_mut()))
+                    .zip(data.chunks_exact_mut(*stride))
+                {
+                    bind_general(lattice, *p, loc, ins, d);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Parallel [`LatticeBinding::rebind`] (fixed chunks, identical result).
+    pub fn rebind_par(
+        &mut self,
+        lattice: &Lattice,
+        positions: &[Vec3],
+    ) -> Result<(), LatticeError> {
+        let _span = tracing::trace_span!("lattice_bind_par", vertices = positions.len()).entered();
+        self.prepare(lattice, positions)?;
+        match &mut self.stencils {
+            Stencils::Four(st) => {
+                positions
+                    .par_chunks(PAR_CHUNK)
+                    .zip(self.local.par_chunks_mut(PAR_CHUNK))
+                    .zip(self.inside.par_chunks_mut(PAR_CHUNK))
+                    .zip(st.par_chunks_mut(PAR_CHUNK))
+                    .for_each(|(((p, loc), ins), st)| {
+                        for (((p, loc), ins), st) in p.iter().zip(loc).zip(ins).zip(st) {
+                            bind_four(lattice, *p, loc, ins, st);
+                        }
+                    });
+            }
+            Stencils::General { stride, data } => {
+                let stride = *stride;
+                positions
+                    .par_chunks(PAR_CHUNK)
+                    .zip(self.local.par_chunks_mut(PAR_CHUNK))
+                    .zip(self.inside.par_chunks_mut(PAR_CHUNK))
+                    .zip(data.par_chunks_mut(PAR_CHUNK * stride))
+                    .for_each(|(((p, loc), ins), d)| {
+                        for (((p, loc), ins), d) in
+                            p.iter().zip(loc).zip(ins).zip(d.chunks_exact_mut(stride))
+                        {
+                            bind_general(lattice, *p, loc, ins, d);
+                        }
+                    });
+            }
+        }
+        Ok(())
+    }
+
+    /// Validates positions and sizes the storage for `lattice`'s layout.
+    fn prepare(&mut self, lattice: &Lattice, positions: &[Vec3]) -> Result<(), LatticeError> {
+        if let Some(index) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(LatticeError::NonFinitePosition { index });
+        }
+        let n = positions.len();
+        self.key = lattice.layout_key();
+        self.local.resize(n, Vec3::ZERO);
+        self.inside.resize(n, false);
+        let four = lattice.basis == LatticeBasis::BSpline || lattice.resolution == [4, 4, 4];
+        if four {
+            if !matches!(self.stencils, Stencils::Four(_)) {
+                self.stencils = Stencils::Four(Vec::new());
+            }
+            if let Stencils::Four(st) = &mut self.stencils {
+                st.resize(n, Stencil4::default());
+            }
+        } else {
+            let stride = 2 * lattice.resolution.iter().sum::<usize>();
+            match &mut self.stencils {
+                Stencils::General { stride: s, data } => {
+                    *s = stride;
+                    data.resize(n * stride, 0.0);
+                }
+                Stencils::Four(_) => {
+                    self.stencils = Stencils::General {
+                        stride,
+                        data: vec![0.0; n * stride],
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Number of bound vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.local.len()
+    }
+
+    /// Box coordinates of each bound vertex (clamped into `[0, 1]³` for inside vertices).
+    pub fn local_coords(&self) -> &[Vec3] {
+        &self.local
+    }
+
+    /// Whether each bound vertex lies inside the box (outside vertices are left unchanged).
+    pub fn inside(&self) -> &[bool] {
+        &self.inside
+    }
+
+    /// Whether this binding was made for `lattice`'s current resolution, basis and placement.
+    pub fn matches(&self, lattice: &Lattice) -> bool {
+        self.key == lattice.layout_key()
+    }
+}
+
+/// Box coordinates clamped into the unit cube, or `None` when outside beyond the tolerance.
+#[inline]
+fn inside(s: Vec3) -> Option<Vec3> {
+    let t = INSIDE_TOLERANCE;
+    if s.cmpge(Vec3::splat(-t)).all() && s.cmple(Vec3::splat(1.0 + t)).all() {
+        Some(s.clamp(Vec3::ZERO, Vec3::ONE))
+    } else {
+        None
+    }
+}
+
+/// Bernstein polynomial `B_i^n(s) = C(n, i) s^i (1 − s)^(n − i)` (0 when `i > n`).
+fn bernstein(n: usize, i: usize, s: f64) -> f64 {
+    if i > n {
+        return 0.0;
+    }
+    let mut c = 1.0f64;
+    for r in 0..i {
+        c = c * (n - r) as f64 / (r + 1) as f64;
+    }
+    c * s.powi(i as i32) * (1.0 - s).powi((n - i) as i32)
+}
+
+/// Derivative `d/ds B_i^n(s) = n (B_{i−1}^{n−1}(s) − B_i^{n−1}(s))`.
+fn bernstein_deriv(n: usize, i: usize, s: f64) -> f64 {
+    let lower = if i == 0 {
+        0.0
+    } else {
+        bernstein(n - 1, i - 1, s)
+    };
+    n as f64 * (lower - bernstein(n - 1, i, s))
+}
+
+/// Uniform cubic B-spline weights and their derivatives at `t ∈ [0, 1]`.
+fn bspline_weights(t: f32) -> ([f32; 4], [f32; 4]) {
+    let t2 = t * t;
+    let t3 = t2 * t;
+    let it = 1.0 - t;
+    let w = [
+        it * it * it / 6.0,
+        (3.0 * t3 - 6.0 * t2 + 4.0) / 6.0,
+        (-3.0 * t3 + 3.0 * t2 + 3.0 * t + 1.0) / 6.0,
+        t3 / 6.0,
+    ];
+    let dw = [
+        -0.5 * it * it,
+        1.5 * t2 - 2.0 * t,
+        -1.5 * t2 + t + 0.5,
+        0.5 * t2,
+    ];
+    (w, dw)
+}
+
+/// The 4-wide stencil of box coordinates `s`, or `None` when outside the box.
+fn stencil4(lattice: &Lattice, s: Vec3) -> Option<Stencil4> {
+    let s = inside(s)?;
+    let res = lattice.resolution;
+    let strides = [1, res[0], res[0] * res[1]];
+    let mut st = Stencil4::default();
+    for axis in 0..3 {
+        let n = res[axis];
+        let sa = s[axis];
+        match lattice.basis {
+            LatticeBasis::BSpline => {
+                let u = sa * (n - 1) as f32;
+                let cell = (u.floor() as usize).min(n - 2);
+                let t = u - cell as f32;
+                let (w, dw) = bspline_weights(t);
+                let scale = (n - 1) as f32;
+                for c in 0..4 {
+                    let raw = (cell + c).saturating_sub(1).min(n - 1);
+                    st.idx[axis][c] = (raw * strides[axis]) as u32;
+                    st.w[axis][c] = w[c];
+                    st.dw[axis][c] = dw[c] * scale;
+                }
+            }
+            LatticeBasis::Bernstein => {
+                for c in 0..4 {
+                    st.idx[axis][c] = (c * strides[axis]) as u32;
+                    st.w[axis][c] = bernstein(3, c, sa as f64) as f32;
+                    st.dw[axis][c] = bernstein_deriv(3, c, sa as f64) as f32;
+                }
+            }
+        }
+    }
+    Some(st)
+}
+
+fn bind_four(lattice: &Lattice, p: Vec3, loc: &mut Vec3, ins: &mut bool, st: &mut Stencil4) {
+    let s = lattice.local_coords(p);
+    match stencil4(lattice, s) {
+        Some(found) => {
+            *loc = s.clamp(Vec3::ZERO, Vec3::ONE);
+            *ins = true;
+            *st = found;
+        }
+        None => {
+            *loc = s;
+            *ins = false;
+            *st = Stencil4::default();
+        }
+    }
+}
+
+fn bind_general(lattice: &Lattice, p: Vec3, loc: &mut Vec3, ins: &mut bool, data: &mut [f32]) {
+    let s = lattice.local_coords(p);
+    data.fill(0.0);
+    let Some(sc) = inside(s) else {
+        *loc = s;
+        *ins = false;
+        return;
+    };
+    *loc = sc;
+    *ins = true;
+    let [l, m, n] = lattice.resolution;
+    let half = l + m + n;
+    let mut off = 0;
+    for (axis, res) in [l, m, n].into_iter().enumerate() {
+        let sa = sc[axis] as f64;
+        for i in 0..res {
+            data[off + i] = bernstein(res - 1, i, sa) as f32;
+            data[half + off + i] = bernstein_deriv(res - 1, i, sa) as f32;
+        }
+        off += res;
+    }
+}
+
+/// Sparse separable sum for a 4-wide stencil: displacement and its derivatives with respect to
+/// the three box coordinates.
+#[inline(always)]
+fn eval4(d: &[Vec3A], st: &Stencil4) -> (Vec3A, Vec3A, Vec3A, Vec3A) {
+    let [ix, iy, iz] = st.idx;
+    let [wx, wy, wz] = st.w;
+    let [dx, dy, dz] = st.dw;
+    let mut p = Vec3A::ZERO;
+    let mut gx = Vec3A::ZERO;
+    let mut gy = Vec3A::ZERO;
+    let mut gz = Vec3A::ZERO;
+    for a in 0..4 {
+        let mut f = Vec3A::ZERO;
+        let mut fy = Vec3A::ZERO;
+        let mut fz = Vec3A::ZERO;
+        for b in 0..4 {
+            let base = (ix[a] + iy[b]) as usize;
+            let d0 = d[base + iz[0] as usize];
+            let d1 = d[base + iz[1] as usize];
+            let d2 = d[base + iz[2] as usize];
+            let d3 = d[base + iz[3] as usize];
+            let e = d0 * wz[0] + d1 * wz[1] + d2 * wz[2] + d3 * wz[3];
+            let ez = d0 * dz[0] + d1 * dz[1] + d2 * dz[2] + d3 * dz[3];
+            f += e * wy[b];
+            fy += e * dy[b];
+            fz += ez * wy[b];
+        }
+        p += f * wx[a];
+        gx += f * dx[a];
+        gy += fy * wx[a];
+        gz += fz * wx[a];
+    }
+    (p, gx, gy, gz)
+}
+
+/// Sparse separable sum over full Bernstein rows (any resolution).
+fn eval_general(d: &[Vec3A], res: [usize; 3], data: &[f32]) -> (Vec3A, Vec3A, Vec3A, Vec3A) {
+    let [l, m, n] = res;
+    let half = l + m + n;
+    let (wx, rest) = data[..half].split_at(l);
+    let (wy, wz) = rest.split_at(m);
+    let (dx, rest) = data[half..].split_at(l);
+    let (dy, dz) = rest.split_at(m);
+    let mut p = Vec3A::ZERO;
+    let mut gx = Vec3A::ZERO;
+    let mut gy = Vec3A::ZERO;
+    let mut gz = Vec3A::ZERO;
+    for a in 0..l {
+        let mut f = Vec3A::ZERO;
+        let mut fy = Vec3A::ZERO;
+        let mut fz = Vec3A::ZERO;
+        for b in 0..m {
+            let mut e = Vec3A::ZERO;
+            let mut ez = Vec3A::ZERO;
+            for c in 0..n {
+                let v = d[a + l * (b + m * c)];
+                e += v * wz[c];
+                ez += v * dz[c];
+            }
+            f += e * wy[b];
+            fy += e * dy[b];
+            fz += ez * wy[b];
+        }
+        p += f * wx[a];
+        gx += f * dx[a];
+        gy += fy * wx[a];
+        gz += fz * wx[a];
+    }
+    (p, gx, gy, gz)
+}
+
+/// One vertex's output from the displacement and the box-coordinate gradient.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn write_vertex(
+    inv_lin: &Mat3A,
+    disp: (Vec3A, Vec3A, Vec3A, Vec3A),
+    p: Vec3,
+    n: Option<Vec3>,
+    t: Option<Vec4>,
+    out_p: &mut Vec3,
+    out_n: Option<&mut Vec3>,
+    out_t: Option<&mut Vec4>,
+) {
+    let (d, gx, gy, gz) = disp;
+    *out_p = p + Vec3::from(d);
+    if out_n.is_none() && out_t.is_none() {
+        return;
+    }
+    // J = I + G · L⁻¹, G = [∂d/∂s ∂d/∂t ∂d/∂u], L⁻¹ the inverse placement's linear part.
+    let g = Mat3A::from_cols(gx, gy, gz);
+    let j = Mat3A::IDENTITY + g * *inv_lin;
+    let (c0, c1, c2) = (j.x_axis, j.y_axis, j.z_axis);
+    let cof = Mat3A::from_cols(c1.cross(c2), c2.cross(c0), c0.cross(c1));
+    let det = c0.dot(cof.x_axis);
+    let sign = if det < 0.0 { -1.0 } else { 1.0 };
+    if let (Some(out_n), Some(n)) = (out_n, n) {
+        // cof(J) = det(J) J⁻ᵀ: same direction as J⁻ᵀ n up to the sign of det.
+        let v = cof * Vec3A::from(n) * sign;
+        *out_n = Vec3::from(v.try_normalize().unwrap_or(Vec3A::from(n)));
+    }
+    if let (Some(out_t), Some(t)) = (out_t, t) {
+        let v = j * Vec3A::from(t.truncate());
+        let v = v.try_normalize().unwrap_or(Vec3A::from(t.truncate()));
+        *out_t = v.extend(t.w * sign);
+    }
+}
+
+fn validate(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    output: &LatticeOutput,
+) -> Result<(), LatticeError> {
+    if !binding.matches(lattice) {
+        return Err(LatticeError::BindingMismatch);
+    }
+    let expected = binding.vertex_count();
+    let check = |stream: &'static str, got: usize| {
+        if got != expected {
+            Err(LatticeError::StreamLength {
+                stream,
+                got,
+                expected,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    check("input positions", input.positions.len())?;
+    check("output positions", output.positions.len())?;
+    if let Some(n) = input.normals {
+        check("input normals", n.len())?;
+    }
+    if let Some(t) = input.tangents {
+        check("input tangents", t.len())?;
+    }
+    if let Some(n) = &output.normals {
+        check("output normals", n.len())?;
+        if input.normals.is_none() {
+            return Err(LatticeError::MissingInput { stream: "normals" });
+        }
+    }
+    if let Some(t) = &output.tangents {
+        check("output tangents", t.len())?;
+        if input.tangents.is_none() {
+            return Err(LatticeError::MissingInput { stream: "tangents" });
+        }
+    }
+    Ok(())
+}
+
+/// Deforms vertices `start..start + out.positions.len()`.
+fn deform_range(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    start: usize,
+    out: LatticeOutput,
+) {
+    let inv_lin = lattice.inverse.matrix3;
+    let d = &lattice.displacements;
+    let LatticeOutput {
+        positions,
+        mut normals,
+        mut tangents,
+    } = out;
+    for (o, out_p) in positions.iter_mut().enumerate() {
+        let v = start + o;
+        let p = input.positions[v];
+        let n = input.normals.map(|n| n[v]);
+        let t = input.tangents.map(|t| t[v]);
+        let out_n = normals.as_deref_mut().map(|s| &mut s[o]);
+        let out_t = tangents.as_deref_mut().map(|s| &mut s[o]);
+        if !binding.inside[v] {
+            *out_p = p;
+            if let (Some(on), Some(n)) = (out_n, n) {
+                *on = n;
+            }
+            if let (Some(ot), Some(t)) = (out_t, t) {
+                *ot = t;
+            }
+            continue;
+        }
+        let disp = match &binding.stencils {
+            Stencils::Four(st) => eval4(d, &st[v]),
+            Stencils::General { stride, data } => {
+                eval_general(d, lattice.resolution, &data[v * stride..(v + 1) * stride])
+            }
+        };
+        write_vertex(&inv_lin, disp, p, n, t, out_p, out_n, out_t);
+    }
+}
+
+/// Deforms one mesh's streams by `lattice` through its `binding` (single thread).
+///
+/// Positions: `out = in + Σ w·d` at the bound location; normals by the inverse-transpose of the
+/// Jacobian, tangents by the Jacobian, both renormalised (a vector mapped to zero keeps its
+/// input direction). Vertices outside the box are copied unchanged.
+pub fn deform(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    output: &mut LatticeOutput,
+) -> Result<(), LatticeError> {
+    validate(lattice, binding, input, output)?;
+    let _span = tracing::trace_span!("lattice_deform", vertices = binding.vertex_count()).entered();
+    deform_range(
+        lattice,
+        binding,
+        input,
+        0,
+        LatticeOutput {
+            positions: output.positions,
+            normals: output.normals.as_deref_mut(),
+            tangents: output.tangents.as_deref_mut(),
+        },
+    );
+    Ok(())
+}
+
+/// Parallel [`deform`]: fixed chunks of [`PAR_CHUNK`] vertices on the rayon pool; the result
+/// is bit-identical to [`deform`] for any thread count.
+pub fn deform_par(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    output: &mut LatticeOutput,
+) -> Result<(), LatticeError> {
+    validate(lattice, binding, input, output)?;
+    let _span =
+        tracing::trace_span!("lattice_deform_par", vertices = binding.vertex_count()).entered();
+    split_par(
+        lattice,
+        binding,
+        input,
+        0,
+        LatticeOutput {
+            positions: output.positions,
+            normals: output.normals.as_deref_mut(),
+            tangents: output.tangents.as_deref_mut(),
+        },
+    );
+    Ok(())
+}
+
+/// Recursive fork-join over chunk boundaries (no allocation).
+fn split_par(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    start: usize,
+    out: LatticeOutput,
+) {
+    let len = out.positions.len();
+    if len <= PAR_CHUNK {
+        deform_range(lattice, binding, input, start, out);
+        return;
+    }
+    let chunks = len.div_ceil(PAR_CHUNK);
+    let mid = (chunks / 2) * PAR_CHUNK;
+    let LatticeOutput {
+        positions,
+        normals,
+        tangents,
+    } = out;
+    let (pa, pb) = positions.split_at_mut(mid);
+    let (na, nb) = match normals {
+        Some(n) => {
+            let (a, b) = n.split_at_mut(mid);
+            (Some(a), Some(b))
+        }
+        None => (None, None),
+    };
+    let (ta, tb) = match tangents {
+        Some(t) => {
+            let (a, b) = t.split_at_mut(mid);
+            (Some(a), Some(b))
+        }
+        None => (None, None),
+    };
+    rayon::join(
+        || {
+            split_par(
+                lattice,
+                binding,
+                input,
+                start,
+                LatticeOutput {
+                    positions: pa,
+                    normals: na,
+                    tangents: ta,
+                },
+            )
+        },
+        || {
+            split_par(
+                lattice,
+                binding,
+                input,
+                start + mid,
+                LatticeOutput {
+                    positions: pb,
+                    normals: nb,
+                    tangents: tb,
+                },
+            )
+        },
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bspline_weights_partition_of_unity_and_derivative_sum_zero() {
+        for t in [0.0, 0.25, 0.5, 0.9, 1.0] {
+            let (w, dw) = bspline_weights(t);
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+            assert!(dw.iter().sum::<f32>().abs() < 1e-6);
+        }
+        // Hand values at t = 0: 1/6, 4/6, 1/6, 0.
+        let (w, _) = bspline_weights(0.0);
+        assert!((w[0] - 1.0 / 6.0).abs() < 1e-7 && (w[1] - 4.0 / 6.0).abs() < 1e-7);
+    }
+
+    #[test]
+    fn bernstein_hand_values() {
+        assert!((bernstein(3, 1, 0.5) - 0.375).abs() < 1e-12);
+        assert!((bernstein_deriv(2, 0, 0.25) - (-1.5)).abs() < 1e-12);
+    }
+}
