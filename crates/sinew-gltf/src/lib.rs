@@ -1,1 +1,27 @@
-//! Sinew glTF 2.0 import and export.
+//! Sinew's glTF 2.0 import and export.
+//!
+//! - [`load`] / [`from_slice`]: read `.gltf` (external or data-URI buffers) and `.glb` into a
+//!   validated [`Model`]: every node a joint, meshes as SoA primitive streams, skins, morph targets
+//!   and animations. Accessors are decoded by hand after checking bounds, strides, counts and
+//!   component types; bad input is a [`GltfError`] naming the file, object and index — never a
+//!   panic. URIs must stay inside the model's folder; sizes are capped by [`LoadOptions`].
+//! - [`sample`]: the glTF animation semantics (STEP, LINEAR/slerp, CUBICSPLINE) and node globals.
+//! - [`deform`]: world-space deformed meshes (morph, then skin; the glTF skinned-mesh rule that
+//!   the mesh node's own transform is ignored).
+//! - [`export`]: writing baked meshes and rigs as `.glb`.
+//!
+//! This crate knows nothing of ECS or the GPU; the math lives in `sinew-deform` and
+//! `sinew-anim`.
+
+mod accessor;
+pub mod error;
+pub mod export;
+mod import;
+pub mod model;
+pub mod sample;
+mod source;
+
+pub use error::{ErrorKind, GltfError};
+pub use import::{from_slice, load, load_with};
+pub use model::*;
+pub use source::LoadOptions;

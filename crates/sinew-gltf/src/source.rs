@@ -1,0 +1,305 @@
+//! Reading the bytes of a model safely: the GLB container, `.gltf` JSON, buffer URIs (data URIs
+//! and files beside the model), with size limits. Nothing here trusts a length it has not checked.
+
+use std::io::Read;
+use std::path::{Component, Path, PathBuf};
+
+use crate::error::{ErrorKind, GltfError, Result};
+
+/// Limits applied while loading, so a hostile or broken file cannot make the loader allocate
+/// without bound.
+#[derive(Debug, Clone, Copy)]
+pub struct LoadOptions {
+    /// Largest main file (`.gltf` or `.glb`) accepted, in bytes.
+    pub max_file_bytes: u64,
+    /// Largest single buffer (file or decoded data URI) accepted, in bytes.
+    pub max_buffer_bytes: u64,
+    /// Largest sum of all buffers, in bytes.
+    pub max_total_bytes: u64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        Self {
+            max_file_bytes: 512 << 20,
+            max_buffer_bytes: 512 << 20,
+            max_total_bytes: 1 << 30,
+        }
+    }
+}
+
+const GLB_MAGIC: &[u8; 4] = b"glTF";
+const CHUNK_JSON: u32 = 0x4E4F_534A;
+const CHUNK_BIN: u32 = 0x004E_4942;
+
+/// The two parts of a model file: its JSON text and, for GLB, the embedded BIN chunk.
+pub(crate) struct Container<'a> {
+    pub json: &'a [u8],
+    pub bin: Option<&'a [u8]>,
+}
+
+fn u32_at(data: &[u8], at: usize) -> Option<u32> {
+    let b = data.get(at..at.checked_add(4)?)?;
+    Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+}
+
+/// Splits `data` into JSON and BIN. Data not starting with the GLB magic is taken as JSON.
+pub(crate) fn split_container(data: &[u8]) -> Result<Container<'_>> {
+    if data.len() < 4 || &data[..4] != GLB_MAGIC {
+        return Ok(Container {
+            json: data,
+            bin: None,
+        });
+    }
+    let ctx = "glb header";
+    let err = |m: String| GltfError::new(ErrorKind::Container, ctx, m);
+    if data.len() < 12 {
+        return Err(err(format!(
+            "file is {} bytes, shorter than the 12-byte header",
+            data.len()
+        )));
+    }
+    let version = u32_at(data, 4).unwrap_or(0);
+    if version != 2 {
+        return Err(err(format!("version {version}, only 2 is supported")));
+    }
+    let total = u32_at(data, 8).unwrap_or(0) as usize;
+    if total > data.len() {
+        return Err(err(format!(
+            "declared length {total} exceeds the file's {} bytes (truncated file?)",
+            data.len()
+        )));
+    }
+    if total < 12 {
+        return Err(err(format!(
+            "declared length {total} is shorter than the header"
+        )));
+    }
+    if total < data.len() {
+        tracing::warn!(
+            declared = total,
+            actual = data.len(),
+            "glb: trailing bytes after the declared length are ignored"
+        );
+    }
+    let data = &data[..total];
+    let mut at = 12usize;
+    let mut json = None;
+    let mut bin = None;
+    let mut index = 0usize;
+    while at < data.len() {
+        let cctx = format!("glb chunk {index}");
+        let cerr = |m: String| GltfError::new(ErrorKind::Container, cctx.clone(), m);
+        let (Some(len), Some(kind)) = (u32_at(data, at), u32_at(data, at + 4)) else {
+            return Err(cerr(format!(
+                "chunk header at byte {at} runs past the end of the file ({} bytes)",
+                data.len()
+            )));
+        };
+        let start = at + 8;
+        let end = start
+            .checked_add(len as usize)
+            .filter(|&e| e <= data.len())
+            .ok_or_else(|| {
+                cerr(format!(
+                    "chunk length {len} at byte {at} runs past the end of the file ({} bytes)",
+                    data.len()
+                ))
+            })?;
+        let body = &data[start..end];
+        match (index, kind) {
+            (0, CHUNK_JSON) => json = Some(body),
+            (0, _) => {
+                return Err(cerr(format!(
+                    "first chunk has type {kind:#010x}, expected JSON"
+                )));
+            }
+            (1, CHUNK_BIN) => bin = Some(body),
+            (_, CHUNK_JSON) => return Err(cerr("a second JSON chunk".into())),
+            (_, CHUNK_BIN) => return Err(cerr("BIN chunk is not the second chunk".into())),
+            _ => tracing::debug!(kind, "glb: unknown chunk skipped"),
+        }
+        // Chunks are 4-byte aligned; tolerate a missing final padding.
+        at = end.div_ceil(4) * 4;
+        index += 1;
+    }
+    let json = json.ok_or_else(|| err("no JSON chunk".into()))?;
+    Ok(Container { json, bin })
+}
+
+/// Reads a whole file, refusing files larger than `limit` bytes.
+pub(crate) fn read_limited(path: &Path, limit: u64, context: &str) -> Result<Vec<u8>> {
+    let io = |e: std::io::Error| {
+        GltfError::new(
+            ErrorKind::Io,
+            context,
+            format!("cannot read {}: {e}", path.display()),
+        )
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    if len > limit {
+        return Err(GltfError::new(
+            ErrorKind::Limit,
+            context,
+            format!(
+                "{} is {len} bytes, over the limit of {limit}",
+                path.display()
+            ),
+        ));
+    }
+    let mut out = Vec::with_capacity(len as usize);
+    file.take(limit + 1).read_to_end(&mut out).map_err(io)?;
+    if out.len() as u64 > limit {
+        return Err(GltfError::new(
+            ErrorKind::Limit,
+            context,
+            format!("{} grew past the limit of {limit} bytes", path.display()),
+        ));
+    }
+    Ok(out)
+}
+
+/// Decodes `%XX` escapes of a URI path.
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// Resolves a relative URI against `base`, refusing absolute URIs, schemes and `..` escapes.
+pub(crate) fn resolve_relative_uri(base: &Path, uri: &str, context: &str) -> Result<PathBuf> {
+    let err = |m: String| GltfError::new(ErrorKind::Uri, context, m);
+    let decoded = percent_decode(uri).ok_or_else(|| err(format!("malformed URI {uri:?}")))?;
+    if decoded.is_empty() {
+        return Err(err("empty URI".into()));
+    }
+    if decoded.starts_with('/') || decoded.starts_with('\\') || decoded.contains(':') {
+        return Err(err(format!(
+            "URI {uri:?} is absolute or has a scheme; only relative paths and data URIs are allowed"
+        )));
+    }
+    let mut depth = 0i32;
+    let mut rel = PathBuf::new();
+    for part in decoded.split(['/', '\\']) {
+        match part {
+            "" | "." => {}
+            ".." => {
+                depth -= 1;
+                if depth < 0 {
+                    return Err(err(format!("URI {uri:?} escapes the model's folder")));
+                }
+                rel.pop();
+            }
+            p => {
+                depth += 1;
+                rel.push(p);
+            }
+        }
+    }
+    if rel.components().any(|c| !matches!(c, Component::Normal(_))) {
+        return Err(err(format!("URI {uri:?} is not a plain relative path")));
+    }
+    Ok(base.join(rel))
+}
+
+/// Decodes standard base64 (with optional `=` padding, no whitespace).
+pub(crate) fn base64_decode(s: &str) -> Option<Vec<u8>> {
+    fn val(c: u8) -> Option<u32> {
+        Some(match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' | b'-' => 62,
+            b'/' | b'_' => 63,
+            _ => return None,
+        } as u32)
+    }
+    let s = s.trim_end_matches('=').as_bytes();
+    if s.len() % 4 == 1 {
+        return None;
+    }
+    let mut out = Vec::with_capacity(s.len() / 4 * 3 + 2);
+    for chunk in s.chunks(4) {
+        let mut acc = 0u32;
+        for (i, &c) in chunk.iter().enumerate() {
+            acc |= val(c)? << (18 - 6 * i);
+        }
+        let n = chunk.len() - 1;
+        let bytes = acc.to_be_bytes();
+        out.extend_from_slice(&bytes[1..1 + n]);
+    }
+    Some(out)
+}
+
+/// Decodes a `data:` URI; `None` if `uri` is not a data URI.
+pub(crate) fn data_uri(uri: &str, context: &str) -> Option<Result<Vec<u8>>> {
+    let rest = uri.strip_prefix("data:")?;
+    let err = |m: &str| GltfError::new(ErrorKind::Uri, context, m.to_owned());
+    let Some((header, payload)) = rest.split_once(',') else {
+        return Some(Err(err("data URI without a comma")));
+    };
+    if !header.ends_with(";base64") {
+        return Some(Err(err("data URI is not base64")));
+    }
+    Some(base64_decode(payload).ok_or_else(|| err("data URI has invalid base64")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_round_values() {
+        assert_eq!(base64_decode("TWFu").as_deref(), Some(&b"Man"[..]));
+        assert_eq!(base64_decode("TWE=").as_deref(), Some(&b"Ma"[..]));
+        assert_eq!(base64_decode("TQ==").as_deref(), Some(&b"M"[..]));
+        assert_eq!(base64_decode("").as_deref(), Some(&b""[..]));
+        assert!(base64_decode("T").is_none());
+        assert!(base64_decode("T*==").is_none());
+    }
+
+    #[test]
+    fn uris_are_confined() {
+        let base = Path::new("/m");
+        assert_eq!(
+            resolve_relative_uri(base, "a%20b.bin", "b").unwrap(),
+            Path::new("/m/a b.bin")
+        );
+        assert_eq!(
+            resolve_relative_uri(base, "x/../y.bin", "b").unwrap(),
+            Path::new("/m/y.bin")
+        );
+        for bad in [
+            "../y.bin",
+            "x/../../y.bin",
+            "/etc/passwd",
+            "http://e/x.bin",
+            "C:\\x.bin",
+            "",
+        ] {
+            let e = resolve_relative_uri(base, bad, "buffer 0").unwrap_err();
+            assert_eq!(e.kind, ErrorKind::Uri, "{bad}");
+        }
+    }
+
+    #[test]
+    fn glb_lengths_are_checked() {
+        assert!(split_container(b"glTF\x02\0\0\0").is_err());
+        let mut g = b"glTF\x02\0\0\0\x14\0\0\0".to_vec();
+        g.extend_from_slice(&100u32.to_le_bytes());
+        g.extend_from_slice(&CHUNK_JSON.to_le_bytes());
+        assert!(split_container(&g).is_err());
+    }
+}
