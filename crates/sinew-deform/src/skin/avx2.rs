@@ -1,0 +1,595 @@
+//! AVX2+FMA kernels: eight vertices per block, structure-of-arrays inside the block.
+//!
+//! Per block: each vertex's K influences are gathered from the palette (LBS: matrices blended
+//! per vertex with 256-bit FMAs, then an 8×8 transpose; DQS: each influence slot's dual
+//! quaternions transposed to SoA, sign-aligned to the pivot and accumulated), positions and
+//! normals are transposed from xyz-interleaved to SoA, transformed 8 at a time, and transposed
+//! back. A tail of fewer than 8 vertices is copied into padded stack buffers and run through the
+//! same block code, so every vertex sees exactly the same operations wherever it sits: results
+//! do not depend on chunking or thread count.
+
+use core::arch::x86_64::*;
+
+use glam::{Affine3A, Vec3, Vec4};
+use sinew_math::{DualQuat, SkinPalette};
+
+use super::{Range, SkinMethod, scalar::TINY};
+
+const _: () = assert!(size_of::<Affine3A>() == 64);
+const _: () = assert!(size_of::<DualQuat>() == 32);
+const _: () = assert!(size_of::<Vec3>() == 12);
+const _: () = assert!(size_of::<Vec4>() == 16);
+
+/// Largest K the tail buffers hold; larger K use the scalar path (decided per call).
+pub(crate) const MAX_K: usize = 32;
+
+/// Raw pointers to one block of 8 vertices (null for absent streams).
+#[derive(Clone, Copy)]
+struct Block {
+    joints: *const u16,
+    weights: *const f32,
+    pos_in: *const f32,
+    nrm_in: *const f32,
+    tan_in: *const f32,
+    pos_out: *mut f32,
+    nrm_out: *mut f32,
+    tan_out: *mut f32,
+}
+
+/// Runs `method` over the range.
+///
+/// # Safety
+/// The CPU must support AVX2 and FMA, and every joint index in `r.joints` must be below the
+/// palette length (guaranteed by `SkinBinding` validation and the palette length check).
+/// `r.k <= MAX_K`.
+pub(crate) unsafe fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
+    // SAFETY: forwarded contract.
+    unsafe {
+        match (method, r.k) {
+            (SkinMethod::Lbs, 4) => drive::<4, false>(palette, r),
+            (SkinMethod::Lbs, 8) => drive::<8, false>(palette, r),
+            (SkinMethod::Lbs, _) => drive::<0, false>(palette, r),
+            (SkinMethod::Dqs, 4) => drive::<4, true>(palette, r),
+            (SkinMethod::Dqs, 8) => drive::<8, true>(palette, r),
+            (SkinMethod::Dqs, _) => drive::<0, true>(palette, r),
+        }
+    }
+}
+
+/// Loops over full blocks, then the padded tail. `K = 0` means "read K at run time".
+#[target_feature(enable = "avx2,fma")]
+unsafe fn drive<const K: usize, const DQS: bool>(palette: &SkinPalette, r: Range) {
+    let k = if K == 0 { r.k } else { K };
+    let n = r.pos_in.len();
+    let mats = palette.matrices.as_ptr() as *const f32;
+    let dqs = palette.dual_quats.as_ptr() as *const f32;
+    let has_n = r.nrm_in.is_some() && r.nrm_out.is_some();
+    let has_t = r.tan_in.is_some() && r.tan_out.is_some();
+    let nrm_in = r
+        .nrm_in
+        .map_or(core::ptr::null(), |s| s.as_ptr() as *const f32);
+    let tan_in = r
+        .tan_in
+        .map_or(core::ptr::null(), |s| s.as_ptr() as *const f32);
+    let mut nrm_out = r.nrm_out;
+    let mut tan_out = r.tan_out;
+    let nrm_out_p = nrm_out
+        .as_deref_mut()
+        .map_or(core::ptr::null_mut(), |s| s.as_mut_ptr() as *mut f32);
+    let tan_out_p = tan_out
+        .as_deref_mut()
+        .map_or(core::ptr::null_mut(), |s| s.as_mut_ptr() as *mut f32);
+    let pos_in = r.pos_in.as_ptr() as *const f32;
+    let pos_out = r.pos_out.as_mut_ptr() as *mut f32;
+    let full = n / 8;
+    // SAFETY: blocks b < full lie inside every stream (all have length n, checked by the
+    // caller); absent streams are null and never dereferenced (has_n / has_t).
+    unsafe {
+        for b in 0..full {
+            let v = b * 8;
+            let blk = Block {
+                joints: r.joints.as_ptr().add(v * k),
+                weights: r.weights.as_ptr().add(v * k),
+                pos_in: pos_in.add(v * 3),
+                nrm_in: if has_n { nrm_in.add(v * 3) } else { nrm_in },
+                tan_in: if has_t { tan_in.add(v * 4) } else { tan_in },
+                pos_out: pos_out.add(v * 3),
+                nrm_out: if has_n {
+                    nrm_out_p.add(v * 3)
+                } else {
+                    nrm_out_p
+                },
+                tan_out: if has_t {
+                    tan_out_p.add(v * 4)
+                } else {
+                    tan_out_p
+                },
+            };
+            if DQS {
+                dqs_block::<K>(k, dqs, has_n, has_t, blk);
+            } else {
+                lbs_block::<K>(k, mats, has_n, has_t, blk);
+            }
+        }
+    }
+    let start = full * 8;
+    let rem = n - start;
+    if rem == 0 {
+        return;
+    }
+    // Tail: pad to 8 by repeating the last vertex, run the same block code, copy back.
+    let mut joints = [0u16; 8 * MAX_K];
+    let mut weights = [0f32; 8 * MAX_K];
+    let mut p_in = [Vec3::ZERO; 8];
+    let mut n_in = [Vec3::Z; 8];
+    let mut t_in = [Vec4::X; 8];
+    let mut p_out = [Vec3::ZERO; 8];
+    let mut n_out = [Vec3::ZERO; 8];
+    let mut t_out = [Vec4::ZERO; 8];
+    for lane in 0..8 {
+        let v = start + lane.min(rem - 1);
+        joints[lane * k..(lane + 1) * k].copy_from_slice(&r.joints[v * k..(v + 1) * k]);
+        weights[lane * k..(lane + 1) * k].copy_from_slice(&r.weights[v * k..(v + 1) * k]);
+        p_in[lane] = r.pos_in[v];
+        if let Some(s) = r.nrm_in {
+            n_in[lane] = s[v];
+        }
+        if let Some(s) = r.tan_in {
+            t_in[lane] = s[v];
+        }
+    }
+    let blk = Block {
+        joints: joints.as_ptr(),
+        weights: weights.as_ptr(),
+        pos_in: p_in.as_ptr() as *const f32,
+        nrm_in: n_in.as_ptr() as *const f32,
+        tan_in: t_in.as_ptr() as *const f32,
+        pos_out: p_out.as_mut_ptr() as *mut f32,
+        nrm_out: n_out.as_mut_ptr() as *mut f32,
+        tan_out: t_out.as_mut_ptr() as *mut f32,
+    };
+    // SAFETY: the stack buffers hold 8 vertices of every stream and 8*k ≤ 8*MAX_K influences.
+    unsafe {
+        if DQS {
+            dqs_block::<K>(k, dqs, has_n, has_t, blk);
+        } else {
+            lbs_block::<K>(k, mats, has_n, has_t, blk);
+        }
+    }
+    r.pos_out[start..].copy_from_slice(&p_out[..rem]);
+    if let Some(s) = nrm_out {
+        s[start..].copy_from_slice(&n_out[..rem]);
+    }
+    if let Some(s) = tan_out {
+        s[start..].copy_from_slice(&t_out[..rem]);
+    }
+}
+
+/// Eight lanes of a 3-vector.
+#[derive(Clone, Copy)]
+struct V3 {
+    x: __m256,
+    y: __m256,
+    z: __m256,
+}
+
+#[target_feature(enable = "avx2,fma")]
+fn cross(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm256_fmsub_ps(a.y, b.z, _mm256_mul_ps(a.z, b.y)),
+        y: _mm256_fmsub_ps(a.z, b.x, _mm256_mul_ps(a.x, b.z)),
+        z: _mm256_fmsub_ps(a.x, b.y, _mm256_mul_ps(a.y, b.x)),
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+fn dot(a: V3, b: V3) -> __m256 {
+    _mm256_fmadd_ps(a.z, b.z, _mm256_fmadd_ps(a.y, b.y, _mm256_mul_ps(a.x, b.x)))
+}
+
+#[target_feature(enable = "avx2,fma")]
+fn add(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm256_add_ps(a.x, b.x),
+        y: _mm256_add_ps(a.y, b.y),
+        z: _mm256_add_ps(a.z, b.z),
+    }
+}
+
+/// `a * s + b` per component.
+#[target_feature(enable = "avx2,fma")]
+fn madd(a: V3, s: __m256, b: V3) -> V3 {
+    V3 {
+        x: _mm256_fmadd_ps(a.x, s, b.x),
+        y: _mm256_fmadd_ps(a.y, s, b.y),
+        z: _mm256_fmadd_ps(a.z, s, b.z),
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+fn scale(a: V3, s: __m256) -> V3 {
+    V3 {
+        x: _mm256_mul_ps(a.x, s),
+        y: _mm256_mul_ps(a.y, s),
+        z: _mm256_mul_ps(a.z, s),
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+fn normalize_or_zero(v: V3) -> V3 {
+    let l2 = dot(v, v);
+    let len = _mm256_sqrt_ps(_mm256_max_ps(l2, _mm256_set1_ps(TINY)));
+    scale(v, _mm256_div_ps(_mm256_set1_ps(1.0), len))
+}
+
+/// Negates `v` in the lanes where `m` is negative.
+#[target_feature(enable = "avx2,fma")]
+fn flip_if_negative(v: V3, m: __m256) -> V3 {
+    let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(m, _mm256_setzero_ps());
+    let s = _mm256_and_ps(neg, _mm256_set1_ps(-0.0));
+    V3 {
+        x: _mm256_xor_ps(v.x, s),
+        y: _mm256_xor_ps(v.y, s),
+        z: _mm256_xor_ps(v.z, s),
+    }
+}
+
+/// Standard 8×8 transpose: output `e` holds element `e` of every input row.
+#[target_feature(enable = "avx2,fma")]
+fn transpose8(r: [__m256; 8]) -> [__m256; 8] {
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+    let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+    let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+    let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+    [
+        _mm256_permute2f128_ps::<0x20>(s0, s4),
+        _mm256_permute2f128_ps::<0x20>(s1, s5),
+        _mm256_permute2f128_ps::<0x20>(s2, s6),
+        _mm256_permute2f128_ps::<0x20>(s3, s7),
+        _mm256_permute2f128_ps::<0x31>(s0, s4),
+        _mm256_permute2f128_ps::<0x31>(s1, s5),
+        _mm256_permute2f128_ps::<0x31>(s2, s6),
+        _mm256_permute2f128_ps::<0x31>(s3, s7),
+    ]
+}
+
+/// `_MM_SHUFFLE(d, c, b, a)`.
+const fn sh(d: i32, c: i32, b: i32, a: i32) -> i32 {
+    (d << 6) | (c << 4) | (b << 2) | a
+}
+
+/// Loads 8 interleaved xyz vectors (24 floats) as SoA.
+///
+/// # Safety
+/// `p` must be valid for reading 24 floats.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn load3(p: *const f32) -> V3 {
+    // SAFETY: 6 loads of 4 floats within the 24 the caller guarantees.
+    unsafe {
+        let m03 = _mm256_insertf128_ps::<1>(
+            _mm256_castps128_ps256(_mm_loadu_ps(p)),
+            _mm_loadu_ps(p.add(12)),
+        );
+        let m14 = _mm256_insertf128_ps::<1>(
+            _mm256_castps128_ps256(_mm_loadu_ps(p.add(4))),
+            _mm_loadu_ps(p.add(16)),
+        );
+        let m25 = _mm256_insertf128_ps::<1>(
+            _mm256_castps128_ps256(_mm_loadu_ps(p.add(8))),
+            _mm_loadu_ps(p.add(20)),
+        );
+        let xy = _mm256_shuffle_ps::<{ sh(2, 1, 3, 2) }>(m14, m25);
+        let yz = _mm256_shuffle_ps::<{ sh(1, 0, 2, 1) }>(m03, m14);
+        V3 {
+            x: _mm256_shuffle_ps::<{ sh(2, 0, 3, 0) }>(m03, xy),
+            y: _mm256_shuffle_ps::<{ sh(3, 1, 2, 0) }>(yz, xy),
+            z: _mm256_shuffle_ps::<{ sh(3, 0, 3, 1) }>(yz, m25),
+        }
+    }
+}
+
+/// Stores SoA as 8 interleaved xyz vectors (24 floats).
+///
+/// # Safety
+/// `p` must be valid for writing 24 floats.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn store3(p: *mut f32, v: V3) {
+    let rxy = _mm256_shuffle_ps::<{ sh(2, 0, 2, 0) }>(v.x, v.y);
+    let ryz = _mm256_shuffle_ps::<{ sh(3, 1, 3, 1) }>(v.y, v.z);
+    let rzx = _mm256_shuffle_ps::<{ sh(3, 1, 2, 0) }>(v.z, v.x);
+    let r03 = _mm256_shuffle_ps::<{ sh(2, 0, 2, 0) }>(rxy, rzx);
+    let r14 = _mm256_shuffle_ps::<{ sh(3, 1, 2, 0) }>(ryz, rxy);
+    let r25 = _mm256_shuffle_ps::<{ sh(3, 1, 3, 1) }>(rzx, ryz);
+    // SAFETY: three 8-float stores covering exactly the 24 floats the caller guarantees.
+    unsafe {
+        _mm256_storeu_ps(p, _mm256_permute2f128_ps::<0x20>(r03, r14));
+        _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x30>(r25, r03));
+        _mm256_storeu_ps(p.add(16), _mm256_permute2f128_ps::<0x31>(r14, r25));
+    }
+}
+
+/// Loads 8 xyzw vectors (32 floats) as SoA `(x, y, z, w)`.
+///
+/// # Safety
+/// `p` must be valid for reading 32 floats.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn load4(p: *const f32) -> [__m256; 4] {
+    // SAFETY: 8 loads of 4 floats within the 32 the caller guarantees.
+    let q = unsafe {
+        [0, 1, 2, 3].map(|i| {
+            _mm256_insertf128_ps::<1>(
+                _mm256_castps128_ps256(_mm_loadu_ps(p.add(4 * i))),
+                _mm_loadu_ps(p.add(4 * (i + 4))),
+            )
+        })
+    };
+    let u0 = _mm256_unpacklo_ps(q[0], q[1]);
+    let u1 = _mm256_unpackhi_ps(q[0], q[1]);
+    let u2 = _mm256_unpacklo_ps(q[2], q[3]);
+    let u3 = _mm256_unpackhi_ps(q[2], q[3]);
+    [
+        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(u0, u2),
+        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(u0, u2),
+        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(u1, u3),
+        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(u1, u3),
+    ]
+}
+
+/// Stores SoA `(x, y, z, w)` as 8 xyzw vectors (32 floats).
+///
+/// # Safety
+/// `p` must be valid for writing 32 floats.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn store4(p: *mut f32, v: [__m256; 4]) {
+    let u0 = _mm256_unpacklo_ps(v[0], v[1]);
+    let u1 = _mm256_unpackhi_ps(v[0], v[1]);
+    let u2 = _mm256_unpacklo_ps(v[2], v[3]);
+    let u3 = _mm256_unpackhi_ps(v[2], v[3]);
+    let q = [
+        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(u0, u2),
+        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(u0, u2),
+        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(u1, u3),
+        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(u1, u3),
+    ];
+    // SAFETY: 8 stores of 4 floats within the 32 the caller guarantees.
+    unsafe {
+        for (i, qi) in q.iter().enumerate() {
+            _mm_storeu_ps(p.add(4 * i), _mm256_castps256_ps128(*qi));
+            _mm_storeu_ps(p.add(4 * (i + 4)), _mm256_extractf128_ps::<1>(*qi));
+        }
+    }
+}
+
+/// Weights of influence slot `i` for the 8 vertices of a block, for every slot.
+///
+/// # Safety
+/// `w` must be valid for reading `8 * k` floats; `k <= MAX_K`.
+#[target_feature(enable = "avx2,fma")]
+unsafe fn load_weights<const K: usize>(k: usize, w: *const f32) -> [__m256; MAX_K] {
+    let mut out = [_mm256_setzero_ps(); MAX_K];
+    // SAFETY: every read is below 8 * k.
+    unsafe {
+        if K == 4 {
+            let r0 = _mm256_loadu_ps(w);
+            let r1 = _mm256_loadu_ps(w.add(8));
+            let r2 = _mm256_loadu_ps(w.add(16));
+            let r3 = _mm256_loadu_ps(w.add(24));
+            let p0 = _mm256_permute2f128_ps::<0x20>(r0, r2);
+            let p1 = _mm256_permute2f128_ps::<0x31>(r0, r2);
+            let p2 = _mm256_permute2f128_ps::<0x20>(r1, r3);
+            let p3 = _mm256_permute2f128_ps::<0x31>(r1, r3);
+            let t0 = _mm256_unpacklo_ps(p0, p1);
+            let t1 = _mm256_unpackhi_ps(p0, p1);
+            let t2 = _mm256_unpacklo_ps(p2, p3);
+            let t3 = _mm256_unpackhi_ps(p2, p3);
+            out[0] = _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t0, t2);
+            out[1] = _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t0, t2);
+            out[2] = _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t1, t3);
+            out[3] = _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t1, t3);
+        } else if K == 8 {
+            let rows = [0, 1, 2, 3, 4, 5, 6, 7].map(|v| _mm256_loadu_ps(w.add(8 * v)));
+            out[..8].copy_from_slice(&transpose8(rows));
+        } else {
+            for (i, o) in out.iter_mut().enumerate().take(k) {
+                *o = _mm256_setr_ps(
+                    *w.add(i),
+                    *w.add(k + i),
+                    *w.add(2 * k + i),
+                    *w.add(3 * k + i),
+                    *w.add(4 * k + i),
+                    *w.add(5 * k + i),
+                    *w.add(6 * k + i),
+                    *w.add(7 * k + i),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// LBS of one block.
+///
+/// # Safety
+/// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`mats` points at
+/// the palette's `Affine3A`s, 16 floats each).
+#[target_feature(enable = "avx2,fma")]
+unsafe fn lbs_block<const K: usize>(
+    k: usize,
+    mats: *const f32,
+    has_n: bool,
+    has_t: bool,
+    blk: Block,
+) {
+    let k = if K == 0 { k } else { K };
+    let mut a = [_mm256_setzero_ps(); 8];
+    let mut b = [_mm256_setzero_ps(); 8];
+    // SAFETY: joints/weights hold 8*k entries; each joint indexes a 64-byte palette entry.
+    unsafe {
+        for v in 0..8 {
+            let js = blk.joints.add(v * k);
+            let ws = blk.weights.add(v * k);
+            let mut acc_a = _mm256_setzero_ps();
+            let mut acc_b = _mm256_setzero_ps();
+            for i in 0..k {
+                let m = mats.add(usize::from(*js.add(i)) * 16);
+                let w = _mm256_broadcast_ss(&*ws.add(i));
+                acc_a = _mm256_fmadd_ps(w, _mm256_loadu_ps(m), acc_a);
+                acc_b = _mm256_fmadd_ps(w, _mm256_loadu_ps(m.add(8)), acc_b);
+            }
+            a[v] = acc_a;
+            b[v] = acc_b;
+        }
+    }
+    let ta = transpose8(a);
+    let tb = transpose8(b);
+    let c0 = V3 {
+        x: ta[0],
+        y: ta[1],
+        z: ta[2],
+    };
+    let c1 = V3 {
+        x: ta[4],
+        y: ta[5],
+        z: ta[6],
+    };
+    let c2 = V3 {
+        x: tb[0],
+        y: tb[1],
+        z: tb[2],
+    };
+    let c3 = V3 {
+        x: tb[4],
+        y: tb[5],
+        z: tb[6],
+    };
+    // SAFETY: stream pointers are valid for 8 vertices when present.
+    unsafe {
+        let p = load3(blk.pos_in);
+        let out = madd(c2, p.z, madd(c1, p.y, madd(c0, p.x, c3)));
+        store3(blk.pos_out, out);
+        if has_n {
+            let n = load3(blk.nrm_in);
+            let k0 = cross(c1, c2);
+            let k1 = cross(c2, c0);
+            let k2 = cross(c0, c1);
+            let det = dot(c0, k0);
+            let m = madd(k2, n.z, madd(k1, n.y, scale(k0, n.x)));
+            store3(blk.nrm_out, normalize_or_zero(flip_if_negative(m, det)));
+        }
+        if has_t {
+            let t = load4(blk.tan_in);
+            let d = madd(c2, t[2], madd(c1, t[1], scale(c0, t[0])));
+            let d = normalize_or_zero(d);
+            store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
+        }
+    }
+}
+
+/// DQS of one block (rigid palette).
+///
+/// # Safety
+/// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`dqs` points at
+/// the palette's `DualQuat`s, 8 floats each).
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dqs_block<const K: usize>(
+    k: usize,
+    dqs: *const f32,
+    has_n: bool,
+    has_t: bool,
+    blk: Block,
+) {
+    let k = if K == 0 { k } else { K };
+    // SAFETY: weights hold 8*k floats.
+    let w = unsafe { load_weights::<K>(k, blk.weights) };
+    let zero = _mm256_setzero_ps();
+    let sign = _mm256_set1_ps(-0.0);
+    let mut acc = [zero; 8];
+    let mut pivot = [zero; 4];
+    for (i, &wi) in w.iter().enumerate().take(k) {
+        // SAFETY: joints hold 8*k entries; each joint indexes a 32-byte palette entry.
+        let rows = unsafe {
+            [0, 1, 2, 3, 4, 5, 6, 7].map(|v| {
+                let j = usize::from(*blk.joints.add(v * k + i));
+                _mm256_loadu_ps(dqs.add(j * 8))
+            })
+        };
+        let t = transpose8(rows);
+        if i == 0 {
+            pivot = [t[0], t[1], t[2], t[3]];
+            for e in 0..8 {
+                acc[e] = _mm256_mul_ps(wi, t[e]);
+            }
+        } else {
+            let d = _mm256_fmadd_ps(
+                t[3],
+                pivot[3],
+                _mm256_fmadd_ps(
+                    t[2],
+                    pivot[2],
+                    _mm256_fmadd_ps(t[1], pivot[1], _mm256_mul_ps(t[0], pivot[0])),
+                ),
+            );
+            let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(d, zero);
+            let ws = _mm256_xor_ps(wi, _mm256_and_ps(neg, sign));
+            for e in 0..8 {
+                acc[e] = _mm256_fmadd_ps(ws, t[e], acc[e]);
+            }
+        }
+    }
+    let b0 = V3 {
+        x: acc[0],
+        y: acc[1],
+        z: acc[2],
+    };
+    let a0 = acc[3];
+    let be = V3 {
+        x: acc[4],
+        y: acc[5],
+        z: acc[6],
+    };
+    let ae = acc[7];
+    let l2 = _mm256_fmadd_ps(a0, a0, dot(b0, b0));
+    let s = _mm256_div_ps(_mm256_set1_ps(2.0), _mm256_max_ps(l2, _mm256_set1_ps(TINY)));
+    // SAFETY: stream pointers are valid for 8 vertices when present.
+    unsafe {
+        let p = load3(blk.pos_in);
+        let rot = cross(b0, madd(p, a0, cross(b0, p)));
+        let tr = add(
+            V3 {
+                x: _mm256_fnmadd_ps(b0.x, ae, _mm256_mul_ps(be.x, a0)),
+                y: _mm256_fnmadd_ps(b0.y, ae, _mm256_mul_ps(be.y, a0)),
+                z: _mm256_fnmadd_ps(b0.z, ae, _mm256_mul_ps(be.z, a0)),
+            },
+            cross(b0, be),
+        );
+        store3(blk.pos_out, madd(add(rot, tr), s, p));
+        if has_n {
+            let n = load3(blk.nrm_in);
+            let r = cross(b0, madd(n, a0, cross(b0, n)));
+            store3(blk.nrm_out, normalize_or_zero(madd(r, s, n)));
+        }
+        if has_t {
+            let t = load4(blk.tan_in);
+            let tv = V3 {
+                x: t[0],
+                y: t[1],
+                z: t[2],
+            };
+            let r = cross(b0, madd(tv, a0, cross(b0, tv)));
+            let d = normalize_or_zero(madd(r, s, tv));
+            store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
+        }
+    }
+}

@@ -1,0 +1,508 @@
+//! Skinning kernels: linear blend skinning (LBS) and dual quaternion skinning (DQS, Kavan et
+//! al. 2008) over structure-of-arrays vertex streams.
+//!
+//! Streams: `positions: &[Vec3]`, optional `normals: &[Vec3]`, optional `tangents: &[Vec4]`
+//! (xyz + handedness w, kept as is), and a [`SkinBinding`] holding joint indices (`u16`) and
+//! weights (`f32`) in fixed groups of K per vertex (any K ≥ 1; zero-weight padding is fine).
+//!
+//! - **Validation once**: [`SkinBinding::new`] checks lengths, joint indices and weights,
+//!   renormalises weights (with a `tracing` warning) and sorts each vertex's influences by
+//!   decreasing weight (stable), so the DQS pivot — the heaviest influence, first on ties — is
+//!   always slot 0. [`skin`] then only checks stream lengths and the palette length; the inner
+//!   loop runs on validated data without bounds checks and allocates nothing.
+//! - **LBS**: `v' = Σ w_j M_j v`; normals by the blended matrix's inverse-transpose (its
+//!   cofactor matrix, sign-corrected for mirrors), tangents by the blended matrix; both
+//!   renormalised.
+//! - **DQS**: dual quaternions blended with every real part sign-aligned to the pivot's, then
+//!   normalised; points by Kavan's formula, normals and tangents by the blended rotation
+//!   (renormalised). When the palette carries scale or shear (`has_stretch`), the two-phase
+//!   method is used: the stretches `S_j` are blended linearly on the rest vertex (normals by the
+//!   blended stretch's inverse-transpose), then DQS with the rigid parts `(R_j, t_j)`.
+//! - **Backends**: on x86-64 with AVX2 and FMA (detected at run time) eight vertices are
+//!   processed at a time with 256-bit vectors; elsewhere, and for two-phase DQS, a portable
+//!   scalar path runs. The backend is chosen once per call, and every vertex is computed by the
+//!   same lane-wise operations wherever it sits, so [`skin_par`] (fixed chunks of
+//!   [`PAR_CHUNK`] vertices on rayon) is bit-identical to [`skin`].
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+mod scalar;
+
+use glam::{Vec3, Vec4};
+use rayon::prelude::*;
+use sinew_math::SkinPalette;
+
+/// Vertices per rayon task in [`skin_par`]; a multiple of the SIMD width (8).
+pub const PAR_CHUNK: usize = 4096;
+
+/// Errors from binding or skinning.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SkinError {
+    /// K must be at least 1.
+    #[error("skin binding: influences per vertex must be at least 1")]
+    NoInfluences,
+    /// A stream or array has the wrong length.
+    #[error("skin: {what} has length {found}, expected {expected}")]
+    LengthMismatch {
+        /// Which array.
+        what: &'static str,
+        /// Required length.
+        expected: usize,
+        /// Actual length.
+        found: usize,
+    },
+    /// A joint index is not below the palette length.
+    #[error(
+        "skin binding: vertex {vertex} influence {slot} uses joint {joint}, but the palette has {palette_len} joints"
+    )]
+    JointOutOfRange {
+        /// Vertex index.
+        vertex: usize,
+        /// Influence slot within the vertex.
+        slot: usize,
+        /// The offending joint index.
+        joint: u16,
+        /// Palette length given at bind time.
+        palette_len: usize,
+    },
+    /// A weight is NaN, infinite or negative.
+    #[error(
+        "skin binding: vertex {vertex} influence {slot} has weight {weight} (must be finite and non-negative)"
+    )]
+    BadWeight {
+        /// Vertex index.
+        vertex: usize,
+        /// Influence slot within the vertex.
+        slot: usize,
+        /// The offending weight.
+        weight: f32,
+    },
+    /// The palette passed to [`skin`] is shorter than the one the binding was validated for.
+    #[error("skin: palette has {found} joints, the binding needs {needed}")]
+    PaletteTooShort {
+        /// Joints the binding was validated against.
+        needed: usize,
+        /// Joints in the palette.
+        found: usize,
+    },
+    /// One of input/output has a stream (normals or tangents) the other lacks.
+    #[error("skin: {stream} present in only one of input and output")]
+    StreamMismatch {
+        /// `"normals"` or `"tangents"`.
+        stream: &'static str,
+    },
+}
+
+/// Joint indices and weights, validated once against a palette length; see [`SkinBinding::new`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkinBinding {
+    k: usize,
+    vertex_count: usize,
+    palette_len: usize,
+    joints: Vec<u16>,
+    weights: Vec<f32>,
+}
+
+/// Tolerance on the weight sum beyond which weights are renormalised.
+pub const WEIGHT_SUM_EPS: f32 = 1e-4;
+
+impl SkinBinding {
+    /// Validates and prepares `K = influences_per_vertex` joints and weights per vertex.
+    ///
+    /// Errors: `K = 0`, lengths not equal or not a multiple of K, a joint `≥ palette_len`, a
+    /// weight that is NaN, infinite or negative (each naming the vertex and slot).
+    /// Repairs (each reported once with a `tracing` warning giving the count and first vertex):
+    /// weights whose sum differs from 1 by more than [`WEIGHT_SUM_EPS`] are divided by their
+    /// sum; all-zero weights are bound to joint 0 (the skin's root) with weight 1. Each vertex's
+    /// influences are then sorted by decreasing weight (stable), which leaves the results
+    /// unchanged and puts the DQS pivot in slot 0.
+    pub fn new(
+        influences_per_vertex: usize,
+        mut joints: Vec<u16>,
+        mut weights: Vec<f32>,
+        palette_len: usize,
+    ) -> Result<Self, SkinError> {
+        let k = influences_per_vertex;
+        if k == 0 {
+            return Err(SkinError::NoInfluences);
+        }
+        if !joints.len().is_multiple_of(k) {
+            return Err(SkinError::LengthMismatch {
+                what: "joints (not a multiple of influences per vertex)",
+                expected: joints.len().div_ceil(k) * k,
+                found: joints.len(),
+            });
+        }
+        if weights.len() != joints.len() {
+            return Err(SkinError::LengthMismatch {
+                what: "weights",
+                expected: joints.len(),
+                found: weights.len(),
+            });
+        }
+        let n = joints.len() / k;
+        for (idx, (&j, &w)) in joints.iter().zip(&weights).enumerate() {
+            if usize::from(j) >= palette_len {
+                return Err(SkinError::JointOutOfRange {
+                    vertex: idx / k,
+                    slot: idx % k,
+                    joint: j,
+                    palette_len,
+                });
+            }
+            if !w.is_finite() || w < 0.0 {
+                return Err(SkinError::BadWeight {
+                    vertex: idx / k,
+                    slot: idx % k,
+                    weight: w,
+                });
+            }
+        }
+        let mut renormalised = (0usize, usize::MAX);
+        let mut zeroed = (0usize, usize::MAX);
+        let mut order: Vec<(u16, f32)> = Vec::with_capacity(k);
+        for v in 0..n {
+            let js = &mut joints[v * k..(v + 1) * k];
+            let ws = &mut weights[v * k..(v + 1) * k];
+            let sum: f32 = ws.iter().sum();
+            if sum <= 0.0 {
+                ws.fill(0.0);
+                js.fill(0);
+                ws[0] = 1.0;
+                zeroed.0 += 1;
+                zeroed.1 = zeroed.1.min(v);
+            } else if (sum - 1.0).abs() > WEIGHT_SUM_EPS {
+                ws.iter_mut().for_each(|w| *w /= sum);
+                renormalised.0 += 1;
+                renormalised.1 = renormalised.1.min(v);
+            }
+            order.clear();
+            order.extend(js.iter().copied().zip(ws.iter().copied()));
+            // Stable: equal weights keep their order, so "first on ties" is preserved.
+            order.sort_by(|a, b| b.1.total_cmp(&a.1));
+            for (slot, (j, w)) in order.iter().enumerate() {
+                js[slot] = *j;
+                ws[slot] = *w;
+            }
+        }
+        if renormalised.0 > 0 {
+            tracing::warn!(
+                count = renormalised.0,
+                first_vertex = renormalised.1,
+                "skin binding: weights did not sum to 1; renormalised"
+            );
+        }
+        if zeroed.0 > 0 {
+            tracing::warn!(
+                count = zeroed.0,
+                first_vertex = zeroed.1,
+                "skin binding: all-zero weights; bound to joint 0 (root)"
+            );
+        }
+        Ok(Self {
+            k,
+            vertex_count: n,
+            palette_len,
+            joints,
+            weights,
+        })
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.vertex_count
+    }
+
+    /// Influences per vertex (K).
+    pub fn influences(&self) -> usize {
+        self.k
+    }
+
+    /// Palette length the joints were validated against.
+    pub fn palette_len(&self) -> usize {
+        self.palette_len
+    }
+
+    /// Joint indices after repair and sorting (K per vertex, heaviest first).
+    pub fn joints(&self) -> &[u16] {
+        &self.joints
+    }
+
+    /// Weights after repair and sorting (K per vertex, summing to 1, heaviest first).
+    pub fn weights(&self) -> &[f32] {
+        &self.weights
+    }
+}
+
+/// Which skinning method to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SkinMethod {
+    /// Linear blend skinning.
+    Lbs,
+    /// Dual quaternion skinning (two-phase when the palette has stretch).
+    Dqs,
+}
+
+/// Which implementation to run (for tests and comparisons; [`skin`] uses `Auto`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// AVX2+FMA when the CPU has them, else scalar.
+    Auto,
+    /// The portable scalar path.
+    Scalar,
+}
+
+/// Whether the 8-wide AVX2+FMA path is available on this CPU.
+pub fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Rest-pose vertex streams.
+#[derive(Clone, Copy, Debug)]
+pub struct SkinInput<'a> {
+    /// Rest positions.
+    pub positions: &'a [Vec3],
+    /// Rest normals (unit).
+    pub normals: Option<&'a [Vec3]>,
+    /// Rest tangents: xyz direction, w handedness (copied through).
+    pub tangents: Option<&'a [Vec4]>,
+}
+
+/// Skinned vertex streams, written by [`skin`]; each must match the input's length.
+#[derive(Debug)]
+pub struct SkinOutput<'a> {
+    /// Skinned positions.
+    pub positions: &'a mut [Vec3],
+    /// Skinned normals (unit), when the input has normals.
+    pub normals: Option<&'a mut [Vec3]>,
+    /// Skinned tangents (xyz unit, w copied), when the input has tangents.
+    pub tangents: Option<&'a mut [Vec4]>,
+}
+
+/// Which path a call takes, decided once before any chunking.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Path {
+    Scalar,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+/// Borrowed view of one contiguous range of vertices, inputs and outputs aligned.
+pub(crate) struct Range<'a> {
+    pub k: usize,
+    pub joints: &'a [u16],
+    pub weights: &'a [f32],
+    pub pos_in: &'a [Vec3],
+    pub nrm_in: Option<&'a [Vec3]>,
+    pub tan_in: Option<&'a [Vec4]>,
+    pub pos_out: &'a mut [Vec3],
+    pub nrm_out: Option<&'a mut [Vec3]>,
+    pub tan_out: Option<&'a mut [Vec4]>,
+}
+
+fn check(
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &SkinOutput,
+) -> Result<(), SkinError> {
+    let n = binding.vertex_count;
+    let len = |what, found: usize| {
+        if found == n {
+            Ok(())
+        } else {
+            Err(SkinError::LengthMismatch {
+                what,
+                expected: n,
+                found,
+            })
+        }
+    };
+    len("input positions", input.positions.len())?;
+    len("output positions", output.positions.len())?;
+    match (input.normals, output.normals.as_deref()) {
+        (Some(a), Some(b)) => {
+            len("input normals", a.len())?;
+            len("output normals", b.len())?;
+        }
+        (None, None) => {}
+        _ => return Err(SkinError::StreamMismatch { stream: "normals" }),
+    }
+    match (input.tangents, output.tangents.as_deref()) {
+        (Some(a), Some(b)) => {
+            len("input tangents", a.len())?;
+            len("output tangents", b.len())?;
+        }
+        (None, None) => {}
+        _ => return Err(SkinError::StreamMismatch { stream: "tangents" }),
+    }
+    let p = palette.matrices.len();
+    if p < binding.palette_len {
+        return Err(SkinError::PaletteTooShort {
+            needed: binding.palette_len,
+            found: p,
+        });
+    }
+    for (what, found) in [
+        ("palette dual quaternions", palette.dual_quats.len()),
+        ("palette stretch matrices", palette.stretch.len()),
+    ] {
+        if found != p {
+            return Err(SkinError::LengthMismatch {
+                what,
+                expected: p,
+                found,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn choose_path(backend: Backend, method: SkinMethod, palette: &SkinPalette, k: usize) -> Path {
+    if backend == Backend::Scalar || (method == SkinMethod::Dqs && palette.has_stretch) {
+        return Path::Scalar;
+    }
+    let _ = k;
+    #[cfg(target_arch = "x86_64")]
+    if simd_available() && k <= avx2::MAX_K {
+        return Path::Avx2;
+    }
+    Path::Scalar
+}
+
+fn run_range(path: Path, method: SkinMethod, palette: &SkinPalette, r: Range) {
+    match path {
+        Path::Scalar => scalar::run(method, palette, r),
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Path::Avx2` is only chosen after run-time detection of AVX2 and FMA, and
+        // every joint index in `r` was validated below the palette length.
+        Path::Avx2 => unsafe { avx2::run(method, palette, r) },
+    }
+}
+
+/// Skins all vertices on the calling thread (backend chosen automatically).
+pub fn skin(
+    method: SkinMethod,
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &mut SkinOutput,
+) -> Result<(), SkinError> {
+    skin_with(Backend::Auto, method, binding, palette, input, output)
+}
+
+/// [`skin`] with an explicit backend.
+pub fn skin_with(
+    backend: Backend,
+    method: SkinMethod,
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &mut SkinOutput,
+) -> Result<(), SkinError> {
+    check(binding, palette, input, output)?;
+    let _span = tracing::trace_span!("skin", ?method, vertices = binding.vertex_count).entered();
+    let path = choose_path(backend, method, palette, binding.k);
+    run_range(
+        path,
+        method,
+        palette,
+        Range {
+            k: binding.k,
+            joints: &binding.joints,
+            weights: &binding.weights,
+            pos_in: input.positions,
+            nrm_in: input.normals,
+            tan_in: input.tangents,
+            pos_out: output.positions,
+            nrm_out: output.normals.as_deref_mut(),
+            tan_out: output.tangents.as_deref_mut(),
+        },
+    );
+    Ok(())
+}
+
+/// Skins on the rayon pool in fixed chunks of [`PAR_CHUNK`] vertices; bit-identical to [`skin`].
+pub fn skin_par(
+    method: SkinMethod,
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &mut SkinOutput,
+) -> Result<(), SkinError> {
+    skin_par_with(Backend::Auto, method, binding, palette, input, output)
+}
+
+/// [`skin_par`] with an explicit backend.
+pub fn skin_par_with(
+    backend: Backend,
+    method: SkinMethod,
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &mut SkinOutput,
+) -> Result<(), SkinError> {
+    check(binding, palette, input, output)?;
+    let _span =
+        tracing::trace_span!("skin_par", ?method, vertices = binding.vertex_count).entered();
+    let path = choose_path(backend, method, palette, binding.k);
+    let k = binding.k;
+    let n = binding.vertex_count;
+    let chunks = n.div_ceil(PAR_CHUNK);
+    let mut nrm_out = output
+        .normals
+        .as_deref_mut()
+        .map(|s| s.chunks_mut(PAR_CHUNK));
+    let mut tan_out = output
+        .tangents
+        .as_deref_mut()
+        .map(|s| s.chunks_mut(PAR_CHUNK));
+    // One small vector of chunk views per call (not per vertex).
+    let mut tasks = Vec::with_capacity(chunks);
+    for (c, pos_out) in output.positions.chunks_mut(PAR_CHUNK).enumerate() {
+        let a = c * PAR_CHUNK;
+        let b = a + pos_out.len();
+        tasks.push(Range {
+            k,
+            joints: &binding.joints[a * k..b * k],
+            weights: &binding.weights[a * k..b * k],
+            pos_in: &input.positions[a..b],
+            nrm_in: input.normals.map(|s| &s[a..b]),
+            tan_in: input.tangents.map(|s| &s[a..b]),
+            pos_out,
+            nrm_out: nrm_out.as_mut().and_then(|it| it.next()),
+            tan_out: tan_out.as_mut().and_then(|it| it.next()),
+        });
+    }
+    tasks
+        .into_par_iter()
+        .for_each(|r| run_range(path, method, palette, r));
+    Ok(())
+}
+
+/// Linear blend skinning on one thread: shorthand for `skin(SkinMethod::Lbs, ..)`.
+pub fn lbs(
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &mut SkinOutput,
+) -> Result<(), SkinError> {
+    skin(SkinMethod::Lbs, binding, palette, input, output)
+}
+
+/// Dual quaternion skinning on one thread: shorthand for `skin(SkinMethod::Dqs, ..)`.
+pub fn dqs(
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &mut SkinOutput,
+) -> Result<(), SkinError> {
+    skin(SkinMethod::Dqs, binding, palette, input, output)
+}
