@@ -24,6 +24,8 @@ pub use deform::{
     SkinDesc, bernstein_binding, read_buffer, vertex_bytes,
 };
 pub use error::GpuError;
+/// The wgpu version this crate is built on (so callers name the same types).
+pub use wgpu;
 pub use render::{
     Camera, DEPTH_FORMAT, DrawMesh, GridVertex, LineVertex, OFFSCREEN_FORMAT, OffscreenTarget,
     OrbitCamera, PointSprite, Renderer, Scene, TexturedGrid, depth_view, index_buffer,

@@ -34,7 +34,7 @@ pub struct Part {
     pub normals: Vec<Vec3>,
     /// Triangle indices (the file's, or 0..n).
     pub indices: Vec<u32>,
-    index_buffer: wgpu::Buffer,
+    index_buffer: sinew_gpu::wgpu::Buffer,
 }
 
 /// A lattice cage around a model: control points (rest + displacement), flat index
@@ -103,6 +103,17 @@ impl Cage {
     }
 }
 
+/// The CPU path of one part: sinew-deform's validated bindings, built once.
+struct CpuPart {
+    skin: Option<sinew_deform::skin::SkinBinding>,
+    morph: Option<sinew_deform::morph::MorphTargets>,
+    lattice: sinew_deform::lattice::LatticeBinding,
+    a: Vec<Vec3>,
+    an: Vec<Vec3>,
+    b: Vec<Vec3>,
+    bn: Vec<Vec3>,
+}
+
 /// A loaded model, its GPU batch and its current pose.
 pub struct GpuModel {
     /// The imported glTF.
@@ -119,6 +130,7 @@ pub struct GpuModel {
     /// The lattice cage applied after skinning (identity until its points move).
     pub cage: Cage,
     bounds: (Vec3, Vec3),
+    cpu: Option<(Vec<CpuPart>, sinew_deform::lattice::Lattice)>,
 }
 
 /// Smooth per-vertex normals from triangles (area weighted), +Y where undefined.
@@ -223,6 +235,7 @@ impl GpuModel {
             method: SkinMethod::Lbs,
             cage,
             bounds,
+            cpu: None,
         };
         me.set_pose(None, 0.0)?;
         Ok(me)
@@ -317,7 +330,7 @@ impl GpuModel {
     }
 
     /// Draw list of every part from `vertices` (the batch output, or a CPU-filled buffer of the same layout).
-    pub fn draw_meshes<'a>(&'a self, vertices: &'a wgpu::Buffer, color: [f32; 4]) -> Vec<DrawMesh<'a>> {
+    pub fn draw_meshes<'a>(&'a self, vertices: &'a sinew_gpu::wgpu::Buffer, color: [f32; 4]) -> Vec<DrawMesh<'a>> {
         self.parts
             .iter()
             .map(|p| DrawMesh {
@@ -362,8 +375,79 @@ impl GpuModel {
         Ok(())
     }
 
+    /// Deforms every part on the CPU with sinew-deform's kernels (morph → skin → lattice, the
+    /// same chain as the GPU batch) into `out`, laid out like the batch output, so the same
+    /// draw list can draw it. Bindings are built on first use.
+    ///
+    /// # Errors
+    /// Binding or kernel errors naming the part.
+    pub fn cpu_deform(&mut self, out: &mut Vec<sinew_gpu::GpuVertex>) -> anyhow::Result<()> {
+        use sinew_deform::{lattice, morph, skin};
+        let _span = tracing::trace_span!("cpu_deform").entered();
+        if self.cpu.is_none() {
+            let lat = lattice::Lattice::from_bounds(self.cage.lo, self.cage.hi, self.cage.res, lattice::LatticeBasis::Bernstein)?;
+            let mut parts = Vec::with_capacity(self.parts.len());
+            for p in &self.parts {
+                let prim = &self.model.meshes[p.mesh].primitives[p.primitive];
+                let n = prim.vertex_count();
+                let skin = match p.skin {
+                    Some(s) => Some(
+                        skin::SkinBinding::new(prim.influences, prim.joints.clone(), prim.weights.clone(), self.model.skins[s].joints.len())
+                            .with_context(|| format!("{}: mesh {} primitive {}", self.model.name, p.mesh, p.primitive))?,
+                    ),
+                    None => None,
+                };
+                let morph = if prim.targets.is_empty() {
+                    None
+                } else {
+                    let targets = prim
+                        .targets
+                        .iter()
+                        .map(|t| morph::MorphDeltas { positions: t.positions.clone(), normals: t.normals.clone(), tangents: None })
+                        .collect();
+                    Some(morph::MorphTargets::new(n, targets)?)
+                };
+                parts.push(CpuPart {
+                    skin,
+                    morph,
+                    lattice: lattice::LatticeBinding::bind(&lat, &prim.positions)?,
+                    a: vec![Vec3::ZERO; n],
+                    an: vec![Vec3::ZERO; n],
+                    b: vec![Vec3::ZERO; n],
+                    bn: vec![Vec3::ZERO; n],
+                });
+            }
+            self.cpu = Some((parts, lat));
+        }
+        let weights: Vec<Vec<f32>> = self.parts.iter().map(|p| self.morph_weights(p)).collect();
+        let Some((cpu, lat)) = self.cpu.as_mut() else { return Ok(()) };
+        lat.set_displacements(&self.cage.disp)?;
+        out.clear();
+        for ((p, c), w) in self.parts.iter().zip(cpu.iter_mut()).zip(&weights) {
+            let prim = &self.model.meshes[p.mesh].primitives[p.primitive];
+            c.a.copy_from_slice(&prim.positions);
+            c.an.copy_from_slice(&p.normals);
+            if let Some(t) = &c.morph
+                && w.len() == t.len()
+            {
+                let input = morph::MorphInput { positions: &prim.positions, normals: Some(&p.normals), tangents: None };
+                morph::morph(t, w, &input, &mut morph::MorphOutput { positions: &mut c.a, normals: Some(&mut c.an), tangents: None })?;
+            }
+            if let (Some(b), Some(s)) = (&c.skin, p.skin) {
+                let input = skin::SkinInput { positions: &c.a, normals: Some(&c.an), tangents: None };
+                skin::skin_par(self.method, b, &self.palettes[s], &input, &mut skin::SkinOutput { positions: &mut c.b, normals: Some(&mut c.bn), tangents: None })?;
+                std::mem::swap(&mut c.a, &mut c.b);
+                std::mem::swap(&mut c.an, &mut c.bn);
+            }
+            let input = lattice::LatticeInput { positions: &c.a, normals: Some(&c.an), tangents: None };
+            lattice::deform(lat, &c.lattice, &input, &mut lattice::LatticeOutput { positions: &mut c.b, normals: Some(&mut c.bn), tangents: None })?;
+            out.extend(c.b.iter().zip(&c.bn).map(|(p, n)| sinew_gpu::GpuVertex::new(*p, *n)));
+        }
+        Ok(())
+    }
+
     /// Records the model's deformer dispatches (uploads included).
-    pub fn encode(&mut self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder) {
+    pub fn encode(&mut self, ctx: &GpuContext, encoder: &mut sinew_gpu::wgpu::CommandEncoder) {
         self.batch.encode(ctx, encoder);
     }
 
