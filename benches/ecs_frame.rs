@@ -1,1 +1,158 @@
-fn main() {} // placeholder: replaced by the issue that owns this benchmark
+//! One Sinew frame through the ECS runtime (criterion).
+//!
+//! - `fox_10k_advance_to_palette`: 10,000 Fox instances (24 joints) cross-fading Walk/Run, with
+//!   staggered fades so every character always blends two clips; stages Advance..Palette (no
+//!   mesh entities, so Deform/Bounds do nothing). Target ≤ 8 ms per frame on 2 cores.
+//! - `fox_100_dqs`: 100 Fox instances with CPU dual quaternion skinning (1,728 vertices each);
+//!   throughput in vertices.
+//!
+//! Threads: all cores (bevy's compute pool). The Fox model is read from
+//! `$SINEW_SHARED/gltf/Fox/Fox.glb` (default `../shared`); a missing file is a failure.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use glam::{Affine3A, Quat, Vec3};
+use sinew_anim::{ClipBuilder, Interpolation, JointDef, Skeleton, Skin, Transform};
+use sinew_deform::skin::{SkinBinding, SkinMethod};
+use sinew_ecs::{CharacterModel, Entity, MeshAsset, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams};
+
+fn shared() -> PathBuf {
+    std::env::var_os("SINEW_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"))
+}
+
+/// Fox.glb as a `CharacterModel` (same conversion as `sinew simulate --model`).
+fn fox() -> Arc<CharacterModel> {
+    let path = shared().join("gltf/Fox/Fox.glb");
+    let g = sinew_gltf::load(&path).unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
+    let joints = g
+        .nodes
+        .iter()
+        .map(|n| {
+            let (s, r, t) = n.matrix.map_or((n.scale, n.rotation, n.translation), |m| m.to_scale_rotation_translation());
+            JointDef::new(n.name.clone(), n.parent, Transform::new(t, r.normalize(), s))
+        })
+        .collect();
+    let (skeleton, remap) = Skeleton::new(joints).expect("Fox skeleton");
+    let skins: Vec<Skin> = g
+        .skins
+        .iter()
+        .map(|s| {
+            let js = s.joints.iter().map(|&n| remap.old_to_new[n] as u16).collect();
+            Skin::new(&skeleton, js, s.inverse_bind.iter().map(Affine3A::from_mat4).collect()).expect("Fox skin")
+        })
+        .collect();
+    let clips = g
+        .animations
+        .iter()
+        .map(|a| {
+            let mut b = ClipBuilder::new(a.name.clone()).duration(a.end);
+            for c in &a.channels {
+                let i = match c.interpolation {
+                    sinew_gltf::Interpolation::Step => Interpolation::Step,
+                    sinew_gltf::Interpolation::Linear => Interpolation::Linear,
+                    sinew_gltf::Interpolation::CubicSpline => Interpolation::CubicSpline,
+                };
+                let j = remap.old_to_new[c.node];
+                let v3 = || c.values.chunks_exact(3).map(Vec3::from_slice).collect::<Vec<_>>();
+                b = match c.property {
+                    sinew_gltf::Property::Translation => b.translation(j, i, &c.times, &v3()),
+                    sinew_gltf::Property::Scale => b.scale(j, i, &c.times, &v3()),
+                    sinew_gltf::Property::Rotation => {
+                        b.rotation(j, i, &c.times, &c.values.chunks_exact(4).map(Quat::from_slice).collect::<Vec<_>>())
+                    }
+                    sinew_gltf::Property::Weights => b.morph_weights(0, c.width, i, &c.times, &c.values),
+                };
+            }
+            b.build().expect("Fox clip")
+        })
+        .collect();
+    let mut meshes = Vec::new();
+    for n in &g.nodes {
+        if let (Some(mi), Some(si)) = (n.mesh, n.skin) {
+            for p in &g.meshes[mi].primitives {
+                let binding = SkinBinding::new(p.influences, p.joints.clone(), p.weights.clone(), skins[si].len()).expect("binding");
+                meshes.push(
+                    MeshAsset::new("fox", p.positions.clone(), p.normals.clone(), None, p.indices.clone().unwrap_or_default(), Some((si, binding)))
+                        .expect("mesh"),
+                );
+            }
+        }
+    }
+    CharacterModel::new("Fox", skeleton, skins, clips, meshes).expect("Fox model")
+}
+
+struct Crowd {
+    rt: Runtime,
+    chars: Vec<Entity>,
+    clips: [usize; 2],
+    playing_b: Vec<bool>,
+    frame: u64,
+}
+
+impl Crowd {
+    fn new(model: &Arc<CharacterModel>, count: usize, meshes: MeshMode) -> Self {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let mut rt = Runtime::new(RuntimeConfig { hz: 60.0, threads, ..RuntimeConfig::default() }).unwrap();
+        let walk = model.clip_index("Walk").expect("Walk clip");
+        let run = model.clip_index("Run").expect("Run clip");
+        let chars = (0..count)
+            .map(|i| {
+                let clip = if i % 2 == 0 { walk } else { run };
+                let p = SpawnParams {
+                    clip: Some(clip),
+                    time: (i % 97) as f32 / 97.0 * model.clips[clip].duration(),
+                    speed: 0.8 + (i % 41) as f32 / 41.0 * 0.4,
+                    meshes,
+                    ..SpawnParams::default()
+                };
+                rt.spawn(model, &p).unwrap()
+            })
+            .collect();
+        let playing_b = (0..count).map(|i| i % 2 == 1).collect();
+        let mut c = Self { rt, chars, clips: [walk, run], playing_b, frame: 0 };
+        for _ in 0..120 {
+            c.frame();
+        }
+        c
+    }
+
+    /// One frame: staggered cross-fades (each character fades to the other clip over 1 s,
+    /// every second), then the schedule.
+    fn frame(&mut self) {
+        let period = 60;
+        for (i, &e) in self.chars.iter().enumerate() {
+            if (self.frame + i as u64) % period == 0 {
+                self.playing_b[i] = !self.playing_b[i];
+                let clip = self.clips[usize::from(self.playing_b[i])];
+                self.rt.command(PlayerCommand { character: e, action: PlayerAction::CrossFade { clip, duration: 1.0 } });
+            }
+        }
+        self.rt.run_frame();
+        self.frame += 1;
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let model = fox();
+    assert_eq!(model.joint_count(), 24, "Fox has 24 joints");
+    let mut g = c.benchmark_group("ecs_frame");
+    g.sample_size(20);
+    {
+        let mut crowd = Crowd::new(&model, 10_000, MeshMode::None);
+        g.throughput(Throughput::Elements(10_000 * 24));
+        g.bench_function("fox_10k_advance_to_palette", |b| b.iter(|| crowd.frame()));
+    }
+    {
+        let mut crowd = Crowd::new(&model, 100, MeshMode::Cpu(SkinMethod::Dqs));
+        g.throughput(Throughput::Elements(100 * model.vertex_count() as u64));
+        g.bench_function("fox_100_dqs", |b| b.iter(|| crowd.frame()));
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

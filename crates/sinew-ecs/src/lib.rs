@@ -1,1 +1,163 @@
-//! Sinew ECS runtime on bevy_ecs: components, system sets, headless driver.
+//! Sinew's ECS runtime on bevy_ecs: components, ordered system sets, the per-mesh deformer
+//! stack and a headless driver ([`Runtime`]) with a fixed time step.
+//!
+//! This crate only orchestrates. Every computation is a job of `sinew-anim` (sampling, blending,
+//! local→model, palettes) or `sinew-deform` (skinning and the other deformers), called on the
+//! arrays held in components; this crate decides the order (the [`SinewSet`]s, chained) and the
+//! parallelism (`par_iter_mut` over characters or meshes, one item per task, so results are
+//! bit-identical for any thread count). It knows nothing of glTF, files or the GPU: importers
+//! build a [`CharacterModel`]; a GPU backend marks meshes [`DeformBackend::External`] and reads
+//! [`ExtractedFrame`].
+//!
+//! # Entities
+//! - A **character** per skeleton instance: [`Character`] (the shared [`CharacterModel`] behind an
+//!   `Arc`), [`AnimationPlayer`], [`SampledLayers`], [`CharacterPose`], [`ModelPose`],
+//!   [`SkinPalettes`], [`FrameState`], optionally [`UpdateRate`] (update-rate LOD),
+//!   [`SkipAnimation`] (skip entirely) and [`CharacterTransform`].
+//! - A **mesh** per mesh of the model: [`CharacterMesh`] (its character and the shared
+//!   [`MeshAsset`]), [`DeformerStack`], [`DeformedMesh`] (streams + deformed bounds).
+//! - Optional **attachments** following a joint: [`JointAttachment`] → [`AttachmentTransform`].
+//!
+//! # Control
+//! [`AnimationPlayer`] methods (play, cross-fade, speed, pause, seek) from systems or from
+//! outside, or [`PlayerCommand`] messages; clips' events arrive as [`AnimationEvent`] messages.
+//!
+//! # Use in an existing bevy_ecs application
+//! Call [`install`] on your `World` and `Schedule`, set [`SinewClock::dt`] each frame, spawn
+//! characters with [`spawn_character`], and run your schedule.
+
+mod components;
+mod deformer;
+mod model;
+mod playback;
+mod runtime;
+mod systems;
+
+use bevy_ecs::prelude::*;
+
+/// The bevy_ecs this crate is built on (so applications use the same version).
+pub use bevy_ecs;
+pub use bevy_ecs::entity::Entity;
+
+pub use components::{
+    AttachmentTransform, Character, CharacterMesh, CharacterPose, CharacterTransform, DeformedMesh, ExtractedFrame,
+    FrameState, JointAttachment, ModelPose, SampledLayers, SinewClock, SkinPalettes, SkipAnimation, UpdateRate,
+};
+pub use deformer::{
+    DeformBackend, DeformContext, Deformer, DeformerError, DeformerStack, LatticeBind, LatticeStage, MeshDeformer, Streams, StreamsMut, StreamsRef,
+};
+pub use model::{Aabb, CharacterModel, MeshAsset};
+pub use playback::{AnimationEvent, AnimationPlayer, Fade, FiredEvent, LoopMode, PlayLayer, PlayerAction, PlayerCommand};
+pub use runtime::{CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes, spawn_character};
+pub use systems::SinewSettings;
+
+/// Errors of this crate; each names the model, mesh and index at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum EcsError {
+    /// A mesh stream does not have one entry per vertex.
+    #[error("mesh `{mesh}`: {stream} has {found} entries, expected {expected} (one per vertex)")]
+    MeshStream { mesh: String, stream: &'static str, expected: usize, found: usize },
+    /// A triangle index is past the vertex count.
+    #[error("mesh `{mesh}`: index {index} is {value}, but the mesh has {vertices} vertices")]
+    MeshIndex { mesh: String, index: usize, value: u32, vertices: usize },
+    /// A non-finite bind-pose position.
+    #[error("mesh `{mesh}`: position {index} is not finite")]
+    NonFinite { mesh: String, index: usize },
+    /// A mesh names a skin the model does not have.
+    #[error("model `{model}`: mesh {mesh} uses skin {skin}, but the model has {skins} skins")]
+    SkinIndex { model: String, mesh: usize, skin: usize, skins: usize },
+    /// A skin joint outside the skeleton.
+    #[error("model `{model}`: skin {skin} joint {index} is {joint}, but the skeleton has {joints} joints")]
+    SkinJoint { model: String, skin: usize, index: usize, joint: u16, joints: usize },
+    /// A clip index past the model's clips.
+    #[error("model `{model}`: clip {clip} requested, but the model has {clips} clips")]
+    ClipIndex { model: String, clip: usize, clips: usize },
+    /// A bad runtime setting.
+    #[error("runtime: {0}")]
+    Config(String),
+}
+
+/// The stages, in the order they run. Systems of each set run after every system of the
+/// previous set.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SinewSet {
+    /// Players' clocks, loops, fades, LOD decisions, events.
+    Advance,
+    /// Clip keys → local transforms, per player layer.
+    Sample,
+    /// Weighted layers → one local pose.
+    Blend,
+    /// Local → model space; attachments.
+    Pose,
+    /// Model × inverse bind → skinning matrices and dual quaternions.
+    Palette,
+    /// Per mesh: the deformer stack.
+    Deform,
+    /// Deformed bounds.
+    Bounds,
+    /// Hand results on ([`ExtractedFrame`]).
+    Extract,
+}
+
+impl SinewSet {
+    /// Every set, in order.
+    pub const ALL: [SinewSet; 8] = [
+        Self::Advance,
+        Self::Sample,
+        Self::Blend,
+        Self::Pose,
+        Self::Palette,
+        Self::Deform,
+        Self::Bounds,
+        Self::Extract,
+    ];
+
+    /// Lower-case name (used in timings and JSON).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Advance => "advance",
+            Self::Sample => "sample",
+            Self::Blend => "blend",
+            Self::Pose => "pose",
+            Self::Palette => "palette",
+            Self::Deform => "deform",
+            Self::Bounds => "bounds",
+            Self::Extract => "extract",
+        }
+    }
+}
+
+/// Installs Sinew into an application's `World` and `Schedule`: resources ([`SinewClock`],
+/// [`SinewSettings`], [`ExtractedFrame`], the message queues of [`AnimationEvent`] and
+/// [`PlayerCommand`], which Advance updates once per run), the chained [`SinewSet`]s and their
+/// systems. It also makes sure a bevy `ComputeTaskPool` exists (a default one, sized to the
+/// machine, when the application has not created one) because the systems use `par_iter_mut`.
+pub fn install(world: &mut World, schedule: &mut Schedule) {
+    bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
+    world.init_resource::<SinewClock>();
+    world.init_resource::<SinewSettings>();
+    world.init_resource::<ExtractedFrame>();
+    world.init_resource::<Messages<AnimationEvent>>();
+    world.init_resource::<Messages<PlayerCommand>>();
+    use SinewSet::*;
+    schedule.configure_sets((Advance, Sample, Blend, Pose, Palette, Deform, Bounds, Extract).chain());
+    schedule.add_systems(
+        (
+            systems::update_messages,
+            systems::advance_clock,
+            systems::apply_commands,
+            systems::advance_players,
+            systems::mark_skipped,
+            systems::emit_events,
+        )
+            .chain()
+            .in_set(Advance),
+    );
+    schedule.add_systems(systems::sample_layers.in_set(Sample));
+    schedule.add_systems(systems::blend_layers.in_set(Blend));
+    schedule.add_systems((systems::compute_model_pose, systems::follow_joints).chain().in_set(Pose));
+    schedule.add_systems(systems::compute_palettes.in_set(Palette));
+    schedule.add_systems(systems::deform_meshes.in_set(Deform));
+    schedule.add_systems(systems::compute_bounds.in_set(Bounds));
+    schedule.add_systems(systems::extract.in_set(Extract));
+}

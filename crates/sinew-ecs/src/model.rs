@@ -1,0 +1,201 @@
+//! Shared, immutable character data: a skeleton, its skins, clips and meshes, loaded once and
+//! shared by every instance behind an `Arc`.
+
+use std::sync::Arc;
+
+use glam::{Vec3, Vec4};
+use sinew_anim::{Clip, Skeleton, Skin};
+use sinew_deform::morph::MorphTargets;
+use sinew_deform::skin::SkinBinding;
+
+use crate::EcsError;
+
+/// An axis-aligned bounding box (model space of the character).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    /// Smallest corner.
+    pub min: Vec3,
+    /// Largest corner.
+    pub max: Vec3,
+}
+
+impl Aabb {
+    /// The empty box (min = +inf, max = -inf); growing it by any point gives that point.
+    pub const EMPTY: Self = Self { min: Vec3::INFINITY, max: Vec3::NEG_INFINITY };
+
+    /// The bounds of `points` ([`Aabb::EMPTY`] for none).
+    pub fn from_points(points: &[Vec3]) -> Self {
+        points.iter().fold(Self::EMPTY, |b, &p| Self { min: b.min.min(p), max: b.max.max(p) })
+    }
+
+    /// Whether no point was added.
+    pub fn is_empty(&self) -> bool {
+        self.min.x > self.max.x
+    }
+}
+
+/// One mesh of a character: bind-pose vertex streams (structure of arrays) and, when skinned,
+/// the validated binding to one of the character's skins.
+#[derive(Debug)]
+pub struct MeshAsset {
+    /// Name used in messages.
+    pub name: String,
+    /// Bind-pose positions.
+    pub positions: Vec<Vec3>,
+    /// Bind-pose normals (same length as `positions`).
+    pub normals: Option<Vec<Vec3>>,
+    /// Bind-pose tangents, xyz + handedness w (same length as `positions`).
+    pub tangents: Option<Vec<Vec4>>,
+    /// Triangle indices (checked to be below the vertex count).
+    pub indices: Vec<u32>,
+    /// Index of the skin (in [`CharacterModel::skins`]) and the binding of its vertices.
+    pub skin: Option<(usize, SkinBinding)>,
+    /// Morph targets (driven by the character's morph weights, from index 0).
+    pub morph: Option<MorphTargets>,
+    /// Bounds of the bind pose.
+    pub rest_bounds: Aabb,
+}
+
+impl MeshAsset {
+    /// A validated mesh.
+    ///
+    /// # Errors
+    /// [`EcsError::MeshStream`] when normals, tangents or the skin binding do not have one entry
+    /// per position, [`EcsError::MeshIndex`] for an index past the vertex count,
+    /// [`EcsError::NonFinite`] for a non-finite position.
+    pub fn new(
+        name: impl Into<String>,
+        positions: Vec<Vec3>,
+        normals: Option<Vec<Vec3>>,
+        tangents: Option<Vec<Vec4>>,
+        indices: Vec<u32>,
+        skin: Option<(usize, SkinBinding)>,
+    ) -> Result<Self, EcsError> {
+        let name = name.into();
+        let n = positions.len();
+        let check = |stream: &'static str, len: usize| {
+            if len == n {
+                Ok(())
+            } else {
+                Err(EcsError::MeshStream { mesh: name.clone(), stream, expected: n, found: len })
+            }
+        };
+        if let Some(v) = &normals {
+            check("normals", v.len())?;
+        }
+        if let Some(v) = &tangents {
+            check("tangents", v.len())?;
+        }
+        if let Some((_, b)) = &skin {
+            check("skin binding", b.vertex_count())?;
+        }
+        if let Some(index) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(EcsError::NonFinite { mesh: name, index });
+        }
+        if let Some((index, &value)) = indices.iter().enumerate().find(|(_, i)| **i as usize >= n) {
+            return Err(EcsError::MeshIndex { mesh: name, index, value, vertices: n });
+        }
+        let rest_bounds = Aabb::from_points(&positions);
+        Ok(Self { name, positions, normals, tangents, indices, skin, morph: None, rest_bounds })
+    }
+
+    /// Adds morph targets.
+    ///
+    /// # Errors
+    /// [`EcsError::MeshStream`] when the targets are not for this mesh's vertex count.
+    pub fn with_morph(mut self, targets: MorphTargets) -> Result<Self, EcsError> {
+        if targets.vertex_count() != self.vertex_count() {
+            return Err(EcsError::MeshStream {
+                mesh: self.name,
+                stream: "morph targets",
+                expected: self.positions.len(),
+                found: targets.vertex_count(),
+            });
+        }
+        self.morph = Some(targets);
+        Ok(self)
+    }
+
+    /// Number of vertices.
+    pub fn vertex_count(&self) -> usize {
+        self.positions.len()
+    }
+}
+
+/// Everything instances of one character share: skeleton, skins, clips and meshes.
+#[derive(Debug)]
+pub struct CharacterModel {
+    /// Name used in messages (e.g. the file name).
+    pub name: String,
+    /// The joint hierarchy.
+    pub skeleton: Arc<Skeleton>,
+    /// Skins over the skeleton (one palette each per instance).
+    pub skins: Vec<Arc<Skin>>,
+    /// Clips, played by index.
+    pub clips: Vec<Arc<Clip>>,
+    /// Meshes; each instance spawns one mesh entity per mesh.
+    pub meshes: Vec<Arc<MeshAsset>>,
+    /// Size of each pose's morph weight array: the most weights any clip drives or any mesh
+    /// has targets for.
+    pub morph_count: usize,
+}
+
+impl CharacterModel {
+    /// A validated model, ready to be shared.
+    ///
+    /// # Errors
+    /// [`EcsError::SkinIndex`] for a mesh naming a skin that does not exist,
+    /// [`EcsError::SkinJoint`] for a skin joint outside the skeleton.
+    pub fn new(
+        name: impl Into<String>,
+        skeleton: Skeleton,
+        skins: Vec<Skin>,
+        clips: Vec<Clip>,
+        meshes: Vec<MeshAsset>,
+    ) -> Result<Arc<Self>, EcsError> {
+        let name = name.into();
+        for (s, skin) in skins.iter().enumerate() {
+            if let Some((index, &joint)) =
+                skin.joints.iter().enumerate().find(|(_, j)| **j as usize >= skeleton.len())
+            {
+                return Err(EcsError::SkinJoint { model: name, skin: s, index, joint, joints: skeleton.len() });
+            }
+        }
+        for (m, mesh) in meshes.iter().enumerate() {
+            if let Some((skin, _)) = &mesh.skin
+                && *skin >= skins.len()
+            {
+                return Err(EcsError::SkinIndex { model: name, mesh: m, skin: *skin, skins: skins.len() });
+            }
+        }
+        let morph_count = clips
+            .iter()
+            .map(|c| c.morph_end())
+            .chain(meshes.iter().map(|m| m.morph.as_ref().map_or(0, |t| t.len())))
+            .max()
+            .unwrap_or(0);
+        Ok(Arc::new(Self {
+            name,
+            skeleton: Arc::new(skeleton),
+            skins: skins.into_iter().map(Arc::new).collect(),
+            clips: clips.into_iter().map(Arc::new).collect(),
+            meshes: meshes.into_iter().map(Arc::new).collect(),
+            morph_count,
+        }))
+    }
+
+    /// Index of the clip called `name`.
+    pub fn clip_index(&self, name: &str) -> Option<usize> {
+        self.clips.iter().position(|c| c.name() == name)
+    }
+
+    /// Number of joints of the skeleton.
+    pub fn joint_count(&self) -> usize {
+        self.skeleton.len()
+    }
+
+    /// Total vertices over all meshes.
+    pub fn vertex_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.vertex_count()).sum()
+    }
+}

@@ -1,0 +1,276 @@
+//! The systems of each set. They only orchestrate: every computation is a `sinew-anim` or
+//! `sinew-deform` job called on a component's arrays. Systems over many characters or meshes
+//! iterate with `par_iter_mut` (one character or mesh per item, so results never depend on the
+//! thread count).
+
+use bevy_ecs::prelude::*;
+use sinew_anim::{Layer, RotationMode};
+
+use crate::components::*;
+use crate::deformer::{DeformBackend, DeformContext, DeformerStack};
+use crate::model::Aabb;
+use crate::playback::{AnimationEvent, AnimationPlayer, PlayerCommand};
+
+/// Settings every set reads.
+#[derive(Resource, Clone, Copy, Debug)]
+pub struct SinewSettings {
+    /// Rotation interpolation used when sampling.
+    pub rotation_mode: RotationMode,
+    /// `sinew_anim::blend` threshold below which the rest pose fills in.
+    pub blend_threshold: f32,
+}
+
+impl Default for SinewSettings {
+    fn default() -> Self {
+        Self { rotation_mode: RotationMode::Slerp, blend_threshold: sinew_anim::DEFAULT_BLEND_THRESHOLD }
+    }
+}
+
+/// Advance: swaps the message buffers of the Sinew message types.
+pub(crate) fn update_messages(mut events: ResMut<Messages<AnimationEvent>>, mut commands: ResMut<Messages<PlayerCommand>>) {
+    let _span = tracing::trace_span!("sinew::update_messages").entered();
+    events.update();
+    commands.update();
+}
+
+/// Advance: moves the global clock.
+pub(crate) fn advance_clock(mut clock: ResMut<SinewClock>) {
+    let _span = tracing::trace_span!("sinew::advance_clock").entered();
+    clock.frame += 1;
+    clock.time += f64::from(clock.dt);
+}
+
+/// Advance: applies [`PlayerCommand`]s written since the last frame.
+pub(crate) fn apply_commands(mut reader: MessageReader<PlayerCommand>, mut players: Query<&mut AnimationPlayer>) {
+    let _span = tracing::trace_span!("sinew::apply_commands").entered();
+    for cmd in reader.read() {
+        match players.get_mut(cmd.character) {
+            Ok(mut p) => p.apply(cmd.action),
+            Err(_) => tracing::warn!(character = ?cmd.character, action = ?cmd.action, "player command for an entity that is not a character; ignored"),
+        }
+    }
+}
+
+/// Advance: LOD / skip decision, then the clocks of every evaluated character.
+pub(crate) fn advance_players(
+    clock: Res<SinewClock>,
+    mut q: Query<(&Character, &mut AnimationPlayer, &mut FrameState, Option<&UpdateRate>), Without<SkipAnimation>>,
+) {
+    let _span = tracing::trace_span!("sinew::advance_players").entered();
+    let (frame, dt) = (clock.frame, clock.dt);
+    q.par_iter_mut().for_each(|(ch, mut player, mut fs, rate)| {
+        fs.pending_dt += dt;
+        let rate = rate.copied().unwrap_or_default();
+        let interval = u64::from(rate.interval.max(1));
+        fs.evaluate = !fs.evaluated_once || (frame + u64::from(rate.offset)) % interval == 0;
+        if fs.evaluate {
+            player.advance(fs.pending_dt, &ch.model.clips);
+            fs.pending_dt = 0.0;
+            fs.evaluated_once = true;
+        } else {
+            player.fired.clear();
+        }
+    });
+}
+
+/// Frame state of skipped characters: not evaluated.
+pub(crate) fn mark_skipped(mut q: Query<&mut FrameState, With<SkipAnimation>>) {
+    let _span = tracing::trace_span!("sinew::mark_skipped").entered();
+    for mut fs in &mut q {
+        if fs.evaluate {
+            fs.evaluate = false;
+        }
+    }
+}
+
+/// Advance: writes the buffered events as messages, in character order.
+pub(crate) fn emit_events(q: Query<(Entity, &AnimationPlayer, &FrameState)>, mut writer: MessageWriter<AnimationEvent>) {
+    let _span = tracing::trace_span!("sinew::emit_events").entered();
+    for (e, p, fs) in &q {
+        if !fs.evaluate {
+            continue;
+        }
+        for f in &p.fired {
+            writer.write(AnimationEvent { character: e, clip: f.clip, name: f.name.clone(), time: f.time });
+        }
+    }
+}
+
+/// Sample: each layer's clip at its time into the layer's pose (`sinew_anim::sample`).
+pub(crate) fn sample_layers(
+    settings: Res<SinewSettings>,
+    mut q: Query<(&Character, &mut AnimationPlayer, &mut SampledLayers, &FrameState)>,
+) {
+    let _span = tracing::trace_span!("sinew::sample_layers").entered();
+    let mode = settings.rotation_mode;
+    q.par_iter_mut().for_each(|(ch, mut player, mut layers, fs)| {
+        if !fs.evaluate {
+            return;
+        }
+        let model = &ch.model;
+        let layers = &mut *layers;
+        layers.active = 0;
+        let (a, b) = player.layers_mut();
+        for (layer, weight) in [a, b].into_iter().flatten() {
+            let Some(clip) = model.clips.get(layer.clip) else {
+                tracing::warn!(character = ch.id, clip = layer.clip, clips = model.clips.len(), "clip index out of range; layer skipped");
+                continue;
+            };
+            let i = layers.active;
+            if layers.poses.len() <= i {
+                layers.poses.push(sinew_anim::LocalPose::rest(&model.skeleton, model.morph_count));
+                layers.weights.push(0.0);
+            }
+            match sinew_anim::sample(clip, &model.skeleton, &mut layer.context, layer.time, mode, &mut layers.poses[i]) {
+                Ok(()) => {
+                    layers.weights[i] = weight;
+                    layers.active += 1;
+                }
+                Err(e) => tracing::warn!(character = ch.id, clip = clip.name(), error = %e, "sampling failed; layer skipped"),
+            }
+        }
+    });
+}
+
+/// Blend: weighted layers into the character's pose (`sinew_anim::blend`).
+pub(crate) fn blend_layers(settings: Res<SinewSettings>, mut q: Query<(&Character, &SampledLayers, &mut CharacterPose, &FrameState)>) {
+    let _span = tracing::trace_span!("sinew::blend_layers").entered();
+    let threshold = settings.blend_threshold;
+    q.par_iter_mut().for_each(|(ch, layers, mut pose, fs)| {
+        if !fs.evaluate || layers.active == 0 {
+            return;
+        }
+        let p = &layers.poses;
+        let w = &layers.weights;
+        let result = match layers.active {
+            1 => sinew_anim::blend(&ch.model.skeleton, &[Layer::new(&p[0], w[0])], threshold, &mut pose.0),
+            _ => sinew_anim::blend(&ch.model.skeleton, &[Layer::new(&p[0], w[0]), Layer::new(&p[1], w[1])], threshold, &mut pose.0),
+        };
+        if let Err(e) = result {
+            tracing::warn!(character = ch.id, error = %e, "blend failed; pose kept");
+        }
+    });
+}
+
+/// Pose: local → model matrices (`sinew_anim::local_to_model`).
+pub(crate) fn compute_model_pose(mut q: Query<(&Character, &CharacterPose, &mut ModelPose, &FrameState)>) {
+    let _span = tracing::trace_span!("sinew::compute_model_pose").entered();
+    q.par_iter_mut().for_each(|(ch, pose, mut model, fs)| {
+        if !fs.evaluate {
+            return;
+        }
+        if let Err(e) = sinew_anim::local_to_model(&ch.model.skeleton, &pose.0, None, &mut model.0) {
+            tracing::warn!(character = ch.id, error = %e, "local_to_model failed; model pose kept");
+        }
+    });
+}
+
+/// Pose: attachments follow their joint.
+pub(crate) fn follow_joints(
+    mut attachments: Query<(&JointAttachment, &mut AttachmentTransform)>,
+    characters: Query<(&ModelPose, Option<&CharacterTransform>)>,
+) {
+    let _span = tracing::trace_span!("sinew::follow_joints").entered();
+    attachments.par_iter_mut().for_each(|(a, mut out)| {
+        let Ok((model, placement)) = characters.get(a.character) else {
+            return;
+        };
+        if let Some(m) = model.0.get(a.joint as usize) {
+            let root = placement.map_or(glam::Affine3A::IDENTITY, |p| p.0);
+            out.0 = root * *m * a.offset;
+        }
+    });
+}
+
+/// Palette: model matrices × inverse bind → matrices and dual quaternions
+/// (`sinew_anim::compute_palette`), one palette per skin.
+pub(crate) fn compute_palettes(mut q: Query<(&Character, &ModelPose, &mut SkinPalettes, &FrameState)>) {
+    let _span = tracing::trace_span!("sinew::compute_palettes").entered();
+    q.par_iter_mut().for_each(|(ch, model, mut palettes, fs)| {
+        if !fs.evaluate {
+            return;
+        }
+        for (skin, palette) in ch.model.skins.iter().zip(palettes.0.iter_mut()) {
+            if let Err(e) = sinew_anim::compute_palette(skin, &model.0, palette) {
+                tracing::warn!(character = ch.id, error = %e, "palette failed; previous palette kept");
+            }
+        }
+    });
+}
+
+/// Deform: each mesh's stack over its character's palette. A mesh whose character is gone is
+/// skipped with a warning (logged once per mesh).
+pub(crate) fn deform_meshes(
+    clock: Res<SinewClock>,
+    mut meshes: Query<(&CharacterMesh, &mut DeformerStack, &mut DeformedMesh)>,
+    characters: Query<(&Character, &CharacterPose, &ModelPose, &SkinPalettes, &FrameState)>,
+) {
+    let _span = tracing::trace_span!("sinew::deform_meshes").entered();
+    let time = clock.time;
+    meshes.par_iter_mut().for_each(|(cm, mut stack, mut out)| {
+        out.updated = false;
+        let Ok((ch, pose, model, palettes, fs)) = characters.get(cm.character) else {
+            if !out.warned_orphan {
+                tracing::warn!(mesh = cm.mesh.name, character = ?cm.character, "mesh references a character that does not exist (despawned?); mesh skipped");
+                out.warned_orphan = true;
+            }
+            return;
+        };
+        if !fs.evaluate || stack.backend != DeformBackend::Cpu {
+            return;
+        }
+        let palette = cm.mesh.skin.as_ref().and_then(|(s, _)| palettes.0.get(*s));
+        let ctx = DeformContext { mesh: &cm.mesh, model_pose: &model.0, palette, morph_weights: &pose.0.morph_weights, time };
+        let out = &mut *out;
+        match stack.run(&ctx, &mut out.streams) {
+            Ok(()) => {
+                out.updated = true;
+                out.generation += 1;
+            }
+            Err(e) => tracing::warn!(character = ch.id, mesh = cm.mesh.name, error = %e, "deformer failed; mesh output not updated"),
+        }
+    });
+}
+
+/// Bounds: deformed bounds of every mesh rewritten this frame.
+pub(crate) fn compute_bounds(mut meshes: Query<&mut DeformedMesh>) {
+    let _span = tracing::trace_span!("sinew::compute_bounds").entered();
+    meshes.par_iter_mut().for_each(|mut m| {
+        if m.updated {
+            m.bounds = Some(Aabb::from_points(&m.streams.positions));
+        }
+    });
+}
+
+/// Extract: lists what changed this frame for a renderer or exporter.
+pub(crate) fn extract(
+    clock: Res<SinewClock>,
+    mut frame: ResMut<ExtractedFrame>,
+    characters: Query<(&Character, &FrameState)>,
+    meshes: Query<(Entity, &CharacterMesh, &DeformerStack, &DeformedMesh)>,
+) {
+    let _span = tracing::trace_span!("sinew::extract").entered();
+    let frame = &mut *frame;
+    frame.frame = clock.frame;
+    frame.cpu_meshes.clear();
+    frame.external_meshes.clear();
+    frame.characters = 0;
+    frame.joints = 0;
+    frame.vertices = 0;
+    for (ch, fs) in &characters {
+        if fs.evaluate {
+            frame.characters += 1;
+            frame.joints += ch.model.joint_count();
+        }
+    }
+    for (e, cm, stack, m) in &meshes {
+        if m.updated {
+            frame.cpu_meshes.push(e);
+            frame.vertices += cm.mesh.vertex_count();
+        } else if stack.backend == DeformBackend::External
+            && characters.get(cm.character).is_ok_and(|(_, fs)| fs.evaluate)
+        {
+            frame.external_meshes.push(e);
+        }
+    }
+}
