@@ -66,6 +66,9 @@ pub enum EcsError {
     /// A mesh names a skin the model does not have.
     #[error("model `{model}`: mesh {mesh} uses skin {skin}, but the model has {skins} skins")]
     SkinIndex { model: String, mesh: usize, skin: usize, skins: usize },
+    /// A mesh's binding was made for another palette size than its skin's joint count.
+    #[error("model `{model}`: mesh {mesh} is bound to {binding} palette joints, but its skin has {skin}")]
+    PaletteSize { model: String, mesh: usize, binding: usize, skin: usize },
     /// A skin joint outside the skeleton.
     #[error("model `{model}`: skin {skin} joint {index} is {joint}, but the skeleton has {joints} joints")]
     SkinJoint { model: String, skin: usize, index: usize, joint: u16, joints: usize },

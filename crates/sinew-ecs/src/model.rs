@@ -145,7 +145,8 @@ impl CharacterModel {
     ///
     /// # Errors
     /// [`EcsError::SkinIndex`] for a mesh naming a skin that does not exist,
-    /// [`EcsError::SkinJoint`] for a skin joint outside the skeleton.
+    /// [`EcsError::SkinJoint`] for a skin joint outside the skeleton, [`EcsError::PaletteSize`]
+    /// for a mesh bound to a palette of another size than its skin.
     pub fn new(
         name: impl Into<String>,
         skeleton: Skeleton,
@@ -162,10 +163,13 @@ impl CharacterModel {
             }
         }
         for (m, mesh) in meshes.iter().enumerate() {
-            if let Some((skin, _)) = &mesh.skin
-                && *skin >= skins.len()
-            {
-                return Err(EcsError::SkinIndex { model: name, mesh: m, skin: *skin, skins: skins.len() });
+            if let Some((skin, binding)) = &mesh.skin {
+                let Some(s) = skins.get(*skin) else {
+                    return Err(EcsError::SkinIndex { model: name, mesh: m, skin: *skin, skins: skins.len() });
+                };
+                if binding.palette_len() != s.len() {
+                    return Err(EcsError::PaletteSize { model: name, mesh: m, binding: binding.palette_len(), skin: s.len() });
+                }
             }
         }
         let morph_count = clips
