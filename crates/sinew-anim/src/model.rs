@@ -1,0 +1,58 @@
+//! Local-to-model: concatenating local joint transforms down the hierarchy.
+
+use glam::Affine3A;
+
+use crate::error::AnimError;
+use crate::pose::LocalPose;
+use crate::skeleton::{NO_PARENT, Skeleton};
+
+/// Computes model-space joint matrices: `out[i] = out[parent[i]] · local[i]`, and for roots
+/// `out[i] = root · local[i]` (`root` defaults to identity). One forward pass, because the
+/// skeleton's parents precede their children. No allocation.
+///
+/// # Errors
+/// [`AnimError::SizeMismatch`] when `local` or `out` does not have `skeleton.len()` joints;
+/// [`AnimError::NonFiniteRoot`].
+pub fn local_to_model(
+    skeleton: &Skeleton,
+    local: &LocalPose,
+    root: Option<&Affine3A>,
+    out: &mut [Affine3A],
+) -> Result<(), AnimError> {
+    let n = skeleton.len();
+    if local.translations.len() != n || !local.is_consistent() {
+        return Err(AnimError::SizeMismatch {
+            what: "local_to_model: local pose joints",
+            expected: n,
+            found: local.len(),
+        });
+    }
+    if out.len() != n {
+        return Err(AnimError::SizeMismatch {
+            what: "local_to_model: output matrices",
+            expected: n,
+            found: out.len(),
+        });
+    }
+    let root = root.copied().unwrap_or(Affine3A::IDENTITY);
+    if !root.is_finite() {
+        return Err(AnimError::NonFiniteRoot);
+    }
+    let parents = skeleton.parents();
+    let (t, r, s) = (
+        &local.translations[..n],
+        &local.rotations[..n],
+        &local.scales[..n],
+    );
+    for i in 0..n {
+        let l = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
+        let p = parents[i];
+        out[i] = if p == NO_PARENT {
+            root * l
+        } else {
+            // Parents precede children (Skeleton invariant), so out[p] is already computed.
+            out[p as usize] * l
+        };
+    }
+    Ok(())
+}
