@@ -175,15 +175,20 @@ pub fn blend(
             let lq = l.pose.rotations[j];
             q += if lq.dot(pivot) < 0.0 { lq * -w } else { lq * w };
         }
-        let inv = (total + rest_w).recip();
-        t *= inv;
-        s *= inv;
-        let len2 = q.length_squared();
-        q = if len2 > 1e-24 {
-            q * len2.sqrt().recip()
+        if total > 0.0 {
+            let inv = (total + rest_w).recip();
+            t *= inv;
+            s *= inv;
+            let len2 = q.length_squared();
+            q = if len2 > 1e-24 {
+                q * len2.sqrt().recip()
+            } else {
+                pivot
+            };
         } else {
-            pivot
-        };
+            // No normal weight at all: exactly the rest pose.
+            (t, q, s) = (rest.translations[j], rest.rotations[j], rest.scales[j]);
+        }
         for l in layers.iter().filter(|l| l.mode == BlendMode::Additive) {
             let w = w_of(l, j);
             if w == 0.0 {

@@ -56,6 +56,7 @@ mod blend;
 mod clip;
 mod error;
 mod model;
+mod palette;
 mod player;
 mod pose;
 mod sample;
@@ -65,7 +66,9 @@ pub use blend::{BlendMode, DEFAULT_BLEND_THRESHOLD, Layer, blend, make_additive}
 pub use clip::{Clip, ClipBuilder, Event, Interpolation, Track};
 pub use error::{AnimError, Channel};
 pub use model::local_to_model;
+pub use palette::compute_palette;
 pub use player::{FiredEvent, LoopMode, Player, PlayerBuffers, RootMotion};
 pub use pose::LocalPose;
 pub use sample::{RotationMode, SamplingContext, sample, sample_uncached};
+pub use sinew_math::{DualQuat, SkinPalette};
 pub use skeleton::{JointDef, JointRemap, MAX_JOINTS, NO_PARENT, Skeleton, Skin, Transform};

@@ -11,10 +11,11 @@ use crate::skeleton::Skeleton;
 ///
 /// `Nlerp` (normalised linear interpolation on the shortest arc) is cheaper than `Slerp`.
 /// For two keys whose rotations differ by an angle `α` (radians), the rotation nlerp returns at
-/// parameter `u` differs from slerp's by at most `≈ 0.0040 · α³` radians (the leading term of
-/// `2·|atan2(u sin Ω, 1 − u + u cos Ω) − uΩ|`, `Ω = α/2`, maximised at `u = (3 ± √3)/6`); e.g.
-/// 0.033° for keys 30° apart and 3e-5° for 3° apart (typical for 30 keys/s). Both modes agree
-/// exactly at the keys. The crate's tests check the bound numerically for `α ≤ 90°`.
+/// parameter `u` differs from slerp's by `2·|atan2(u sin Ω, 1 − u + u cos Ω) − uΩ|`, `Ω = α/2`,
+/// whose maximum over `u` is `≈ 0.0040·α³` for small `α` (leading term, at `u = (3 ± √3)/6`) and
+/// stays below `0.0043·α³` for `α ≤ 120°`: 0.033° for keys 30° apart, 3e-5° for keys 3° apart
+/// (typical at 30 keys/s). Both modes are exact at the keys and at `u = ½`. The crate's tests
+/// check the bound numerically.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum RotationMode {
     /// Spherical linear interpolation, as glTF specifies.

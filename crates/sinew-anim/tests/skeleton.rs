@@ -1,0 +1,155 @@
+//! Skeleton construction: reordering with a kept remap, cycles, limits, rest pose, skins.
+
+#![allow(clippy::needless_range_loop)] // tests index several parallel arrays by joint
+
+use glam::{Affine3A, Quat, Vec3};
+use sinew_anim::*;
+
+#[test]
+fn reorders_parents_before_children_and_keeps_remap() {
+    // Input: 0 = "hand" (parent 2), 1 = "root", 2 = "arm" (parent 1), 3 = "head" (parent 1).
+    let joints = vec![
+        JointDef::new("hand", Some(2), Transform::from_translation(Vec3::X)),
+        JointDef::new("root", None, Transform::from_translation(Vec3::Y)),
+        JointDef::new("arm", Some(1), Transform::from_translation(Vec3::Z)),
+        JointDef::new("head", Some(1), Transform::IDENTITY),
+    ];
+    let (sk, remap) = Skeleton::new(joints).unwrap();
+    assert_eq!(sk.names(), &["root", "arm", "hand", "head"]);
+    assert_eq!(sk.parents(), &[NO_PARENT, 0, 1, 0]);
+    assert_eq!(remap.old_to_new, vec![2, 0, 1, 3]);
+    assert_eq!(remap.new_to_old, vec![1, 2, 0, 3]);
+    assert!(!remap.is_identity());
+    for i in 0..sk.len() {
+        if let Some(p) = sk.parent(i) {
+            assert!(p < i);
+        }
+    }
+    assert_eq!(sk.rest().translations[2], Vec3::X, "rest follows its joint");
+    assert_eq!(sk.find("hand"), Some(2));
+    let model = sk.rest_model();
+    assert!(
+        model[2]
+            .translation
+            .abs_diff_eq((Vec3::X + Vec3::Y + Vec3::Z).into(), 1e-6)
+    );
+}
+
+#[test]
+fn sorted_input_keeps_order() {
+    let joints = (0..10)
+        .map(|i| {
+            JointDef::new(
+                format!("{i}"),
+                if i == 0 { None } else { Some(i / 2) },
+                Transform::IDENTITY,
+            )
+        })
+        .collect();
+    let (_, remap) = Skeleton::new(joints).unwrap();
+    assert!(remap.is_identity());
+}
+
+#[test]
+fn cycles_and_bad_parents_are_errors() {
+    let cyc = vec![
+        JointDef::new("root", None, Transform::IDENTITY),
+        JointDef::new("a", Some(2), Transform::IDENTITY),
+        JointDef::new("b", Some(1), Transform::IDENTITY),
+    ];
+    assert!(matches!(Skeleton::new(cyc), Err(AnimError::Cycle { .. })));
+    let selfp = vec![JointDef::new("a", Some(0), Transform::IDENTITY)];
+    assert!(matches!(
+        Skeleton::new(selfp),
+        Err(AnimError::Cycle { joint: 0, .. })
+    ));
+    let oob = vec![
+        JointDef::new("a", None, Transform::IDENTITY),
+        JointDef::new("b", Some(7), Transform::IDENTITY),
+    ];
+    let e = Skeleton::new(oob).unwrap_err();
+    assert_eq!(
+        e,
+        AnimError::ParentOutOfRange {
+            joint: 1,
+            name: "b".into(),
+            parent: 7,
+            count: 2
+        }
+    );
+    assert!(e.to_string().contains("joint 1") && e.to_string().contains("\"b\""));
+    let nan = vec![JointDef::new(
+        "a",
+        None,
+        Transform::from_translation(Vec3::NAN),
+    )];
+    assert!(matches!(
+        Skeleton::new(nan),
+        Err(AnimError::BadRestTransform { joint: 0, .. })
+    ));
+}
+
+#[test]
+fn joint_limit() {
+    let chain = |n: usize| {
+        (0..n)
+            .map(|i| JointDef::new("", i.checked_sub(1), Transform::IDENTITY))
+            .collect::<Vec<_>>()
+    };
+    // Reversed input order: forces the full reordering path on 65535 joints.
+    let mut rev = chain(MAX_JOINTS);
+    rev.reverse();
+    let n = rev.len();
+    for (i, j) in rev.iter_mut().enumerate() {
+        j.parent = if i == n - 1 { None } else { Some(i + 1) };
+    }
+    let (sk, remap) = Skeleton::new(rev).unwrap();
+    assert_eq!(sk.len(), 65_535);
+    assert_eq!(remap.old_to_new[n - 1], 0);
+    assert!(matches!(
+        Skeleton::new(chain(MAX_JOINTS + 1)),
+        Err(AnimError::TooManyJoints { count: 65_536 })
+    ));
+}
+
+#[test]
+fn rest_rotation_normalised() {
+    let (sk, _) = Skeleton::new(vec![JointDef::new(
+        "a",
+        None,
+        Transform::new(Vec3::ZERO, Quat::from_xyzw(0.0, 0.0, 0.0, 2.0), Vec3::ONE),
+    )])
+    .unwrap();
+    assert_eq!(sk.rest().rotations[0], Quat::IDENTITY);
+}
+
+#[test]
+fn skins_validate_and_default_to_identity() {
+    let (sk, _) = Skeleton::new(vec![
+        JointDef::new("a", None, Transform::from_translation(Vec3::X)),
+        JointDef::new("b", Some(0), Transform::from_translation(Vec3::Y)),
+    ])
+    .unwrap();
+    let s = Skin::new(&sk, vec![1, 0, 1], vec![]).unwrap();
+    assert_eq!(s.inverse_bind, vec![Affine3A::IDENTITY; 3]);
+    let s = Skin::new(&sk, vec![1, 0], vec![Affine3A::from_translation(Vec3::Z)]).unwrap();
+    assert_eq!(s.inverse_bind[1], Affine3A::IDENTITY);
+    assert_eq!(
+        Skin::new(&sk, vec![2], vec![]).unwrap_err(),
+        AnimError::SkinJointOutOfRange {
+            index: 0,
+            joint: 2,
+            count: 2
+        }
+    );
+    assert!(matches!(
+        Skin::new(&sk, vec![0], vec![Affine3A::IDENTITY; 2]),
+        Err(AnimError::InverseBindCount { .. })
+    ));
+    let r = Skin::from_rest(&sk, vec![1]).unwrap();
+    assert!(
+        r.inverse_bind[0]
+            .translation
+            .abs_diff_eq((-Vec3::X - Vec3::Y).into(), 1e-6)
+    );
+}
