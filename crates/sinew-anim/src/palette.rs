@@ -12,7 +12,8 @@ use crate::skeleton::Skin;
 /// `dual_quats[i]` the rigid part `(R_i, t_i)`, `stretch[i] = S_i` (identity when rigid) and
 /// `has_stretch` whether any joint carries scale or shear beyond `STRETCH_EPS` (so rigid skins
 /// skip the two-phase work). A matrix is rigid when `MᵀM = I` within `STRETCH_EPS` and
-/// `det M > 0`; others are polar-decomposed (same rule as `SkinPalette::set_from_matrices`).
+/// `det M > 0` (the rule of `SkinPalette::set_from_matrices`); a uniformly scaled rotation is
+/// split directly (`R = M/k`, `S = k·I`); other matrices are polar-decomposed.
 ///
 /// `out` is resized to the skin's joint count if needed (allocation only then).
 ///
@@ -60,22 +61,52 @@ pub fn compute_palette(
         *m = a;
         let m3 = Mat3::from(a.matrix3);
         let t = Vec3::from(a.translation);
-        if is_rotation(&m3) {
-            *dq = DualQuat::from_rigid_affine(&a);
-            *s = Mat3::IDENTITY;
-        } else {
-            let (r, st) = polar_decompose(m3);
-            *dq = DualQuat::from_rotation_translation(r, t);
-            *s = st;
-            any = true;
+        match classify(&m3) {
+            Kind::Rigid => {
+                *dq = DualQuat::from_rigid_affine(&a);
+                *s = Mat3::IDENTITY;
+            }
+            Kind::Uniform(k) => {
+                // M = (M / k) · (k I): the polar decomposition of a uniformly scaled rotation.
+                let r = glam::Quat::from_mat3(&(m3 * k.recip())).normalize();
+                *dq = DualQuat::from_rotation_translation(r, t);
+                *s = Mat3::from_diagonal(Vec3::splat(k));
+                any = true;
+            }
+            Kind::General => {
+                let (r, st) = polar_decompose(m3);
+                *dq = DualQuat::from_rotation_translation(r, t);
+                *s = st;
+                any = true;
+            }
         }
     }
     out.has_stretch = any;
     Ok(())
 }
 
+enum Kind {
+    Rigid,
+    Uniform(f32),
+    General,
+}
+
+/// Rigid when `MᵀM = I` within `STRETCH_EPS` and `det M > 0`; uniformly scaled when
+/// `MᵀM = k² I` (relative tolerance `STRETCH_EPS`) and `det M > 0`, which skips the general
+/// polar decomposition; otherwise general.
 #[inline]
-fn is_rotation(m: &Mat3) -> bool {
+fn classify(m: &Mat3) -> Kind {
     let g = m.transpose() * *m;
-    g.abs_diff_eq(Mat3::IDENTITY, STRETCH_EPS) && m.determinant() > 0.0
+    if m.determinant() <= 0.0 {
+        return Kind::General;
+    }
+    if g.abs_diff_eq(Mat3::IDENTITY, STRETCH_EPS) {
+        return Kind::Rigid;
+    }
+    let k2 = (g.x_axis.x + g.y_axis.y + g.z_axis.z) / 3.0;
+    if k2 > 0.0 && g.abs_diff_eq(Mat3::from_diagonal(Vec3::splat(k2)), STRETCH_EPS * k2) {
+        Kind::Uniform(k2.sqrt())
+    } else {
+        Kind::General
+    }
 }

@@ -127,21 +127,31 @@ fn matrix_and_dual_quaternion_palettes_agree() {
 fn scaled_joints_set_stretch() {
     let sk = skeleton(Vec3::ONE);
     let skin = Skin::from_rest(&sk, (0..sk.len() as u16).collect()).unwrap();
-    let mut p = posed(&sk);
-    p.scales[3] = Vec3::new(2.0, 1.0, 0.5);
-    let mut model = vec![Affine3A::IDENTITY; sk.len()];
-    local_to_model(&sk, &p, None, &mut model).unwrap();
-    let mut pal = SkinPalette::with_len(skin.len());
-    compute_palette(&skin, &model, &mut pal).unwrap();
-    assert!(pal.has_stretch);
-    for i in 0..skin.len() {
-        let v = Vec3::new(0.2, 0.5, -0.4);
-        let a = pal.matrices[i].transform_point3(v);
-        let b = pal.dual_quats[i].transform_point(pal.stretch[i] * v);
-        assert!(a.abs_diff_eq(b, 1e-4), "joint {i}");
+    for scale in [Vec3::new(2.0, 1.0, 0.5), Vec3::splat(1.7)] {
+        let mut p = posed(&sk);
+        p.scales[3] = scale;
+        let mut model = vec![Affine3A::IDENTITY; sk.len()];
+        local_to_model(&sk, &p, None, &mut model).unwrap();
+        let mut pal = SkinPalette::with_len(skin.len());
+        compute_palette(&skin, &model, &mut pal).unwrap();
+        assert!(pal.has_stretch);
+        for i in 0..skin.len() {
+            assert!(pal.dual_quats[i].is_unit(1e-5));
+            let s = pal.stretch[i];
+            assert!(s.abs_diff_eq(s.transpose(), 1e-5), "stretch is symmetric");
+            for v in [Vec3::new(0.2, 0.5, -0.4), Vec3::new(-1.0, 0.1, 0.3)] {
+                let a = pal.matrices[i].transform_point3(v);
+                let b = pal.dual_quats[i].transform_point(s * v);
+                assert!(a.abs_diff_eq(b, 1e-4), "joint {i}, scale {scale}");
+            }
+        }
+        // Joint 3 itself carries the scale; joints not below it stay rigid.
+        assert!(
+            pal.stretch[3].abs_diff_eq(glam::Mat3::from_diagonal(scale), 1e-4)
+                || scale.x != scale.y
+        );
+        assert_eq!(pal.stretch[0], glam::Mat3::IDENTITY);
     }
-    // Joints not below joint 3 stay rigid.
-    assert_eq!(pal.stretch[0], glam::Mat3::IDENTITY);
 }
 
 #[test]
