@@ -1,0 +1,112 @@
+//! Skinning palettes: `model[joint] · inverse_bind` per skin joint, with dual quaternions and
+//! stretch matrices, in the [`SkinPalette`] layout sinew-deform's kernels take.
+
+use glam::{Affine3A, Mat3, Vec3};
+use sinew_math::{DualQuat, SkinPalette, palette::STRETCH_EPS, polar::polar_decompose};
+
+use crate::error::AnimError;
+use crate::skeleton::Skin;
+
+/// Fills `out` for `skin` from model-space joint matrices (from [`crate::local_to_model`]):
+/// `matrices[i] = model[skin.joints[i]] · skin.inverse_bind[i] = [R_i S_i | t_i]`,
+/// `dual_quats[i]` the rigid part `(R_i, t_i)`, `stretch[i] = S_i` (identity when rigid) and
+/// `has_stretch` whether any joint carries scale or shear beyond `STRETCH_EPS` (so rigid skins
+/// skip the two-phase work). A matrix is rigid when `MᵀM = I` within `STRETCH_EPS` and
+/// `det M > 0` (the rule of `SkinPalette::set_from_matrices`); a uniformly scaled rotation is
+/// split directly (`R = M/k`, `S = k·I`); other matrices are polar-decomposed.
+///
+/// `out` is resized to the skin's joint count if needed (allocation only then).
+///
+/// # Errors
+/// [`AnimError::SkinJointOutOfRange`] when the skin names a joint beyond `model`;
+/// [`AnimError::InverseBindCount`] when the (public) skin fields disagree in length.
+pub fn compute_palette(
+    skin: &Skin,
+    model: &[Affine3A],
+    out: &mut SkinPalette,
+) -> Result<(), AnimError> {
+    let n = skin.joints.len();
+    if skin.inverse_bind.len() != n {
+        return Err(AnimError::InverseBindCount {
+            joints: n,
+            matrices: skin.inverse_bind.len(),
+        });
+    }
+    if let Some((index, &j)) = skin
+        .joints
+        .iter()
+        .enumerate()
+        .find(|(_, j)| **j as usize >= model.len())
+    {
+        return Err(AnimError::SkinJointOutOfRange {
+            index,
+            joint: j as usize,
+            count: model.len(),
+        });
+    }
+    if out.matrices.len() != n || out.dual_quats.len() != n || out.stretch.len() != n {
+        out.matrices.resize(n, Affine3A::IDENTITY);
+        out.dual_quats.resize(n, DualQuat::IDENTITY);
+        out.stretch.resize(n, Mat3::IDENTITY);
+    }
+    let mut any = false;
+    let iter = skin.joints.iter().zip(&skin.inverse_bind).zip(
+        out.matrices
+            .iter_mut()
+            .zip(out.dual_quats.iter_mut())
+            .zip(&mut out.stretch),
+    );
+    for ((&j, ib), ((m, dq), s)) in iter {
+        let a = model[j as usize] * *ib;
+        *m = a;
+        let m3 = Mat3::from(a.matrix3);
+        let t = Vec3::from(a.translation);
+        match classify(&m3) {
+            Kind::Rigid => {
+                *dq = DualQuat::from_rigid_affine(&a);
+                *s = Mat3::IDENTITY;
+            }
+            Kind::Uniform(k) => {
+                // M = (M / k) · (k I): the polar decomposition of a uniformly scaled rotation.
+                let r = glam::Quat::from_mat3(&(m3 * k.recip())).normalize();
+                *dq = DualQuat::from_rotation_translation(r, t);
+                *s = Mat3::from_diagonal(Vec3::splat(k));
+                any = true;
+            }
+            Kind::General => {
+                let (r, st) = polar_decompose(m3);
+                *dq = DualQuat::from_rotation_translation(r, t);
+                *s = st;
+                any = true;
+            }
+        }
+    }
+    out.has_stretch = any;
+    Ok(())
+}
+
+enum Kind {
+    Rigid,
+    Uniform(f32),
+    General,
+}
+
+/// Rigid when `MᵀM = I` within `STRETCH_EPS` and `det M > 0`; uniformly scaled when
+/// `MᵀM = k² I` (relative tolerance `STRETCH_EPS`) and `det M > 0`, which skips the general
+/// polar decomposition; otherwise general.
+#[inline]
+fn classify(m: &Mat3) -> Kind {
+    let g = m.transpose() * *m;
+    if m.determinant() <= 0.0 {
+        return Kind::General;
+    }
+    if g.abs_diff_eq(Mat3::IDENTITY, STRETCH_EPS) {
+        return Kind::Rigid;
+    }
+    let k2 = (g.x_axis.x + g.y_axis.y + g.z_axis.z) / 3.0;
+    if k2 > 0.0 && g.abs_diff_eq(Mat3::from_diagonal(Vec3::splat(k2)), STRETCH_EPS * k2) {
+        Kind::Uniform(k2.sqrt())
+    } else {
+        Kind::General
+    }
+}
