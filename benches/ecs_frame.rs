@@ -16,7 +16,10 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{Affine3A, Quat, Vec3};
 use sinew_anim::{ClipBuilder, Interpolation, JointDef, Skeleton, Skin, Transform};
 use sinew_deform::skin::{SkinBinding, SkinMethod};
-use sinew_ecs::{CharacterModel, Entity, MeshAsset, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams};
+use sinew_ecs::{
+    CharacterModel, Entity, MeshAsset, MeshMode, PlayerAction, PlayerCommand, Runtime,
+    RuntimeConfig, SpawnParams,
+};
 
 fn shared() -> PathBuf {
     std::env::var_os("SINEW_SHARED")
@@ -27,13 +30,20 @@ fn shared() -> PathBuf {
 /// Fox.glb as a `CharacterModel` (same conversion as `sinew simulate --model`).
 fn fox() -> Arc<CharacterModel> {
     let path = shared().join("gltf/Fox/Fox.glb");
-    let g = sinew_gltf::load(&path).unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
+    let g =
+        sinew_gltf::load(&path).unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
     let joints = g
         .nodes
         .iter()
         .map(|n| {
-            let (s, r, t) = n.matrix.map_or((n.scale, n.rotation, n.translation), |m| m.to_scale_rotation_translation());
-            JointDef::new(n.name.clone(), n.parent, Transform::new(t, r.normalize(), s))
+            let (s, r, t) = n.matrix.map_or((n.scale, n.rotation, n.translation), |m| {
+                m.to_scale_rotation_translation()
+            });
+            JointDef::new(
+                n.name.clone(),
+                n.parent,
+                Transform::new(t, r.normalize(), s),
+            )
         })
         .collect();
     let (skeleton, remap) = Skeleton::new(joints).expect("Fox skeleton");
@@ -41,8 +51,16 @@ fn fox() -> Arc<CharacterModel> {
         .skins
         .iter()
         .map(|s| {
-            let js = s.joints.iter().map(|&n| remap.old_to_new[n] as u16).collect();
-            Skin::new(&skeleton, js, s.inverse_bind.iter().map(Affine3A::from_mat4).collect()).expect("Fox skin")
+            let js = s.joints.iter().map(|&n| remap.old_to_new[n]).collect();
+            Skin::new(
+                &skeleton,
+                js,
+                s.inverse_bind
+                    .iter()
+                    .map(|m| Affine3A::from_mat4(*m))
+                    .collect(),
+            )
+            .expect("Fox skin")
         })
         .collect();
     let clips = g
@@ -56,15 +74,28 @@ fn fox() -> Arc<CharacterModel> {
                     sinew_gltf::Interpolation::Linear => Interpolation::Linear,
                     sinew_gltf::Interpolation::CubicSpline => Interpolation::CubicSpline,
                 };
-                let j = remap.old_to_new[c.node];
-                let v3 = || c.values.chunks_exact(3).map(Vec3::from_slice).collect::<Vec<_>>();
+                let j = usize::from(remap.old_to_new[c.node]);
+                let v3 = || {
+                    c.values
+                        .chunks_exact(3)
+                        .map(Vec3::from_slice)
+                        .collect::<Vec<_>>()
+                };
                 b = match c.property {
                     sinew_gltf::Property::Translation => b.translation(j, i, &c.times, &v3()),
                     sinew_gltf::Property::Scale => b.scale(j, i, &c.times, &v3()),
-                    sinew_gltf::Property::Rotation => {
-                        b.rotation(j, i, &c.times, &c.values.chunks_exact(4).map(Quat::from_slice).collect::<Vec<_>>())
+                    sinew_gltf::Property::Rotation => b.rotation(
+                        j,
+                        i,
+                        &c.times,
+                        &c.values
+                            .chunks_exact(4)
+                            .map(Quat::from_slice)
+                            .collect::<Vec<_>>(),
+                    ),
+                    sinew_gltf::Property::Weights => {
+                        b.morph_weights(0, c.width, i, &c.times, &c.values)
                     }
-                    sinew_gltf::Property::Weights => b.morph_weights(0, c.width, i, &c.times, &c.values),
                 };
             }
             b.build().expect("Fox clip")
@@ -74,10 +105,23 @@ fn fox() -> Arc<CharacterModel> {
     for n in &g.nodes {
         if let (Some(mi), Some(si)) = (n.mesh, n.skin) {
             for p in &g.meshes[mi].primitives {
-                let binding = SkinBinding::new(p.influences, p.joints.clone(), p.weights.clone(), skins[si].len()).expect("binding");
+                let binding = SkinBinding::new(
+                    p.influences,
+                    p.joints.clone(),
+                    p.weights.clone(),
+                    skins[si].len(),
+                )
+                .expect("binding");
                 meshes.push(
-                    MeshAsset::new("fox", p.positions.clone(), p.normals.clone(), None, p.indices.clone().unwrap_or_default(), Some((si, binding)))
-                        .expect("mesh"),
+                    MeshAsset::new(
+                        "fox",
+                        p.positions.clone(),
+                        p.normals.clone(),
+                        None,
+                        p.indices.clone().unwrap_or_default(),
+                        Some((si, binding)),
+                    )
+                    .expect("mesh"),
                 );
             }
         }
@@ -96,7 +140,12 @@ struct Crowd {
 impl Crowd {
     fn new(model: &Arc<CharacterModel>, count: usize, meshes: MeshMode) -> Self {
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let mut rt = Runtime::new(RuntimeConfig { hz: 60.0, threads, ..RuntimeConfig::default() }).unwrap();
+        let mut rt = Runtime::new(RuntimeConfig {
+            hz: 60.0,
+            threads,
+            ..RuntimeConfig::default()
+        })
+        .unwrap();
         let walk = model.clip_index("Walk").expect("Walk clip");
         let run = model.clip_index("Run").expect("Run clip");
         let chars = (0..count)
@@ -113,7 +162,13 @@ impl Crowd {
             })
             .collect();
         let playing_b = (0..count).map(|i| i % 2 == 1).collect();
-        let mut c = Self { rt, chars, clips: [walk, run], playing_b, frame: 0 };
+        let mut c = Self {
+            rt,
+            chars,
+            clips: [walk, run],
+            playing_b,
+            frame: 0,
+        };
         for _ in 0..120 {
             c.frame();
         }
@@ -128,7 +183,13 @@ impl Crowd {
             if (self.frame + i as u64) % period == 0 {
                 self.playing_b[i] = !self.playing_b[i];
                 let clip = self.clips[usize::from(self.playing_b[i])];
-                self.rt.command(PlayerCommand { character: e, action: PlayerAction::CrossFade { clip, duration: 1.0 } });
+                self.rt.command(PlayerCommand {
+                    character: e,
+                    action: PlayerAction::CrossFade {
+                        clip,
+                        duration: 1.0,
+                    },
+                });
             }
         }
         self.rt.run_frame();

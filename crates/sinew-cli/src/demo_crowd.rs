@@ -20,9 +20,23 @@ use crate::simulate::{Setup, Stat, pick_clips, run_crowd, spawn_crowd};
 pub fn builtin_model() -> anyhow::Result<Arc<CharacterModel>> {
     let c = sinew_assets::character::character();
     let m = c.mesh;
-    let binding = SkinBinding::new(m.influences, m.joints, m.weights, c.skin.len()).context("built-in character skin binding")?;
-    let mesh = MeshAsset::new("character", m.positions, Some(m.normals), None, m.indices, Some((0, binding)))?;
-    Ok(CharacterModel::new("built-in character", c.skeleton, vec![c.skin], c.clips, vec![mesh])?)
+    let binding = SkinBinding::new(m.influences, m.joints, m.weights, c.skin.len())
+        .context("built-in character skin binding")?;
+    let mesh = MeshAsset::new(
+        "character",
+        m.positions,
+        Some(m.normals),
+        None,
+        m.indices,
+        Some((0, binding)),
+    )?;
+    Ok(CharacterModel::new(
+        "built-in character",
+        c.skeleton,
+        vec![c.skin],
+        c.clips,
+        vec![mesh],
+    )?)
 }
 
 /// Loads a glTF file as a shared model: every node is a joint (nodes given as a matrix are
@@ -31,7 +45,9 @@ pub fn builtin_model() -> anyhow::Result<Arc<CharacterModel>> {
 /// skinned meshes).
 pub fn model_from_gltf(path: &Path) -> anyhow::Result<Arc<CharacterModel>> {
     let g = sinew_gltf::load(path).with_context(|| format!("loading {}", path.display()))?;
-    let name = path.file_name().map_or_else(|| g.name.clone(), |n| n.to_string_lossy().into_owned());
+    let name = path
+        .file_name()
+        .map_or_else(|| g.name.clone(), |n| n.to_string_lossy().into_owned());
     let joints: Vec<JointDef> = g
         .nodes
         .iter()
@@ -40,17 +56,33 @@ pub fn model_from_gltf(path: &Path) -> anyhow::Result<Arc<CharacterModel>> {
                 Some(m) => m.to_scale_rotation_translation(),
                 None => (n.scale, n.rotation, n.translation),
             };
-            JointDef::new(n.name.clone(), n.parent, Transform::new(t, r.normalize(), s))
+            JointDef::new(
+                n.name.clone(),
+                n.parent,
+                Transform::new(t, r.normalize(), s),
+            )
         })
         .collect();
     let (skeleton, remap) = Skeleton::new(joints).with_context(|| format!("{name}: skeleton"))?;
     let joint_of = |node: usize| -> anyhow::Result<usize> {
-        remap.old_to_new.get(node).copied().with_context(|| format!("{name}: node {node} is not in the skeleton"))
+        remap
+            .old_to_new
+            .get(node)
+            .map(|&j| usize::from(j))
+            .with_context(|| format!("{name}: node {node} is not in the skeleton"))
     };
     let mut skins = Vec::with_capacity(g.skins.len());
     for (si, s) in g.skins.iter().enumerate() {
-        let js = s.joints.iter().map(|&n| joint_of(n).map(|j| j as u16)).collect::<anyhow::Result<Vec<u16>>>()?;
-        let ib = s.inverse_bind.iter().map(Affine3A::from_mat4).collect();
+        let js = s
+            .joints
+            .iter()
+            .map(|&n| joint_of(n).map(|j| j as u16))
+            .collect::<anyhow::Result<Vec<u16>>>()?;
+        let ib = s
+            .inverse_bind
+            .iter()
+            .map(|m| Affine3A::from_mat4(*m))
+            .collect();
         skins.push(Skin::new(&skeleton, js, ib).with_context(|| format!("{name}: skin {si}"))?);
     }
     let mut clips = Vec::with_capacity(g.animations.len());
@@ -64,32 +96,68 @@ pub fn model_from_gltf(path: &Path) -> anyhow::Result<Arc<CharacterModel>> {
             };
             let j = joint_of(c.node)?;
             b = match c.property {
-                sinew_gltf::Property::Translation => {
-                    b.translation(j, interp, &c.times, &c.values.chunks_exact(3).map(Vec3::from_slice).collect::<Vec<_>>())
+                sinew_gltf::Property::Translation => b.translation(
+                    j,
+                    interp,
+                    &c.times,
+                    &c.values
+                        .chunks_exact(3)
+                        .map(Vec3::from_slice)
+                        .collect::<Vec<_>>(),
+                ),
+                sinew_gltf::Property::Scale => b.scale(
+                    j,
+                    interp,
+                    &c.times,
+                    &c.values
+                        .chunks_exact(3)
+                        .map(Vec3::from_slice)
+                        .collect::<Vec<_>>(),
+                ),
+                sinew_gltf::Property::Rotation => b.rotation(
+                    j,
+                    interp,
+                    &c.times,
+                    &c.values
+                        .chunks_exact(4)
+                        .map(Quat::from_slice)
+                        .collect::<Vec<_>>(),
+                ),
+                sinew_gltf::Property::Weights => {
+                    b.morph_weights(0, c.width, interp, &c.times, &c.values)
                 }
-                sinew_gltf::Property::Scale => {
-                    b.scale(j, interp, &c.times, &c.values.chunks_exact(3).map(Vec3::from_slice).collect::<Vec<_>>())
-                }
-                sinew_gltf::Property::Rotation => {
-                    b.rotation(j, interp, &c.times, &c.values.chunks_exact(4).map(Quat::from_slice).collect::<Vec<_>>())
-                }
-                sinew_gltf::Property::Weights => b.morph_weights(0, c.width, interp, &c.times, &c.values),
             };
         }
-        clips.push(b.build().with_context(|| format!("{name}: animation {ai} `{}`", a.name))?);
+        clips.push(
+            b.build()
+                .with_context(|| format!("{name}: animation {ai} `{}`", a.name))?,
+        );
     }
     let mut meshes = Vec::new();
     for node in &g.nodes {
-        let (Some(mi), Some(si)) = (node.mesh, node.skin) else { continue };
-        let mesh = g.meshes.get(mi).with_context(|| format!("{name}: node `{}` mesh {mi}", node.name))?;
-        let palette_len = skins.get(si).with_context(|| format!("{name}: node `{}` skin {si}", node.name))?.len();
+        let (Some(mi), Some(si)) = (node.mesh, node.skin) else {
+            continue;
+        };
+        let mesh = g
+            .meshes
+            .get(mi)
+            .with_context(|| format!("{name}: node `{}` mesh {mi}", node.name))?;
+        let palette_len = skins
+            .get(si)
+            .with_context(|| format!("{name}: node `{}` skin {si}", node.name))?
+            .len();
         for (pi, p) in mesh.primitives.iter().enumerate() {
             if p.influences == 0 || p.mode != sinew_gltf::PrimitiveMode::Triangles {
                 continue;
             }
             let label = format!("{}/{}#{pi}", name, mesh.name);
-            let binding = SkinBinding::new(p.influences, p.joints.clone(), p.weights.clone(), palette_len)
-                .with_context(|| format!("{label}: skin binding"))?;
+            let binding = SkinBinding::new(
+                p.influences,
+                p.joints.clone(),
+                p.weights.clone(),
+                palette_len,
+            )
+            .with_context(|| format!("{label}: skin binding"))?;
             meshes.push(MeshAsset::new(
                 label,
                 p.positions.clone(),
@@ -109,9 +177,19 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
     let model = builtin_model()?;
     let (count, seconds, hz) = (64usize, 3.0f64, 60.0f64);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut rt = Runtime::new(RuntimeConfig { hz, threads, ..RuntimeConfig::default() })?;
+    let mut rt = Runtime::new(RuntimeConfig {
+        hz,
+        threads,
+        ..RuntimeConfig::default()
+    })?;
     let frames = (seconds * hz) as u64;
-    let setup = Setup { model: &model, count, frames, meshes: MeshMode::Cpu(SkinMethod::Lbs), fade_period: 1.0 };
+    let setup = Setup {
+        model: &model,
+        count,
+        frames,
+        meshes: MeshMode::Cpu(SkinMethod::Lbs),
+        fade_period: 1.0,
+    };
     let crowd = spawn_crowd(&mut rt, &setup)?;
     // Odd characters use DQS; every fourth is animated every other frame.
     for (i, &c) in crowd.iter().enumerate() {
@@ -123,7 +201,10 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
             }
         }
         if i % 4 == 3 {
-            rt.world_mut().entity_mut(c).insert(UpdateRate { interval: 2, offset: i as u32 });
+            rt.world_mut().entity_mut(c).insert(UpdateRate {
+                interval: 2,
+                offset: i as u32,
+            });
         }
     }
     let bar = indicatif::ProgressBar::new(frames);
@@ -136,7 +217,10 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
     let total_s: f64 = frame_ms.iter().sum::<f64>() / 1e3;
     let mut bounds = sinew_ecs::Aabb::EMPTY;
     for &c in &crowd {
-        let place = rt.world().get::<sinew_ecs::CharacterTransform>(c).map_or(Affine3A::IDENTITY, |t| t.0);
+        let place = rt
+            .world()
+            .get::<sinew_ecs::CharacterTransform>(c)
+            .map_or(Affine3A::IDENTITY, |t| t.0);
         for &m in rt.meshes(c) {
             if let Some(b) = rt.deformed(m).and_then(|d| d.bounds) {
                 for p in [b.min, b.max] {
@@ -148,7 +232,11 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
         }
     }
     let (a, b) = pick_clips(&model);
-    let clip_names: Vec<&str> = [Some(a), b].into_iter().flatten().map(|c| model.clips[c].name()).collect();
+    let clip_names: Vec<&str> = [Some(a), b]
+        .into_iter()
+        .flatten()
+        .map(|c| model.clips[c].name())
+        .collect();
     let frame = Stat::of(&mut frame_ms);
     let summary = serde_json::json!({
         "characters": count,
@@ -166,7 +254,8 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
         "state_hash": format!("{:016x}", rt.state_hash()),
     });
     let path = out.join("crowd.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&summary)?).with_context(|| format!("writing {}", path.display()))?;
+    std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| format!("writing {}", path.display()))?;
     println!(
         "crowd: {count} characters × {} joints / {} vertices, {frames} frames ({seconds} s at {hz} Hz), LBS+DQS, cross-fading {}",
         model.joint_count(),

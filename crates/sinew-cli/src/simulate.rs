@@ -8,7 +8,10 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use glam::{Affine3A, Vec3};
 use sinew_deform::skin::SkinMethod;
-use sinew_ecs::{CharacterModel, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, STAGES, SpawnParams};
+use sinew_ecs::{
+    CharacterModel, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, STAGES,
+    SpawnParams,
+};
 
 /// Skinning choice on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -59,13 +62,24 @@ pub struct Stat {
 }
 
 impl Stat {
-    fn of(samples: &mut [f64]) -> Self {
+    /// Statistics of `samples` (sorted in place).
+    pub fn of(samples: &mut [f64]) -> Self {
         if samples.is_empty() {
-            return Self { mean: 0.0, p50: 0.0, p95: 0.0 };
+            return Self {
+                mean: 0.0,
+                p50: 0.0,
+                p95: 0.0,
+            };
         }
         samples.sort_by(f64::total_cmp);
-        let rank = |q: f64| samples[((q * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1];
-        Self { mean: samples.iter().sum::<f64>() / samples.len() as f64, p50: rank(0.5), p95: rank(0.95) }
+        let rank = |q: f64| {
+            samples[((q * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1]
+        };
+        Self {
+            mean: samples.iter().sum::<f64>() / samples.len() as f64,
+            p50: rank(0.5),
+            p95: rank(0.95),
+        }
     }
 }
 
@@ -113,7 +127,12 @@ pub fn load_model(path: Option<&Path>) -> anyhow::Result<Arc<CharacterModel>> {
 /// Picks the two clips to cross-fade between: "Walk" and "Run" when the model has them, else
 /// the first two; a model with one clip plays it alone.
 pub fn pick_clips(model: &CharacterModel) -> (usize, Option<usize>) {
-    let find = |name: &str| model.clips.iter().position(|c| c.name().eq_ignore_ascii_case(name));
+    let find = |name: &str| {
+        model
+            .clips
+            .iter()
+            .position(|c| c.name().eq_ignore_ascii_case(name))
+    };
     match (find("walk"), find("run")) {
         (Some(w), Some(r)) => (w, Some(r)),
         _ => (0, (model.clips.len() > 1).then_some(1)),
@@ -150,17 +169,28 @@ pub fn spawn_crowd(rt: &mut Runtime, s: &Setup) -> anyhow::Result<Vec<sinew_ecs:
     let side = (s.count as f64).sqrt().ceil().max(1.0) as usize;
     let mut out = Vec::with_capacity(s.count);
     for i in 0..s.count {
-        let clip = if b.is_some() && i % 2 == 1 { b } else { Some(a) };
+        let clip = if b.is_some() && i % 2 == 1 {
+            b
+        } else {
+            Some(a)
+        };
         let dur = clip.map_or(1.0, |c| s.model.clips[c].duration()).max(1e-3);
         let p = SpawnParams {
             clip,
             time: unit_hash(i as u64 * 3) * dur,
             speed: 0.8 + 0.4 * unit_hash(i as u64 * 3 + 1),
-            transform: Affine3A::from_translation(Vec3::new((i % side) as f32 * 2.0, 0.0, (i / side) as f32 * 2.0)),
+            transform: Affine3A::from_translation(Vec3::new(
+                (i % side) as f32 * 2.0,
+                0.0,
+                (i / side) as f32 * 2.0,
+            )),
             meshes: s.meshes,
             ..SpawnParams::default()
         };
-        out.push(rt.spawn(s.model, &p).with_context(|| format!("spawning character {i}"))?);
+        out.push(
+            rt.spawn(s.model, &p)
+                .with_context(|| format!("spawning character {i}"))?,
+        );
     }
     Ok(out)
 }
@@ -180,7 +210,9 @@ pub fn run_crowd(
     let mut frame_ms = Vec::with_capacity(s.frames as usize);
     let mut stage_ms = Vec::with_capacity(s.frames as usize);
     let (mut joints, mut vertices) = (0u64, 0u64);
-    let mut playing_b: Vec<bool> = (0..characters.len()).map(|i| b.is_some() && i % 2 == 1).collect();
+    let mut playing_b: Vec<bool> = (0..characters.len())
+        .map(|i| b.is_some() && i % 2 == 1)
+        .collect();
     for f in 0..s.frames {
         if let Some(b) = b {
             for (i, &e) in characters.iter().enumerate() {
@@ -188,7 +220,13 @@ pub fn run_crowd(
                 if (f + i as u64) % period_frames == 0 {
                     playing_b[i] = !playing_b[i];
                     let clip = if playing_b[i] { b } else { a };
-                    rt.command(PlayerCommand { character: e, action: PlayerAction::CrossFade { clip, duration: s.fade_period } });
+                    rt.command(PlayerCommand {
+                        character: e,
+                        action: PlayerAction::CrossFade {
+                            clip,
+                            duration: s.fade_period,
+                        },
+                    });
                 }
             }
         }
@@ -225,11 +263,22 @@ pub fn peak_rss_bytes() -> u64 {
 
 /// Runs `sinew simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let _span = tracing::info_span!("simulate", count = args.count, seconds = args.seconds).entered();
+    let _span =
+        tracing::info_span!("simulate", count = args.count, seconds = args.seconds).entered();
     anyhow::ensure!(args.count > 0, "--count must be at least 1");
-    anyhow::ensure!(args.seconds.is_finite() && args.seconds > 0.0, "--seconds must be positive, got {}", args.seconds);
-    anyhow::ensure!(args.hz.is_finite() && args.hz > 0.0, "--hz must be positive, got {}", args.hz);
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    anyhow::ensure!(
+        args.seconds.is_finite() && args.seconds > 0.0,
+        "--seconds must be positive, got {}",
+        args.seconds
+    );
+    anyhow::ensure!(
+        args.hz.is_finite() && args.hz > 0.0,
+        "--hz must be positive, got {}",
+        args.hz
+    );
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     anyhow::ensure!(threads > 0, "--threads must be at least 1");
     let model = load_model(args.model.as_deref())?;
     let meshes = match args.skin {
@@ -238,16 +287,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         SkinArg::Dqs => MeshMode::Cpu(SkinMethod::Dqs),
     };
     let frames = (args.seconds * args.hz).round().max(1.0) as u64;
-    let mut rt = Runtime::new(RuntimeConfig { hz: args.hz, threads, ..RuntimeConfig::default() })?;
-    let setup = Setup { model: &model, count: args.count, frames, meshes, fade_period: 1.0 };
+    let mut rt = Runtime::new(RuntimeConfig {
+        hz: args.hz,
+        threads,
+        ..RuntimeConfig::default()
+    })?;
+    let setup = Setup {
+        model: &model,
+        count: args.count,
+        frames,
+        meshes,
+        fade_period: 1.0,
+    };
     let characters = spawn_crowd(&mut rt, &setup)?;
 
     let bar = indicatif::ProgressBar::new(frames);
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{spinner} simulate [{bar:30}] {pos}/{len} frames {elapsed_precise}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template(
+            "{spinner} simulate [{bar:30}] {pos}/{len} frames {elapsed_precise}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let (mut frame_ms, stage_ms, joints, vertices) = run_crowd(&mut rt, &setup, &characters, |_, _| bar.inc(1));
+    let (mut frame_ms, stage_ms, joints, vertices) =
+        run_crowd(&mut rt, &setup, &characters, |_, _| bar.inc(1));
     bar.finish_and_clear();
 
     let total_s: f64 = frame_ms.iter().sum::<f64>() / 1e3;
@@ -260,15 +322,27 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         model: model.name.clone(),
         count: args.count,
         joints_per_character: model.joint_count(),
-        vertices_per_character: if meshes == MeshMode::None { 0 } else { model.vertex_count() },
+        vertices_per_character: if meshes == MeshMode::None {
+            0
+        } else {
+            model.vertex_count()
+        },
         frames,
         hz: args.hz,
         threads: rt.threads(),
         skin: format!("{:?}", args.skin).to_lowercase(),
         frame_ms: Stat::of(&mut frame_ms),
         stages,
-        joints_per_s: if total_s > 0.0 { joints as f64 / total_s } else { 0.0 },
-        vertices_per_s: if total_s > 0.0 { vertices as f64 / total_s } else { 0.0 },
+        joints_per_s: if total_s > 0.0 {
+            joints as f64 / total_s
+        } else {
+            0.0
+        },
+        vertices_per_s: if total_s > 0.0 {
+            vertices as f64 / total_s
+        } else {
+            0.0
+        },
         peak_rss_bytes: peak_rss_bytes(),
         state_hash: format!("{:016x}", rt.state_hash()),
     };
@@ -283,18 +357,40 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn print_table(r: &Report) {
     println!(
         "{} × {} ({} joints, {} vertices each), {} frames at {} Hz, {} threads, skin {}",
-        r.count, r.model, r.joints_per_character, r.vertices_per_character, r.frames, r.hz, r.threads, r.skin
+        r.count,
+        r.model,
+        r.joints_per_character,
+        r.vertices_per_character,
+        r.frames,
+        r.hz,
+        r.threads,
+        r.skin
     );
-    println!("{:<10} {:>10} {:>10} {:>10}", "stage", "mean ms", "p50 ms", "p95 ms");
+    println!(
+        "{:<10} {:>10} {:>10} {:>10}",
+        "stage", "mean ms", "p50 ms", "p95 ms"
+    );
     for name in STAGES {
         if let Some(s) = r.stages.get(name) {
             let g = |k: &str| s.get(k).and_then(serde_json::Value::as_f64).unwrap_or(0.0);
-            println!("{:<10} {:>10.3} {:>10.3} {:>10.3}", name, g("mean"), g("p50"), g("p95"));
+            println!(
+                "{:<10} {:>10.3} {:>10.3} {:>10.3}",
+                name,
+                g("mean"),
+                g("p50"),
+                g("p95")
+            );
         }
     }
-    println!("{:<10} {:>10.3} {:>10.3} {:>10.3}", "frame", r.frame_ms.mean, r.frame_ms.p50, r.frame_ms.p95);
+    println!(
+        "{:<10} {:>10.3} {:>10.3} {:>10.3}",
+        "frame", r.frame_ms.mean, r.frame_ms.p50, r.frame_ms.p95
+    );
     println!("joints/s   {:.3e}", r.joints_per_s);
     println!("vertices/s {:.3e}", r.vertices_per_s);
-    println!("peak RSS   {:.1} MiB", r.peak_rss_bytes as f64 / (1024.0 * 1024.0));
+    println!(
+        "peak RSS   {:.1} MiB",
+        r.peak_rss_bytes as f64 / (1024.0 * 1024.0)
+    );
     println!("state hash {}", r.state_hash);
 }

@@ -63,7 +63,10 @@ pub struct UpdateRate {
 
 impl Default for UpdateRate {
     fn default() -> Self {
-        Self { interval: 1, offset: 0 }
+        Self {
+            interval: 1,
+            offset: 0,
+        }
     }
 }
 

@@ -105,23 +105,41 @@ pub struct LatticeStage {
 impl LatticeStage {
     /// A lattice stage.
     pub fn new(lattice: Lattice, bind: LatticeBind) -> Self {
-        Self { lattice, bind, binding: None }
+        Self {
+            lattice,
+            bind,
+            binding: None,
+        }
     }
 
     fn run(&mut self, input: StreamsRef<'_>, output: StreamsMut<'_>) -> Result<(), DeformerError> {
-        let err = |e: lattice::LatticeError| DeformerError { stage: "lattice".into(), message: e.to_string() };
+        let err = |e: lattice::LatticeError| DeformerError {
+            stage: "lattice".into(),
+            message: e.to_string(),
+        };
         match &mut self.binding {
             Some(b) if self.bind == LatticeBind::EachFrame || !b.matches(&self.lattice) => {
                 b.rebind(&self.lattice, input.positions).map_err(err)?;
             }
             Some(_) => {}
-            None => self.binding = Some(LatticeBinding::bind(&self.lattice, input.positions).map_err(err)?),
+            None => {
+                self.binding =
+                    Some(LatticeBinding::bind(&self.lattice, input.positions).map_err(err)?)
+            }
         }
         let Some(binding) = &self.binding else {
             return Ok(());
         };
-        let inp = LatticeInput { positions: input.positions, normals: input.normals, tangents: input.tangents };
-        let mut out = LatticeOutput { positions: output.positions, normals: output.normals, tangents: output.tangents };
+        let inp = LatticeInput {
+            positions: input.positions,
+            normals: input.normals,
+            tangents: input.tangents,
+        };
+        let mut out = LatticeOutput {
+            positions: output.positions,
+            normals: output.normals,
+            tangents: output.tangents,
+        };
         lattice::deform(&self.lattice, binding, &inp, &mut out).map_err(err)
     }
 }
@@ -160,9 +178,15 @@ impl Deformer {
     ) -> Result<(), DeformerError> {
         match self {
             Self::Morph => {
-                let err = |message: String| DeformerError { stage: "morph".into(), message };
+                let err = |message: String| DeformerError {
+                    stage: "morph".into(),
+                    message,
+                };
                 let Some(targets) = &ctx.mesh.morph else {
-                    return Err(err(format!("mesh `{}` has no morph targets", ctx.mesh.name)));
+                    return Err(err(format!(
+                        "mesh `{}` has no morph targets",
+                        ctx.mesh.name
+                    )));
                 };
                 let Some(weights) = ctx.morph_weights.get(..targets.len()) else {
                     return Err(err(format!(
@@ -172,19 +196,39 @@ impl Deformer {
                         ctx.morph_weights.len()
                     )));
                 };
-                let inp = MorphInput { positions: input.positions, normals: input.normals, tangents: input.tangents };
-                let mut out = MorphOutput { positions: output.positions, normals: output.normals, tangents: output.tangents };
+                let inp = MorphInput {
+                    positions: input.positions,
+                    normals: input.normals,
+                    tangents: input.tangents,
+                };
+                let mut out = MorphOutput {
+                    positions: output.positions,
+                    normals: output.normals,
+                    tangents: output.tangents,
+                };
                 morph::morph(targets, weights, &inp, &mut out).map_err(|e| err(e.to_string()))
             }
             Self::Lattice(l) => l.run(input, output),
             Self::Skin(method) => {
-                let err = |message: String| DeformerError { stage: "skin".into(), message };
+                let err = |message: String| DeformerError {
+                    stage: "skin".into(),
+                    message,
+                };
                 let (Some((_, binding)), Some(palette)) = (&ctx.mesh.skin, ctx.palette) else {
                     return Err(err(format!("mesh `{}` has no skin", ctx.mesh.name)));
                 };
-                let inp = SkinInput { positions: input.positions, normals: input.normals, tangents: input.tangents };
-                let mut out = SkinOutput { positions: output.positions, normals: output.normals, tangents: output.tangents };
-                skin::skin(*method, binding, palette, &inp, &mut out).map_err(|e| err(e.to_string()))
+                let inp = SkinInput {
+                    positions: input.positions,
+                    normals: input.normals,
+                    tangents: input.tangents,
+                };
+                let mut out = SkinOutput {
+                    positions: output.positions,
+                    normals: output.normals,
+                    tangents: output.tangents,
+                };
+                skin::skin(*method, binding, palette, &inp, &mut out)
+                    .map_err(|e| err(e.to_string()))
             }
             Self::Custom(d) => d.deform(ctx, input, output),
         }
@@ -215,7 +259,11 @@ pub struct DeformerStack {
 impl DeformerStack {
     /// A stack of `stages`, run on the CPU.
     pub fn new(stages: Vec<Deformer>) -> Self {
-        Self { stages, backend: DeformBackend::Cpu, scratch: Streams::default() }
+        Self {
+            stages,
+            backend: DeformBackend::Cpu,
+            scratch: Streams::default(),
+        }
     }
 
     /// Switches every skinning stage to `method` (no reallocation).
@@ -240,7 +288,11 @@ impl DeformerStack {
     /// # Errors
     /// The first stage error, with the stage's name; `out` may then hold a partial result, which
     /// the Deform set marks as not updated.
-    pub(crate) fn run(&mut self, ctx: &DeformContext<'_>, out: &mut Streams) -> Result<(), DeformerError> {
+    pub(crate) fn run(
+        &mut self,
+        ctx: &DeformContext<'_>,
+        out: &mut Streams,
+    ) -> Result<(), DeformerError> {
         let mesh = ctx.mesh;
         out.size_like(mesh);
         self.scratch.size_like(mesh);
@@ -253,7 +305,11 @@ impl DeformerStack {
         let mut writes_out = self.stages.len() % 2 == 1;
         let mut first = true;
         for stage in &mut self.stages {
-            let (src, dst) = if writes_out { (&self.scratch, &mut *out) } else { (&*out, &mut self.scratch) };
+            let (src, dst) = if writes_out {
+                (&self.scratch, &mut *out)
+            } else {
+                (&*out, &mut self.scratch)
+            };
             let input = if first { mesh.streams() } else { src.as_ref() };
             stage.run(ctx, input, dst.as_mut())?;
             first = false;
@@ -321,6 +377,10 @@ impl Streams {
 impl MeshAsset {
     /// The bind-pose streams as a stage input.
     pub fn streams(&self) -> StreamsRef<'_> {
-        StreamsRef { positions: &self.positions, normals: self.normals.as_deref(), tangents: self.tangents.as_deref() }
+        StreamsRef {
+            positions: &self.positions,
+            normals: self.normals.as_deref(),
+            tangents: self.tangents.as_deref(),
+        }
     }
 }

@@ -40,15 +40,23 @@ pub use bevy_ecs;
 pub use bevy_ecs::entity::Entity;
 
 pub use components::{
-    AttachmentTransform, Character, CharacterMesh, CharacterPose, CharacterTransform, DeformedMesh, ExtractedFrame,
-    FrameState, JointAttachment, ModelPose, SampledLayers, SinewClock, SkinPalettes, SkipAnimation, UpdateRate,
+    AttachmentTransform, Character, CharacterMesh, CharacterPose, CharacterTransform, DeformedMesh,
+    ExtractedFrame, FrameState, JointAttachment, ModelPose, SampledLayers, SinewClock,
+    SkinPalettes, SkipAnimation, UpdateRate,
 };
 pub use deformer::{
-    DeformBackend, DeformContext, Deformer, DeformerError, DeformerStack, LatticeBind, LatticeStage, MeshDeformer, Streams, StreamsMut, StreamsRef,
+    DeformBackend, DeformContext, Deformer, DeformerError, DeformerStack, LatticeBind,
+    LatticeStage, MeshDeformer, Streams, StreamsMut, StreamsRef,
 };
 pub use model::{Aabb, CharacterModel, MeshAsset};
-pub use playback::{AnimationEvent, AnimationPlayer, Fade, FiredEvent, LoopMode, PlayLayer, PlayerAction, PlayerCommand};
-pub use runtime::{CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes, spawn_character};
+pub use playback::{
+    AnimationEvent, AnimationPlayer, Fade, FiredEvent, LoopMode, PlayLayer, PlayerAction,
+    PlayerCommand,
+};
+pub use runtime::{
+    CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes,
+    spawn_character,
+};
 pub use systems::SinewSettings;
 
 /// Errors of this crate; each names the model, mesh and index at fault.
@@ -56,25 +64,59 @@ pub use systems::SinewSettings;
 pub enum EcsError {
     /// A mesh stream does not have one entry per vertex.
     #[error("mesh `{mesh}`: {stream} has {found} entries, expected {expected} (one per vertex)")]
-    MeshStream { mesh: String, stream: &'static str, expected: usize, found: usize },
+    MeshStream {
+        mesh: String,
+        stream: &'static str,
+        expected: usize,
+        found: usize,
+    },
     /// A triangle index is past the vertex count.
     #[error("mesh `{mesh}`: index {index} is {value}, but the mesh has {vertices} vertices")]
-    MeshIndex { mesh: String, index: usize, value: u32, vertices: usize },
+    MeshIndex {
+        mesh: String,
+        index: usize,
+        value: u32,
+        vertices: usize,
+    },
     /// A non-finite bind-pose position.
     #[error("mesh `{mesh}`: position {index} is not finite")]
     NonFinite { mesh: String, index: usize },
     /// A mesh names a skin the model does not have.
     #[error("model `{model}`: mesh {mesh} uses skin {skin}, but the model has {skins} skins")]
-    SkinIndex { model: String, mesh: usize, skin: usize, skins: usize },
+    SkinIndex {
+        model: String,
+        mesh: usize,
+        skin: usize,
+        skins: usize,
+    },
     /// A mesh's binding was made for another palette size than its skin's joint count.
-    #[error("model `{model}`: mesh {mesh} is bound to {binding} palette joints, but its skin has {skin}")]
-    PaletteSize { model: String, mesh: usize, binding: usize, skin: usize },
+    #[error(
+        "model `{model}`: mesh {mesh} is bound to {binding} palette joints, but its skin has {skin}"
+    )]
+    PaletteSize {
+        model: String,
+        mesh: usize,
+        binding: usize,
+        skin: usize,
+    },
     /// A skin joint outside the skeleton.
-    #[error("model `{model}`: skin {skin} joint {index} is {joint}, but the skeleton has {joints} joints")]
-    SkinJoint { model: String, skin: usize, index: usize, joint: u16, joints: usize },
+    #[error(
+        "model `{model}`: skin {skin} joint {index} is {joint}, but the skeleton has {joints} joints"
+    )]
+    SkinJoint {
+        model: String,
+        skin: usize,
+        index: usize,
+        joint: u16,
+        joints: usize,
+    },
     /// A clip index past the model's clips.
     #[error("model `{model}`: clip {clip} requested, but the model has {clips} clips")]
-    ClipIndex { model: String, clip: usize, clips: usize },
+    ClipIndex {
+        model: String,
+        clip: usize,
+        clips: usize,
+    },
     /// A bad runtime setting.
     #[error("runtime: {0}")]
     Config(String),
@@ -143,7 +185,12 @@ pub fn install(world: &mut World, schedule: &mut Schedule) {
     world.init_resource::<Messages<AnimationEvent>>();
     world.init_resource::<Messages<PlayerCommand>>();
     use SinewSet::*;
-    schedule.configure_sets((Advance, Sample, Blend, Pose, Palette, Deform, Bounds, Extract).chain());
+    schedule.configure_sets(
+        (
+            Advance, Sample, Blend, Pose, Palette, Deform, Bounds, Extract,
+        )
+            .chain(),
+    );
     schedule.add_systems(
         (
             systems::update_messages,
@@ -158,7 +205,11 @@ pub fn install(world: &mut World, schedule: &mut Schedule) {
     );
     schedule.add_systems(systems::sample_layers.in_set(Sample));
     schedule.add_systems(systems::blend_layers.in_set(Blend));
-    schedule.add_systems((systems::compute_model_pose, systems::follow_joints).chain().in_set(Pose));
+    schedule.add_systems(
+        (systems::compute_model_pose, systems::follow_joints)
+            .chain()
+            .in_set(Pose),
+    );
     schedule.add_systems(systems::compute_palettes.in_set(Palette));
     schedule.add_systems(systems::deform_meshes.in_set(Deform));
     schedule.add_systems(systems::compute_bounds.in_set(Bounds));

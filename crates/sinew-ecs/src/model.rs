@@ -21,11 +21,17 @@ pub struct Aabb {
 
 impl Aabb {
     /// The empty box (min = +inf, max = -inf); growing it by any point gives that point.
-    pub const EMPTY: Self = Self { min: Vec3::INFINITY, max: Vec3::NEG_INFINITY };
+    pub const EMPTY: Self = Self {
+        min: Vec3::INFINITY,
+        max: Vec3::NEG_INFINITY,
+    };
 
     /// The bounds of `points` ([`Aabb::EMPTY`] for none).
     pub fn from_points(points: &[Vec3]) -> Self {
-        points.iter().fold(Self::EMPTY, |b, &p| Self { min: b.min.min(p), max: b.max.max(p) })
+        points.iter().fold(Self::EMPTY, |b, &p| Self {
+            min: b.min.min(p),
+            max: b.max.max(p),
+        })
     }
 
     /// Whether no point was added.
@@ -77,7 +83,12 @@ impl MeshAsset {
             if len == n {
                 Ok(())
             } else {
-                Err(EcsError::MeshStream { mesh: name.clone(), stream, expected: n, found: len })
+                Err(EcsError::MeshStream {
+                    mesh: name.clone(),
+                    stream,
+                    expected: n,
+                    found: len,
+                })
             }
         };
         if let Some(v) = &normals {
@@ -93,10 +104,24 @@ impl MeshAsset {
             return Err(EcsError::NonFinite { mesh: name, index });
         }
         if let Some((index, &value)) = indices.iter().enumerate().find(|(_, i)| **i as usize >= n) {
-            return Err(EcsError::MeshIndex { mesh: name, index, value, vertices: n });
+            return Err(EcsError::MeshIndex {
+                mesh: name,
+                index,
+                value,
+                vertices: n,
+            });
         }
         let rest_bounds = Aabb::from_points(&positions);
-        Ok(Self { name, positions, normals, tangents, indices, skin, morph: None, rest_bounds })
+        Ok(Self {
+            name,
+            positions,
+            normals,
+            tangents,
+            indices,
+            skin,
+            morph: None,
+            rest_bounds,
+        })
     }
 
     /// Adds morph targets.
@@ -156,26 +181,49 @@ impl CharacterModel {
     ) -> Result<Arc<Self>, EcsError> {
         let name = name.into();
         for (s, skin) in skins.iter().enumerate() {
-            if let Some((index, &joint)) =
-                skin.joints.iter().enumerate().find(|(_, j)| **j as usize >= skeleton.len())
+            if let Some((index, &joint)) = skin
+                .joints
+                .iter()
+                .enumerate()
+                .find(|(_, j)| **j as usize >= skeleton.len())
             {
-                return Err(EcsError::SkinJoint { model: name, skin: s, index, joint, joints: skeleton.len() });
+                return Err(EcsError::SkinJoint {
+                    model: name,
+                    skin: s,
+                    index,
+                    joint,
+                    joints: skeleton.len(),
+                });
             }
         }
         for (m, mesh) in meshes.iter().enumerate() {
             if let Some((skin, binding)) = &mesh.skin {
                 let Some(s) = skins.get(*skin) else {
-                    return Err(EcsError::SkinIndex { model: name, mesh: m, skin: *skin, skins: skins.len() });
+                    return Err(EcsError::SkinIndex {
+                        model: name,
+                        mesh: m,
+                        skin: *skin,
+                        skins: skins.len(),
+                    });
                 };
                 if binding.palette_len() != s.len() {
-                    return Err(EcsError::PaletteSize { model: name, mesh: m, binding: binding.palette_len(), skin: s.len() });
+                    return Err(EcsError::PaletteSize {
+                        model: name,
+                        mesh: m,
+                        binding: binding.palette_len(),
+                        skin: s.len(),
+                    });
                 }
             }
         }
         let morph_count = clips
             .iter()
             .map(|c| c.morph_end())
-            .chain(meshes.iter().map(|m| m.morph.as_ref().map_or(0, |t| t.len())))
+            .chain(
+                meshes
+                    .iter()
+                    .map(|m| m.morph.as_ref().map_or(0, |t| t.len())),
+            )
             .max()
             .unwrap_or(0);
         Ok(Arc::new(Self {

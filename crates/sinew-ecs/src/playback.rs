@@ -30,7 +30,11 @@ pub struct PlayLayer {
 
 impl PlayLayer {
     fn new(clip: usize, time: f32, context: SamplingContext) -> Self {
-        Self { clip, time, context }
+        Self {
+            clip,
+            time,
+            context,
+        }
     }
 }
 
@@ -148,7 +152,7 @@ impl AnimationPlayer {
     /// started during another one replaces it: the clip that was fading out is dropped.
     /// A duration ≤ 0 is [`play`](Self::play).
     pub fn cross_fade(&mut self, clip: usize, duration: f32) {
-        if !(duration > 0.0) {
+        if duration.is_nan() || duration <= 0.0 {
             self.play(clip);
             return;
         }
@@ -157,7 +161,11 @@ impl AnimationPlayer {
             None => self.take_context(),
         };
         let next = PlayLayer::new(clip, 0.0, ctx);
-        self.fade = self.current.replace(next).map(|from| Fade { from, elapsed: 0.0, duration });
+        self.fade = self.current.replace(next).map(|from| Fade {
+            from,
+            elapsed: 0.0,
+            duration,
+        });
     }
 
     /// Sets the speed.
@@ -213,13 +221,18 @@ impl AnimationPlayer {
 
     /// Weight of the current layer: `elapsed / duration` during a fade, else 1.
     pub fn current_weight(&self) -> f32 {
-        self.fade.as_ref().map_or(1.0, |f| (f.elapsed / f.duration).clamp(0.0, 1.0))
+        self.fade
+            .as_ref()
+            .map_or(1.0, |f| (f.elapsed / f.duration).clamp(0.0, 1.0))
     }
 
     /// Layers to sample this frame: `(layer, weight)`, current first.
-    pub(crate) fn layers_mut(&mut self) -> (Option<(&mut PlayLayer, f32)>, Option<(&mut PlayLayer, f32)>) {
+    pub(crate) fn layers_mut(&mut self) -> [Option<(&mut PlayLayer, f32)>; 2] {
         let w = self.current_weight();
-        (self.current.as_mut().map(|c| (c, w)), self.fade.as_mut().map(|f| (&mut f.from, 1.0 - w)))
+        [
+            self.current.as_mut().map(|c| (c, w)),
+            self.fade.as_mut().map(|f| (&mut f.from, 1.0 - w)),
+        ]
     }
 
     /// Advances the clocks by `dt` seconds of frame time (scaled by the speed), ends finished
@@ -233,7 +246,13 @@ impl AnimationPlayer {
         if let Some(c) = &mut self.current
             && let Some(clip) = clips.get(c.clip)
         {
-            c.time = step_clock(clip, c.time, d, self.loop_mode, Some((c.clip, &mut self.fired)));
+            c.time = step_clock(
+                clip,
+                c.time,
+                d,
+                self.loop_mode,
+                Some((c.clip, &mut self.fired)),
+            );
         }
         if let Some(f) = &mut self.fade {
             if let Some(clip) = clips.get(f.from.clip) {
@@ -254,9 +273,15 @@ impl AnimationPlayer {
 /// it); moving backward, those in `(t1, t0]`. A wrap visits the rest of the clip and continues
 /// from the other end, so each event fires once per loop. At most 8 wraps are reported per step
 /// (more means a degenerate clip or time step; the clock is still moved exactly).
-fn step_clock(clip: &Clip, t0: f32, d: f32, mode: LoopMode, mut fire: Option<(usize, &mut Vec<FiredEvent>)>) -> f32 {
+fn step_clock(
+    clip: &Clip,
+    t0: f32,
+    d: f32,
+    mode: LoopMode,
+    mut fire: Option<(usize, &mut Vec<FiredEvent>)>,
+) -> f32 {
     let dur = clip.duration();
-    if !(dur > 0.0) {
+    if dur.is_nan() || dur <= 0.0 {
         return 0.0;
     }
     let events = clip.events();
@@ -264,9 +289,17 @@ fn step_clock(clip: &Clip, t0: f32, d: f32, mode: LoopMode, mut fire: Option<(us
     let mut emit = |lo: f32, hi: f32, forward: bool| {
         if let Some((ci, out)) = fire.as_mut() {
             for e in events {
-                let inside = if forward { e.time >= lo && e.time < hi } else { e.time > lo && e.time <= hi };
+                let inside = if forward {
+                    e.time >= lo && e.time < hi
+                } else {
+                    e.time > lo && e.time <= hi
+                };
                 if inside {
-                    out.push(FiredEvent { clip: *ci, name: e.name.clone(), time: e.time });
+                    out.push(FiredEvent {
+                        clip: *ci,
+                        name: e.name.clone(),
+                        time: e.time,
+                    });
                 }
             }
         }
@@ -325,7 +358,11 @@ fn step_clock(clip: &Clip, t0: f32, d: f32, mode: LoopMode, mut fire: Option<(us
                 if wraps >= 8 {
                     // Degenerate step: place the clock exactly, without reporting further loops.
                     let r = left.rem_euclid(dur);
-                    return if forward { r } else { (dur - r).rem_euclid(dur) };
+                    return if forward {
+                        r
+                    } else {
+                        (dur - r).rem_euclid(dur)
+                    };
                 }
             }
         }

@@ -19,7 +19,9 @@ use crate::playback::{AnimationEvent, AnimationPlayer, PlayerCommand};
 use crate::{EcsError, SinewSet, install};
 
 /// Stage names in order (the [`SinewSet`]s).
-pub const STAGES: [&str; 8] = ["advance", "sample", "blend", "pose", "palette", "deform", "bounds", "extract"];
+pub const STAGES: [&str; 8] = [
+    "advance", "sample", "blend", "pose", "palette", "deform", "bounds", "extract",
+];
 
 /// Wall time of each stage in the last frame run by a [`Runtime`].
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
@@ -62,7 +64,11 @@ pub struct RuntimeConfig {
 
 impl Default for RuntimeConfig {
     fn default() -> Self {
-        Self { hz: 60.0, threads: 1, max_steps_per_call: 8 }
+        Self {
+            hz: 60.0,
+            threads: 1,
+            max_steps_per_call: 8,
+        }
     }
 }
 
@@ -116,25 +122,47 @@ pub struct CharacterMeshes(pub Vec<Entity>);
 ///
 /// # Errors
 /// [`EcsError::ClipIndex`] for a clip the model does not have.
-pub fn spawn_character(world: &mut World, model: &Arc<CharacterModel>, id: u64, p: &SpawnParams) -> Result<Entity, EcsError> {
+pub fn spawn_character(
+    world: &mut World,
+    model: &Arc<CharacterModel>,
+    id: u64,
+    p: &SpawnParams,
+) -> Result<Entity, EcsError> {
     if let Some(c) = p.clip
         && c >= model.clips.len()
     {
-        return Err(EcsError::ClipIndex { model: model.name.clone(), clip: c, clips: model.clips.len() });
+        return Err(EcsError::ClipIndex {
+            model: model.name.clone(),
+            clip: c,
+            clips: model.clips.len(),
+        });
     }
     let skel = &model.skeleton;
     let rest = LocalPose::rest(skel, model.morph_count);
-    let mut player = p.clip.map_or_else(AnimationPlayer::default, |c| AnimationPlayer::new(c, p.time));
+    let mut player = p.clip.map_or_else(AnimationPlayer::default, |c| {
+        AnimationPlayer::new(c, p.time)
+    });
     player.set_speed(p.speed);
-    let layers = SampledLayers { poses: vec![rest.clone(), rest.clone()], weights: vec![0.0; 2], active: 0 };
+    let layers = SampledLayers {
+        poses: vec![rest.clone(), rest.clone()],
+        weights: vec![0.0; 2],
+        active: 0,
+    };
     let mut model_pose = vec![Affine3A::IDENTITY; skel.len()];
     if let Err(e) = sinew_anim::local_to_model(skel, &rest, None, &mut model_pose) {
         tracing::warn!(model = model.name, error = %e, "rest pose could not be evaluated; identity used");
     }
-    let palettes = model.skins.iter().map(|s| SkinPalette::with_len(s.len())).collect();
+    let palettes = model
+        .skins
+        .iter()
+        .map(|s| SkinPalette::with_len(s.len()))
+        .collect();
     let ch = world
         .spawn((
-            Character { model: model.clone(), id },
+            Character {
+                model: model.clone(),
+                id,
+            },
             player,
             layers,
             CharacterPose(rest),
@@ -156,7 +184,14 @@ pub fn spawn_character(world: &mut World, model: &Arc<CharacterModel>, id: u64, 
                 stages.push(Deformer::Skin(method));
             }
             let e = world
-                .spawn((CharacterMesh { character: ch, mesh: mesh.clone() }, DeformerStack::new(stages), DeformedMesh::default()))
+                .spawn((
+                    CharacterMesh {
+                        character: ch,
+                        mesh: mesh.clone(),
+                    },
+                    DeformerStack::new(stages),
+                    DeformedMesh::default(),
+                ))
                 .id();
             meshes.push(e);
         }
@@ -185,13 +220,19 @@ impl Runtime {
     /// [`EcsError::Config`] for a non-positive or non-finite rate, or zero threads.
     pub fn new(config: RuntimeConfig) -> Result<Self, EcsError> {
         if !(config.hz.is_finite() && config.hz > 0.0) {
-            return Err(EcsError::Config(format!("step rate must be positive, got {} Hz", config.hz)));
+            return Err(EcsError::Config(format!(
+                "step rate must be positive, got {} Hz",
+                config.hz
+            )));
         }
         if config.threads == 0 {
             return Err(EcsError::Config("thread count must be at least 1".into()));
         }
         let pool = bevy_tasks::ComputeTaskPool::get_or_init(|| {
-            bevy_tasks::TaskPoolBuilder::new().num_threads(config.threads).thread_name("sinew-compute".into()).build()
+            bevy_tasks::TaskPoolBuilder::new()
+                .num_threads(config.threads)
+                .thread_name("sinew-compute".into())
+                .build()
         });
         let threads = pool.thread_num().max(1);
         if threads != config.threads {
@@ -261,7 +302,11 @@ impl Runtime {
     ///
     /// # Errors
     /// As [`spawn_character`].
-    pub fn spawn(&mut self, model: &Arc<CharacterModel>, params: &SpawnParams) -> Result<Entity, EcsError> {
+    pub fn spawn(
+        &mut self,
+        model: &Arc<CharacterModel>,
+        params: &SpawnParams,
+    ) -> Result<Entity, EcsError> {
         let e = spawn_character(&mut self.world, model, self.next_id, params)?;
         self.next_id += 1;
         Ok(e)
@@ -269,7 +314,11 @@ impl Runtime {
 
     /// Despawns a character and the mesh entities spawned with it. Returns whether it existed.
     pub fn despawn(&mut self, character: Entity) -> bool {
-        let meshes = self.world.get::<CharacterMeshes>(character).map(|m| m.0.clone()).unwrap_or_default();
+        let meshes = self
+            .world
+            .get::<CharacterMeshes>(character)
+            .map(|m| m.0.clone())
+            .unwrap_or_default();
         for m in meshes {
             self.world.despawn(m);
         }
@@ -330,7 +379,9 @@ impl Runtime {
 
     /// Queues a control command for the next frame's Advance set.
     pub fn command(&mut self, cmd: PlayerCommand) {
-        self.world.resource_mut::<Messages<PlayerCommand>>().write(cmd);
+        self.world
+            .resource_mut::<Messages<PlayerCommand>>()
+            .write(cmd);
     }
 
     /// A character's player, to control it directly.
@@ -361,7 +412,9 @@ impl Runtime {
 
     /// The mesh entities of a character.
     pub fn meshes(&self, character: Entity) -> &[Entity] {
-        self.world.get::<CharacterMeshes>(character).map_or(&[], |m| &m.0[..])
+        self.world
+            .get::<CharacterMeshes>(character)
+            .map_or(&[], |m| &m.0[..])
     }
 
     /// A mesh entity's deformed streams and bounds.
@@ -378,7 +431,14 @@ impl Runtime {
     /// model matrices, palettes (matrices and dual quaternions), clocks, and the deformed
     /// streams of their meshes. Equal hashes mean bit-identical state.
     pub fn state_hash(&mut self) -> u64 {
-        let mut q = self.world.query::<(&Character, &AnimationPlayer, &CharacterPose, &ModelPose, &SkinPalettes, &CharacterMeshes)>();
+        let mut q = self.world.query::<(
+            &Character,
+            &AnimationPlayer,
+            &CharacterPose,
+            &ModelPose,
+            &SkinPalettes,
+            &CharacterMeshes,
+        )>();
         let mut items: Vec<_> = q.iter(&self.world).collect();
         items.sort_by_key(|i| i.0.id);
         let mut h = Fnv::new();

@@ -22,12 +22,18 @@ pub struct SinewSettings {
 
 impl Default for SinewSettings {
     fn default() -> Self {
-        Self { rotation_mode: RotationMode::Slerp, blend_threshold: sinew_anim::DEFAULT_BLEND_THRESHOLD }
+        Self {
+            rotation_mode: RotationMode::Slerp,
+            blend_threshold: sinew_anim::DEFAULT_BLEND_THRESHOLD,
+        }
     }
 }
 
 /// Advance: swaps the message buffers of the Sinew message types.
-pub(crate) fn update_messages(mut events: ResMut<Messages<AnimationEvent>>, mut commands: ResMut<Messages<PlayerCommand>>) {
+pub(crate) fn update_messages(
+    mut events: ResMut<Messages<AnimationEvent>>,
+    mut commands: ResMut<Messages<PlayerCommand>>,
+) {
     let _span = tracing::trace_span!("sinew::update_messages").entered();
     events.update();
     commands.update();
@@ -41,12 +47,17 @@ pub(crate) fn advance_clock(mut clock: ResMut<SinewClock>) {
 }
 
 /// Advance: applies [`PlayerCommand`]s written since the last frame.
-pub(crate) fn apply_commands(mut reader: MessageReader<PlayerCommand>, mut players: Query<&mut AnimationPlayer>) {
+pub(crate) fn apply_commands(
+    mut reader: MessageReader<PlayerCommand>,
+    mut players: Query<&mut AnimationPlayer>,
+) {
     let _span = tracing::trace_span!("sinew::apply_commands").entered();
     for cmd in reader.read() {
         match players.get_mut(cmd.character) {
             Ok(mut p) => p.apply(cmd.action),
-            Err(_) => tracing::warn!(character = ?cmd.character, action = ?cmd.action, "player command for an entity that is not a character; ignored"),
+            Err(_) => {
+                tracing::warn!(character = ?cmd.character, action = ?cmd.action, "player command for an entity that is not a character; ignored")
+            }
         }
     }
 }
@@ -54,7 +65,15 @@ pub(crate) fn apply_commands(mut reader: MessageReader<PlayerCommand>, mut playe
 /// Advance: LOD / skip decision, then the clocks of every evaluated character.
 pub(crate) fn advance_players(
     clock: Res<SinewClock>,
-    mut q: Query<(&Character, &mut AnimationPlayer, &mut FrameState, Option<&UpdateRate>), Without<SkipAnimation>>,
+    mut q: Query<
+        (
+            &Character,
+            &mut AnimationPlayer,
+            &mut FrameState,
+            Option<&UpdateRate>,
+        ),
+        Without<SkipAnimation>,
+    >,
 ) {
     let _span = tracing::trace_span!("sinew::advance_players").entered();
     let (frame, dt) = (clock.frame, clock.dt);
@@ -84,14 +103,22 @@ pub(crate) fn mark_skipped(mut q: Query<&mut FrameState, With<SkipAnimation>>) {
 }
 
 /// Advance: writes the buffered events as messages, in character order.
-pub(crate) fn emit_events(q: Query<(Entity, &AnimationPlayer, &FrameState)>, mut writer: MessageWriter<AnimationEvent>) {
+pub(crate) fn emit_events(
+    q: Query<(Entity, &AnimationPlayer, &FrameState)>,
+    mut writer: MessageWriter<AnimationEvent>,
+) {
     let _span = tracing::trace_span!("sinew::emit_events").entered();
     for (e, p, fs) in &q {
         if !fs.evaluate {
             continue;
         }
         for f in &p.fired {
-            writer.write(AnimationEvent { character: e, clip: f.clip, name: f.name.clone(), time: f.time });
+            writer.write(AnimationEvent {
+                character: e,
+                clip: f.clip,
+                name: f.name.clone(),
+                time: f.time,
+            });
         }
     }
 }
@@ -99,7 +126,12 @@ pub(crate) fn emit_events(q: Query<(Entity, &AnimationPlayer, &FrameState)>, mut
 /// Sample: each layer's clip at its time into the layer's pose (`sinew_anim::sample`).
 pub(crate) fn sample_layers(
     settings: Res<SinewSettings>,
-    mut q: Query<(&Character, &mut AnimationPlayer, &mut SampledLayers, &FrameState)>,
+    mut q: Query<(
+        &Character,
+        &mut AnimationPlayer,
+        &mut SampledLayers,
+        &FrameState,
+    )>,
 ) {
     let _span = tracing::trace_span!("sinew::sample_layers").entered();
     let mode = settings.rotation_mode;
@@ -110,8 +142,7 @@ pub(crate) fn sample_layers(
         let model = &ch.model;
         let layers = &mut *layers;
         layers.active = 0;
-        let (a, b) = player.layers_mut();
-        for (layer, weight) in [a, b].into_iter().flatten() {
+        for (layer, weight) in player.layers_mut().into_iter().flatten() {
             let Some(clip) = model.clips.get(layer.clip) else {
                 tracing::warn!(character = ch.id, clip = layer.clip, clips = model.clips.len(), "clip index out of range; layer skipped");
                 continue;
@@ -133,7 +164,10 @@ pub(crate) fn sample_layers(
 }
 
 /// Blend: weighted layers into the character's pose (`sinew_anim::blend`).
-pub(crate) fn blend_layers(settings: Res<SinewSettings>, mut q: Query<(&Character, &SampledLayers, &mut CharacterPose, &FrameState)>) {
+pub(crate) fn blend_layers(
+    settings: Res<SinewSettings>,
+    mut q: Query<(&Character, &SampledLayers, &mut CharacterPose, &FrameState)>,
+) {
     let _span = tracing::trace_span!("sinew::blend_layers").entered();
     let threshold = settings.blend_threshold;
     q.par_iter_mut().for_each(|(ch, layers, mut pose, fs)| {
@@ -143,8 +177,18 @@ pub(crate) fn blend_layers(settings: Res<SinewSettings>, mut q: Query<(&Characte
         let p = &layers.poses;
         let w = &layers.weights;
         let result = match layers.active {
-            1 => sinew_anim::blend(&ch.model.skeleton, &[Layer::new(&p[0], w[0])], threshold, &mut pose.0),
-            _ => sinew_anim::blend(&ch.model.skeleton, &[Layer::new(&p[0], w[0]), Layer::new(&p[1], w[1])], threshold, &mut pose.0),
+            1 => sinew_anim::blend(
+                &ch.model.skeleton,
+                &[Layer::new(&p[0], w[0])],
+                threshold,
+                &mut pose.0,
+            ),
+            _ => sinew_anim::blend(
+                &ch.model.skeleton,
+                &[Layer::new(&p[0], w[0]), Layer::new(&p[1], w[1])],
+                threshold,
+                &mut pose.0,
+            ),
         };
         if let Err(e) = result {
             tracing::warn!(character = ch.id, error = %e, "blend failed; pose kept");
@@ -153,13 +197,16 @@ pub(crate) fn blend_layers(settings: Res<SinewSettings>, mut q: Query<(&Characte
 }
 
 /// Pose: local → model matrices (`sinew_anim::local_to_model`).
-pub(crate) fn compute_model_pose(mut q: Query<(&Character, &CharacterPose, &mut ModelPose, &FrameState)>) {
+pub(crate) fn compute_model_pose(
+    mut q: Query<(&Character, &CharacterPose, &mut ModelPose, &FrameState)>,
+) {
     let _span = tracing::trace_span!("sinew::compute_model_pose").entered();
     q.par_iter_mut().for_each(|(ch, pose, mut model, fs)| {
         if !fs.evaluate {
             return;
         }
-        if let Err(e) = sinew_anim::local_to_model(&ch.model.skeleton, &pose.0, None, &mut model.0) {
+        if let Err(e) = sinew_anim::local_to_model(&ch.model.skeleton, &pose.0, None, &mut model.0)
+        {
             tracing::warn!(character = ch.id, error = %e, "local_to_model failed; model pose kept");
         }
     });
@@ -184,7 +231,9 @@ pub(crate) fn follow_joints(
 
 /// Palette: model matrices × inverse bind → matrices and dual quaternions
 /// (`sinew_anim::compute_palette`), one palette per skin.
-pub(crate) fn compute_palettes(mut q: Query<(&Character, &ModelPose, &mut SkinPalettes, &FrameState)>) {
+pub(crate) fn compute_palettes(
+    mut q: Query<(&Character, &ModelPose, &mut SkinPalettes, &FrameState)>,
+) {
     let _span = tracing::trace_span!("sinew::compute_palettes").entered();
     q.par_iter_mut().for_each(|(ch, model, mut palettes, fs)| {
         if !fs.evaluate {
@@ -203,7 +252,13 @@ pub(crate) fn compute_palettes(mut q: Query<(&Character, &ModelPose, &mut SkinPa
 pub(crate) fn deform_meshes(
     clock: Res<SinewClock>,
     mut meshes: Query<(&CharacterMesh, &mut DeformerStack, &mut DeformedMesh)>,
-    characters: Query<(&Character, &CharacterPose, &ModelPose, &SkinPalettes, &FrameState)>,
+    characters: Query<(
+        &Character,
+        &CharacterPose,
+        &ModelPose,
+        &SkinPalettes,
+        &FrameState,
+    )>,
 ) {
     let _span = tracing::trace_span!("sinew::deform_meshes").entered();
     let time = clock.time;
@@ -268,7 +323,9 @@ pub(crate) fn extract(
             frame.cpu_meshes.push(e);
             frame.vertices += cm.mesh.vertex_count();
         } else if stack.backend == DeformBackend::External
-            && characters.get(cm.character).is_ok_and(|(_, fs)| fs.evaluate)
+            && characters
+                .get(cm.character)
+                .is_ok_and(|(_, fs)| fs.evaluate)
         {
             frame.external_meshes.push(e);
         }

@@ -4,19 +4,33 @@ mod common;
 
 use glam::{Affine3A, Vec3};
 use sinew_ecs::{
-    AnimationEvent, AnimationPlayer, AttachmentTransform, JointAttachment, Runtime, RuntimeConfig, SkipAnimation,
-    SpawnParams, UpdateRate,
+    AnimationEvent, AnimationPlayer, AttachmentTransform, JointAttachment, Runtime, RuntimeConfig,
+    SkipAnimation, SpawnParams, UpdateRate,
 };
 
 fn runtime(hz: f64) -> Runtime {
-    Runtime::new(RuntimeConfig { hz, threads: 1, ..RuntimeConfig::default() }).unwrap()
+    Runtime::new(RuntimeConfig {
+        hz,
+        threads: 1,
+        ..RuntimeConfig::default()
+    })
+    .unwrap()
 }
 
 #[test]
 fn events_arrive_once_per_crossing_in_order() {
     let model = common::chain_model();
     let mut rt = runtime(20.0);
-    let a = rt.spawn(&model, &SpawnParams { clip: Some(0), time: 0.12, ..SpawnParams::default() }).unwrap();
+    let a = rt
+        .spawn(
+            &model,
+            &SpawnParams {
+                clip: Some(0),
+                time: 0.12,
+                ..SpawnParams::default()
+            },
+        )
+        .unwrap();
     let mut events = Vec::new();
     let mut frames_of = Vec::new();
     for f in 0..40 {
@@ -37,15 +51,35 @@ fn events_arrive_once_per_crossing_in_order() {
 fn events_fire_backwards_and_in_clamp_mode() {
     let model = common::chain_model();
     let mut rt = runtime(10.0);
-    let a = rt.spawn(&model, &SpawnParams { clip: Some(0), time: 0.9, speed: -1.0, ..SpawnParams::default() }).unwrap();
+    let a = rt
+        .spawn(
+            &model,
+            &SpawnParams {
+                clip: Some(0),
+                time: 0.9,
+                speed: -1.0,
+                ..SpawnParams::default()
+            },
+        )
+        .unwrap();
     let mut events = Vec::new();
     for _ in 0..10 {
         rt.run_frame();
         events.extend_from_slice(rt.events());
     }
     let names: Vec<&str> = events.iter().map(|e| &*e.name).collect();
-    assert_eq!(names, ["lift", "step"], "backwards from 0.9 to -0.1 (wrapping to 0.9)");
-    let t = rt.world().get::<AnimationPlayer>(a).unwrap().current().unwrap().time;
+    assert_eq!(
+        names,
+        ["lift", "step"],
+        "backwards from 0.9 to -0.1 (wrapping to 0.9)"
+    );
+    let t = rt
+        .world()
+        .get::<AnimationPlayer>(a)
+        .unwrap()
+        .current()
+        .unwrap()
+        .time;
     assert!((t - 0.9).abs() < 1e-4, "clock {t}");
 
     rt.player_mut(a).unwrap().loop_mode = sinew_ecs::LoopMode::Clamp;
@@ -55,8 +89,19 @@ fn events_fire_backwards_and_in_clamp_mode() {
         rt.run_frame();
         events.extend_from_slice(rt.events());
     }
-    assert!(events.is_empty(), "clamped at the end after passing no event: {events:?}");
-    assert_eq!(rt.world().get::<AnimationPlayer>(a).unwrap().current().unwrap().time, 1.0);
+    assert!(
+        events.is_empty(),
+        "clamped at the end after passing no event: {events:?}"
+    );
+    assert_eq!(
+        rt.world()
+            .get::<AnimationPlayer>(a)
+            .unwrap()
+            .current()
+            .unwrap()
+            .time,
+        1.0
+    );
 }
 
 #[test]
@@ -65,7 +110,16 @@ fn update_rate_lod_evaluates_every_nth_frame_and_keeps_time() {
     let mut rt = runtime(60.0);
     let every = rt.spawn(&model, &SpawnParams::default()).unwrap();
     let lod = rt
-        .spawn(&model, &SpawnParams { update_rate: UpdateRate { interval: 3, offset: 0 }, ..SpawnParams::default() })
+        .spawn(
+            &model,
+            &SpawnParams {
+                update_rate: UpdateRate {
+                    interval: 3,
+                    offset: 0,
+                },
+                ..SpawnParams::default()
+            },
+        )
         .unwrap();
     let mut evaluated = Vec::new();
     for _ in 0..12 {
@@ -75,10 +129,22 @@ fn update_rate_lod_evaluates_every_nth_frame_and_keeps_time() {
         let changed = rt.pose(lod).unwrap() != &before;
         let frame = rt.frame();
         // First frame always; then frames where frame % 3 == 0.
-        assert_eq!(changed, frame == 1 || frame % 3 == 0, "frame {frame}");
-        if frame % 3 == 0 {
-            let t = |e| rt.world().get::<AnimationPlayer>(e).unwrap().current().unwrap().time;
-            assert!((t(every) - t(lod)).abs() < 1e-5, "frame {frame}: {} vs {}", t(every), t(lod));
+        assert_eq!(changed, frame == 1 || frame.is_multiple_of(3), "frame {frame}");
+        if frame.is_multiple_of(3) {
+            let t = |e| {
+                rt.world()
+                    .get::<AnimationPlayer>(e)
+                    .unwrap()
+                    .current()
+                    .unwrap()
+                    .time
+            };
+            assert!(
+                (t(every) - t(lod)).abs() < 1e-5,
+                "frame {frame}: {} vs {}",
+                t(every),
+                t(lod)
+            );
         }
     }
     assert_eq!(evaluated, [2, 1, 2, 1, 1, 2, 1, 1, 2, 1, 1, 2]);
@@ -92,7 +158,13 @@ fn skipped_characters_keep_everything() {
     rt.run_frame();
     rt.world_mut().entity_mut(a).insert(SkipAnimation);
     let pose = rt.pose(a).unwrap().clone();
-    let clock = rt.world().get::<AnimationPlayer>(a).unwrap().current().unwrap().time;
+    let clock = rt
+        .world()
+        .get::<AnimationPlayer>(a)
+        .unwrap()
+        .current()
+        .unwrap()
+        .time;
     let mesh = rt.meshes(a)[0];
     let gen0 = rt.deformed(mesh).unwrap().generation;
     for _ in 0..5 {
@@ -100,7 +172,15 @@ fn skipped_characters_keep_everything() {
         assert_eq!(rt.extracted().characters, 0);
     }
     assert_eq!(rt.pose(a).unwrap(), &pose);
-    assert_eq!(rt.world().get::<AnimationPlayer>(a).unwrap().current().unwrap().time, clock);
+    assert_eq!(
+        rt.world()
+            .get::<AnimationPlayer>(a)
+            .unwrap()
+            .current()
+            .unwrap()
+            .time,
+        clock
+    );
     assert_eq!(rt.deformed(mesh).unwrap().generation, gen0);
     rt.world_mut().entity_mut(a).remove::<SkipAnimation>();
     rt.run_frame();
@@ -113,11 +193,26 @@ fn attachments_follow_their_joint() {
     let model = common::chain_model();
     let mut rt = runtime(30.0);
     let place = Affine3A::from_translation(Vec3::new(5.0, 0.0, -2.0));
-    let a = rt.spawn(&model, &SpawnParams { transform: place, ..SpawnParams::default() }).unwrap();
+    let a = rt
+        .spawn(
+            &model,
+            &SpawnParams {
+                transform: place,
+                ..SpawnParams::default()
+            },
+        )
+        .unwrap();
     let offset = Affine3A::from_translation(Vec3::new(0.0, 0.3, 0.0));
     let prop = rt
         .world_mut()
-        .spawn((JointAttachment { character: a, joint: 2, offset }, AttachmentTransform::default()))
+        .spawn((
+            JointAttachment {
+                character: a,
+                joint: 2,
+                offset,
+            },
+            AttachmentTransform::default(),
+        ))
         .id();
     for _ in 0..7 {
         rt.run_frame();

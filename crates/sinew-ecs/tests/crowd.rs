@@ -3,19 +3,29 @@
 mod common;
 
 use sinew_deform::skin::SkinMethod;
-use sinew_ecs::{Entity, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams};
+use sinew_ecs::{
+    Entity, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams,
+};
 
 #[test]
 fn thousand_characters_two_hundred_frames_with_churn() {
     let model = common::chain_model();
     let rest = sinew_anim::LocalPose::rest(&model.skeleton, 0);
-    let mut rt = Runtime::new(RuntimeConfig { threads: 2, ..RuntimeConfig::default() }).unwrap();
+    let mut rt = Runtime::new(RuntimeConfig {
+        threads: 2,
+        ..RuntimeConfig::default()
+    })
+    .unwrap();
     let spawn = |rt: &mut Runtime, i: usize| {
         let p = SpawnParams {
             clip: Some(i % 2),
             time: (i % 17) as f32 * 0.05,
             speed: 0.5 + (i % 5) as f32 * 0.25,
-            meshes: if i % 4 == 0 { MeshMode::Cpu(SkinMethod::Dqs) } else { MeshMode::None },
+            meshes: if i.is_multiple_of(4) {
+                MeshMode::Cpu(SkinMethod::Dqs)
+            } else {
+                MeshMode::None
+            },
             ..SpawnParams::default()
         };
         rt.spawn(&model, &p).unwrap()
@@ -46,12 +56,22 @@ fn thousand_characters_two_hundred_frames_with_churn() {
                 next += 1;
             }
             for &e in live.iter().step_by(10) {
-                rt.command(PlayerCommand { character: e, action: PlayerAction::CrossFade { clip: frame % 2, duration: 0.2 } });
+                rt.command(PlayerCommand {
+                    character: e,
+                    action: PlayerAction::CrossFade {
+                        clip: frame % 2,
+                        duration: 0.2,
+                    },
+                });
             }
         }
         rt.run_frame();
         let x = rt.extracted();
-        assert_eq!(x.characters, live.len(), "frame {frame}: every live character evaluated");
+        assert_eq!(
+            x.characters,
+            live.len(),
+            "frame {frame}: every live character evaluated"
+        );
         assert_eq!(x.joints, live.len() * 3);
         assert_eq!(rt.character_count(), live.len());
     }

@@ -5,11 +5,17 @@
 mod common;
 
 use sinew_deform::skin::SkinMethod;
-use sinew_ecs::{MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams, UpdateRate};
+use sinew_ecs::{
+    MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams, UpdateRate,
+};
 
 fn simulate(threads: usize) -> u64 {
     let model = common::chain_model();
-    let mut rt = Runtime::new(RuntimeConfig { threads, ..RuntimeConfig::default() }).unwrap();
+    let mut rt = Runtime::new(RuntimeConfig {
+        threads,
+        ..RuntimeConfig::default()
+    })
+    .unwrap();
     assert_eq!(rt.threads(), threads);
     let mut chars = Vec::new();
     for i in 0..600 {
@@ -22,7 +28,10 @@ fn simulate(threads: usize) -> u64 {
                 1 => MeshMode::Cpu(SkinMethod::Dqs),
                 _ => MeshMode::None,
             },
-            update_rate: UpdateRate { interval: 1 + (i % 2) as u32, offset: i as u32 },
+            update_rate: UpdateRate {
+                interval: 1 + (i % 2) as u32,
+                offset: i as u32,
+            },
             ..SpawnParams::default()
         };
         chars.push(rt.spawn(&model, &p).unwrap());
@@ -30,7 +39,13 @@ fn simulate(threads: usize) -> u64 {
     for f in 0..120 {
         if f % 15 == 0 {
             for (i, &c) in chars.iter().enumerate().step_by(3) {
-                rt.command(PlayerCommand { character: c, action: PlayerAction::CrossFade { clip: (f / 15 + i) % 2, duration: 0.3 } });
+                rt.command(PlayerCommand {
+                    character: c,
+                    action: PlayerAction::CrossFade {
+                        clip: (f / 15 + i) % 2,
+                        duration: 0.3,
+                    },
+                });
             }
         }
         if f == 60 {
@@ -46,12 +61,23 @@ fn simulate(threads: usize) -> u64 {
 fn run_child(threads: usize) -> u64 {
     let exe = std::env::current_exe().expect("test binary path");
     let out = std::process::Command::new(exe)
-        .args(["--exact", "child", "--ignored", "--nocapture", "--test-threads", "1"])
+        .args([
+            "--exact",
+            "child",
+            "--ignored",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
         .env("SINEW_TEST_THREADS", threads.to_string())
         .output()
         .expect("run child test process");
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "child with {threads} threads failed:\n{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "child with {threads} threads failed:\n{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // libtest may print "test child ... " on the same line before the child's output.
     let hex = stdout
         .split("STATE_HASH=")
@@ -65,7 +91,10 @@ fn run_child(threads: usize) -> u64 {
 #[test]
 #[ignore = "run as a child process by hash_equal_for_1_and_2_threads_and_across_runs"]
 fn child() {
-    let threads: usize = std::env::var("SINEW_TEST_THREADS").expect("SINEW_TEST_THREADS").parse().expect("thread count");
+    let threads: usize = std::env::var("SINEW_TEST_THREADS")
+        .expect("SINEW_TEST_THREADS")
+        .parse()
+        .expect("thread count");
     println!("STATE_HASH={:016x}", simulate(threads));
 }
 

@@ -50,7 +50,11 @@ impl Subscriber for WarnRecorder {
 fn mesh_of_a_despawned_character_is_skipped_with_a_warning() {
     tracing::subscriber::set_global_default(WarnRecorder).expect("subscriber");
     let model = common::chain_model();
-    let mut rt = Runtime::new(RuntimeConfig { threads: 2, ..RuntimeConfig::default() }).unwrap();
+    let mut rt = Runtime::new(RuntimeConfig {
+        threads: 2,
+        ..RuntimeConfig::default()
+    })
+    .unwrap();
     let gone = rt.spawn(&model, &SpawnParams::default()).unwrap();
     let stays = rt.spawn(&model, &SpawnParams::default()).unwrap();
     let orphan = rt.meshes(gone)[0];
@@ -65,9 +69,24 @@ fn mesh_of_a_despawned_character_is_skipped_with_a_warning() {
         assert!(rt.deformed(kept).unwrap().updated);
         assert_eq!(rt.extracted().cpu_meshes, [kept]);
     }
-    assert_eq!(rt.deformed(orphan).unwrap().streams.positions, before, "orphan keeps its last output");
+    assert_eq!(
+        rt.deformed(orphan).unwrap().streams.positions,
+        before,
+        "orphan keeps its last output"
+    );
     let warnings = WARNINGS.lock().unwrap();
-    let orphan_warnings: Vec<_> = warnings.iter().filter(|w| w.contains("does not exist")).collect();
-    assert_eq!(orphan_warnings.len(), 1, "one warning per orphan mesh, got {warnings:?}");
-    assert!(orphan_warnings[0].contains("column"), "warning names the mesh: {}", orphan_warnings[0]);
+    let orphan_warnings: Vec<_> = warnings
+        .iter()
+        .filter(|w| w.contains("does not exist"))
+        .collect();
+    assert_eq!(
+        orphan_warnings.len(),
+        1,
+        "one warning per orphan mesh, got {warnings:?}"
+    );
+    assert!(
+        orphan_warnings[0].contains("column"),
+        "warning names the mesh: {}",
+        orphan_warnings[0]
+    );
 }

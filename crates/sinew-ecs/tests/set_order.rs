@@ -66,5 +66,8 @@ fn a_user_system_after_pose_sees_this_frames_pose() {
     let seen = &world.resource::<Seen>().0;
     // The bend clip moves the tip sideways (negative x for a +z rotation of the mid joint).
     assert_eq!(seen.len(), 2);
-    assert!(seen[0] < -0.1 && seen[1] < seen[0], "tip x per frame: {seen:?}");
+    assert!(
+        seen[0] < -0.1 && seen[1] < seen[0],
+        "tip x per frame: {seen:?}"
+    );
 }

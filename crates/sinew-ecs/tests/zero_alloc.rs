@@ -9,7 +9,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use sinew_deform::skin::SkinMethod;
-use sinew_ecs::{MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams, UpdateRate};
+use sinew_ecs::{
+    MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams, UpdateRate,
+};
 
 struct Counting;
 static COUNTING: AtomicBool = AtomicBool::new(false);
@@ -43,15 +45,26 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn steady_state_frames_allocate_nothing() {
     let model = common::chain_model();
-    let mut rt = Runtime::new(RuntimeConfig { threads: 1, ..RuntimeConfig::default() }).unwrap();
+    let mut rt = Runtime::new(RuntimeConfig {
+        threads: 1,
+        ..RuntimeConfig::default()
+    })
+    .unwrap();
     let mut chars = Vec::new();
     for i in 0..64 {
-        let method = if i % 2 == 0 { SkinMethod::Lbs } else { SkinMethod::Dqs };
+        let method = if i % 2 == 0 {
+            SkinMethod::Lbs
+        } else {
+            SkinMethod::Dqs
+        };
         let p = SpawnParams {
             clip: Some(i % 2),
             time: i as f32 * 0.01,
             meshes: MeshMode::Cpu(method),
-            update_rate: UpdateRate { interval: 1 + (i % 3) as u32, offset: i as u32 },
+            update_rate: UpdateRate {
+                interval: 1 + (i % 3) as u32,
+                offset: i as u32,
+            },
             ..SpawnParams::default()
         };
         chars.push(rt.spawn(&model, &p).unwrap());
@@ -60,8 +73,14 @@ fn steady_state_frames_allocate_nothing() {
     // queue and sampling context has reached its size.
     let frame = |rt: &mut Runtime, f: usize| {
         for (i, &c) in chars.iter().enumerate() {
-            if (f + i) % 30 == 0 {
-                rt.command(PlayerCommand { character: c, action: PlayerAction::CrossFade { clip: (f / 30 + i) % 2, duration: 0.25 } });
+            if (f + i).is_multiple_of(30) {
+                rt.command(PlayerCommand {
+                    character: c,
+                    action: PlayerAction::CrossFade {
+                        clip: (f / 30 + i) % 2,
+                        duration: 0.25,
+                    },
+                });
             }
         }
         rt.run_frame();

@@ -23,16 +23,31 @@ pub fn chain_model() -> Arc<CharacterModel> {
     .expect("skeleton");
     let z = |deg: f32| Quat::from_rotation_z(deg.to_radians());
     let bend = ClipBuilder::new("bend")
-        .rotation(1, Interpolation::Linear, &[0.0, 0.5, 1.0], &[z(0.0), z(80.0), z(0.0)])
+        .rotation(
+            1,
+            Interpolation::Linear,
+            &[0.0, 0.5, 1.0],
+            &[z(0.0), z(80.0), z(0.0)],
+        )
         .rotation(2, Interpolation::Linear, &[0.0, 1.0], &[z(0.0), z(-40.0)])
-        .translation(0, Interpolation::Linear, &[0.0, 1.0], &[Vec3::ZERO, Vec3::new(0.0, 0.2, 0.0)])
+        .translation(
+            0,
+            Interpolation::Linear,
+            &[0.0, 1.0],
+            &[Vec3::ZERO, Vec3::new(0.0, 0.2, 0.0)],
+        )
         .event("step", 0.25)
         .event("lift", 0.75)
         .build()
         .expect("bend clip");
     let y = |deg: f32| Quat::from_rotation_y(deg.to_radians());
     let twist = ClipBuilder::new("twist")
-        .rotation(0, Interpolation::Linear, &[0.0, 0.4, 0.8], &[y(0.0), y(90.0), y(0.0)])
+        .rotation(
+            0,
+            Interpolation::Linear,
+            &[0.0, 0.4, 0.8],
+            &[y(0.0), y(90.0), y(0.0)],
+        )
         .rotation(1, Interpolation::Linear, &[0.0, 0.8], &[z(10.0), z(-30.0)])
         .event("turn", 0.4)
         .build()
@@ -54,6 +69,15 @@ pub fn chain_model() -> Arc<CharacterModel> {
         weights.extend_from_slice(&[1.0 - w1, w1, 0.0, 0.0]);
     }
     let binding = SkinBinding::new(4, joints, weights, 3).expect("binding");
-    let mesh = MeshAsset::new("column", positions, Some(normals), None, Vec::new(), Some((0, binding))).expect("mesh");
-    CharacterModel::new("chain", skeleton, vec![skin], vec![bend, twist], vec![mesh]).expect("model")
+    let mesh = MeshAsset::new(
+        "column",
+        positions,
+        Some(normals),
+        None,
+        Vec::new(),
+        Some((0, binding)),
+    )
+    .expect("mesh");
+    CharacterModel::new("chain", skeleton, vec![skin], vec![bend, twist], vec![mesh])
+        .expect("model")
 }
