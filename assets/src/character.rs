@@ -364,7 +364,8 @@ fn gait(skeleton: &Skeleton, g: &Gait) -> Clip {
             &times,
             &rot(&|p| Quat::from_rotation_x(0.25 * g.thigh * (p + off).cos())),
         );
-        // Arms: lowered from the T-pose (about Z), swinging opposite to the leg of their side.
+        // Arms: lowered from the T-pose (about Z), swinging opposite to the leg of their side;
+        // elbows bend forward (+Z).
         b = b.rotation(
             UPPER_ARM[side],
             Interpolation::Linear,
@@ -377,7 +378,7 @@ fn gait(skeleton: &Skeleton, g: &Gait) -> Clip {
             FOREARM[side],
             Interpolation::Linear,
             &times,
-            &rot(&|p| Quat::from_rotation_y(s * (g.elbow + 0.3 * g.elbow * (p + off).sin()))),
+            &rot(&|p| Quat::from_rotation_y(-s * (g.elbow + 0.3 * g.elbow * (p + off).sin()))),
         );
     }
     b.event("foot_l", g.period * 0.25)

@@ -138,6 +138,14 @@ pub fn blend(
     }
     let threshold = if threshold > 0.0 { threshold } else { 1e-6 };
     let rest = skeleton.rest();
+    if layers
+        .iter()
+        .all(|l| l.mask.is_none() && l.mode == BlendMode::Normal)
+    {
+        uniform_blend(skeleton, layers, threshold, out);
+        blend_morphs(layers, out);
+        return Ok(());
+    }
     let w_of = |l: &Layer, j: usize| -> f32 { l.mask.map_or(l.weight, |mk| l.weight * mk[j]) };
 
     for j in 0..n {
@@ -209,25 +217,87 @@ pub fn blend(
         out.scales[j] = s;
     }
 
-    if m > 0 {
-        let total: f32 = layers
-            .iter()
-            .filter(|l| l.mode == BlendMode::Normal)
-            .map(|l| l.weight)
-            .sum();
-        for k in 0..m {
-            let mut acc = 0.0;
-            for l in layers.iter().filter(|l| l.mode == BlendMode::Normal) {
-                acc += l.pose.morph_weights[k] * l.weight;
-            }
-            let mut v = if total > 0.0 { acc / total } else { 0.0 };
-            for l in layers.iter().filter(|l| l.mode == BlendMode::Additive) {
-                v += l.pose.morph_weights[k] * l.weight;
-            }
-            out.morph_weights[k] = v;
+    blend_morphs(layers, out);
+    Ok(())
+}
+
+/// Morph weights: weighted mean over normal layers (0 without weight), plus additive layers.
+fn blend_morphs(layers: &[Layer], out: &mut LocalPose) {
+    let m = out.morph_weights.len();
+    if m == 0 {
+        return;
+    }
+    let total: f32 = layers
+        .iter()
+        .filter(|l| l.mode == BlendMode::Normal)
+        .map(|l| l.weight)
+        .sum();
+    for k in 0..m {
+        let mut acc = 0.0;
+        for l in layers.iter().filter(|l| l.mode == BlendMode::Normal) {
+            acc += l.pose.morph_weights[k] * l.weight;
+        }
+        let mut v = if total > 0.0 { acc / total } else { 0.0 };
+        for l in layers.iter().filter(|l| l.mode == BlendMode::Additive) {
+            v += l.pose.morph_weights[k] * l.weight;
+        }
+        out.morph_weights[k] = v;
+    }
+}
+
+/// The common case of [`blend`]: normal layers without masks, so the weights, the pivot layer
+/// and the rest-pose fill-in are the same for every joint. Same arithmetic as the general path.
+fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mut LocalPose) {
+    let rest = skeleton.rest();
+    let total: f32 = layers.iter().map(|l| l.weight).sum();
+    if total <= 0.0 {
+        out.copy_joints_from(rest);
+        return;
+    }
+    let rest_w = (threshold - total).max(0.0);
+    // Heaviest layer (first on ties), or the rest pose if its fill-in weight is heavier.
+    let mut pivot_layer = None;
+    let mut pivot_w = -1.0f32;
+    for (i, l) in layers.iter().enumerate() {
+        if l.weight > pivot_w {
+            pivot_w = l.weight;
+            pivot_layer = Some(i);
         }
     }
-    Ok(())
+    if rest_w > pivot_w {
+        pivot_layer = None;
+    }
+    let inv = (total + rest_w).recip();
+    let n = skeleton.len();
+    for j in 0..n {
+        let pivot = pivot_layer.map_or(rest.rotations[j], |i| layers[i].pose.rotations[j]);
+        let mut t = rest.translations[j] * rest_w;
+        let mut s = rest.scales[j] * rest_w;
+        let rq = rest.rotations[j];
+        let mut q = if rq.dot(pivot) < 0.0 {
+            -rq * rest_w
+        } else {
+            rq * rest_w
+        };
+        for l in layers {
+            let w = l.weight;
+            if w == 0.0 {
+                continue;
+            }
+            t += l.pose.translations[j] * w;
+            s += l.pose.scales[j] * w;
+            let lq = l.pose.rotations[j];
+            q += if lq.dot(pivot) < 0.0 { lq * -w } else { lq * w };
+        }
+        let len2 = q.length_squared();
+        out.translations[j] = t * inv;
+        out.scales[j] = s * inv;
+        out.rotations[j] = if len2 > 1e-24 {
+            q * len2.sqrt().recip()
+        } else {
+            pivot
+        };
+    }
 }
 
 /// Writes the additive delta of `pose` against `reference` into `out`: `t − t_ref`,

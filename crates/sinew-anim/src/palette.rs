@@ -1,7 +1,7 @@
 //! Skinning palettes: `model[joint] · inverse_bind` per skin joint, with dual quaternions and
 //! stretch matrices, in the [`SkinPalette`] layout sinew-deform's kernels take.
 
-use glam::{Affine3A, Mat3, Vec3};
+use glam::{Affine3A, Mat3, Mat3A, Vec3};
 use sinew_math::{DualQuat, SkinPalette, palette::STRETCH_EPS, polar::polar_decompose};
 
 use crate::error::AnimError;
@@ -59,22 +59,22 @@ pub fn compute_palette(
     for ((&j, ib), ((m, dq), s)) in iter {
         let a = model[j as usize] * *ib;
         *m = a;
-        let m3 = Mat3::from(a.matrix3);
         let t = Vec3::from(a.translation);
-        match classify(&m3) {
+        match classify(&a.matrix3) {
             Kind::Rigid => {
-                *dq = DualQuat::from_rigid_affine(&a);
+                // As DualQuat::from_rigid_affine, inlined (this is the hot path).
+                *dq = rigid_dq(glam::Quat::from_mat3a(&a.matrix3).normalize(), t);
                 *s = Mat3::IDENTITY;
             }
             Kind::Uniform(k) => {
                 // M = (M / k) · (k I): the polar decomposition of a uniformly scaled rotation.
-                let r = glam::Quat::from_mat3(&(m3 * k.recip())).normalize();
-                *dq = DualQuat::from_rotation_translation(r, t);
+                let r = glam::Quat::from_mat3a(&(a.matrix3 * k.recip())).normalize();
+                *dq = rigid_dq(r, t);
                 *s = Mat3::from_diagonal(Vec3::splat(k));
                 any = true;
             }
             Kind::General => {
-                let (r, st) = polar_decompose(m3);
+                let (r, st) = polar_decompose(Mat3::from(a.matrix3));
                 *dq = DualQuat::from_rotation_translation(r, t);
                 *s = st;
                 any = true;
@@ -83,6 +83,16 @@ pub fn compute_palette(
     }
     out.has_stretch = any;
     Ok(())
+}
+
+/// `real = r`, `dual = ½ (0, t) · r` (the layout of `DualQuat::from_rotation_translation`).
+#[inline(always)]
+fn rigid_dq(r: glam::Quat, t: Vec3) -> DualQuat {
+    let tq = glam::Quat::from_xyzw(t.x, t.y, t.z, 0.0);
+    DualQuat {
+        real: r,
+        dual: (tq * r) * 0.5,
+    }
 }
 
 enum Kind {
@@ -95,16 +105,16 @@ enum Kind {
 /// `MᵀM = k² I` (relative tolerance `STRETCH_EPS`) and `det M > 0`, which skips the general
 /// polar decomposition; otherwise general.
 #[inline]
-fn classify(m: &Mat3) -> Kind {
-    let g = m.transpose() * *m;
+fn classify(m: &Mat3A) -> Kind {
     if m.determinant() <= 0.0 {
         return Kind::General;
     }
-    if g.abs_diff_eq(Mat3::IDENTITY, STRETCH_EPS) {
+    let g = m.transpose() * *m;
+    if g.abs_diff_eq(Mat3A::IDENTITY, STRETCH_EPS) {
         return Kind::Rigid;
     }
     let k2 = (g.x_axis.x + g.y_axis.y + g.z_axis.z) / 3.0;
-    if k2 > 0.0 && g.abs_diff_eq(Mat3::from_diagonal(Vec3::splat(k2)), STRETCH_EPS * k2) {
+    if k2 > 0.0 && g.abs_diff_eq(Mat3A::from_diagonal(Vec3::splat(k2)), STRETCH_EPS * k2) {
         Kind::Uniform(k2.sqrt())
     } else {
         Kind::General

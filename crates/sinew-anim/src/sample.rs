@@ -93,6 +93,17 @@ pub(crate) enum Key {
 #[inline(always)]
 pub(crate) fn locate(times: &[f32], cursor: &mut u32, t: f32) -> Key {
     let n = times.len();
+    // Fast path: still inside the cached interval (the common case when playing). The interval
+    // must satisfy the canonical rule, so k = 0 needs t strictly after the first key.
+    if n >= 2 {
+        let k = *cursor as usize;
+        if k + 1 < n {
+            let (t0, t1) = (times[k], times[k + 1]);
+            if (t0 < t || (t0 == t && k > 0)) && t < t1 {
+                return Key::Between(k, (t - t0) / (t1 - t0));
+            }
+        }
+    }
     if n == 1 || t <= times[0] {
         return Key::At(0);
     }
