@@ -427,7 +427,10 @@ pub fn character() -> Character {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sinew_anim::{LocalPose, RotationMode, SamplingContext, local_to_model, sample};
+    use sinew_anim::{
+        LocalPose, RotationMode, SamplingContext, SkinPalette, compute_palette, local_to_model,
+        sample,
+    };
 
     #[test]
     fn character_is_complete_and_consistent() {
@@ -512,6 +515,17 @@ mod tests {
                 m[FOOT[0]].translation.z > m[FOOT[1]].translation.z + 0.1,
                 "{name}"
             );
+        }
+    }
+
+    #[test]
+    fn rest_pose_palette_is_identity() {
+        let c = character();
+        let mut pal = SkinPalette::with_len(0);
+        compute_palette(&c.skin, &c.skeleton.rest_model(), &mut pal).unwrap();
+        assert!(!pal.has_stretch);
+        for m in &pal.matrices {
+            assert!(m.abs_diff_eq(glam::Affine3A::IDENTITY, 1e-5));
         }
     }
 }

@@ -281,3 +281,38 @@ fn bad_layers_are_errors() {
         Err(AnimError::LayerSize { .. })
     ));
 }
+
+/// The per-joint rotation blend is sinew-math's `quat::blend` (pivot = heaviest weight).
+#[test]
+fn rotation_blend_matches_sinew_math() {
+    let sk = skeleton();
+    let poses = [
+        pose(0.3, sk.len()),
+        pose(2.0, sk.len()),
+        pose(4.4, sk.len()),
+    ];
+    let mask = [0.2, 1.0, 0.0, 0.7, 0.5, 1.0];
+    for w in [[0.2f32, 0.5, 0.3], [1.0, 1.0, 1.0], [0.6, 0.1, 0.9]] {
+        let layers = [
+            Layer::new(&poses[0], w[0]),
+            Layer::new(&poses[1], w[1]).with_mask(&mask),
+            Layer::new(&poses[2], w[2]),
+        ];
+        let mut out = LocalPose::identity(sk.len(), 2);
+        blend(&sk, &layers, DEFAULT_BLEND_THRESHOLD, &mut out).unwrap();
+        for j in 0..sk.len() {
+            let ws = [w[0], w[1] * mask[j], w[2]];
+            let qs = [
+                poses[0].rotations[j],
+                poses[1].rotations[j],
+                poses[2].rotations[j],
+            ];
+            let expect = sinew_math::quat::blend(&qs, &ws);
+            assert!(
+                same_rot(out.rotations[j], expect, 1e-6),
+                "joint {j}: {} vs {expect}",
+                out.rotations[j]
+            );
+        }
+    }
+}
