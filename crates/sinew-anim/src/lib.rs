@@ -67,7 +67,7 @@ pub use clip::{Clip, ClipBuilder, Event, Interpolation, Track};
 pub use error::{AnimError, Channel};
 pub use model::local_to_model;
 pub use palette::compute_palette;
-pub use player::{FiredEvent, LoopMode, Player, PlayerBuffers, RootMotion};
+pub use player::{FiredEvent, LoopMode, MAX_LOOPS_PER_STEP, Player, PlayerBuffers, RootMotion};
 pub use pose::LocalPose;
 pub use sample::{RotationMode, SamplingContext, sample, sample_uncached};
 pub use sinew_math::{DualQuat, SkinPalette};

@@ -218,7 +218,8 @@ impl Player {
     }
 
     /// Advances by `dt` seconds of player time (scaled by the speed) and appends the events
-    /// crossed to `events` (no allocation once `events` has capacity).
+    /// crossed to `events` (no allocation once `events` has capacity). A step longer than
+    /// [`MAX_LOOPS_PER_STEP`] loops skips the excess whole loops with a `tracing` warning.
     pub fn advance(&mut self, dt: f64, events: &mut Vec<FiredEvent>) {
         if self.paused || !dt.is_finite() {
             return;
@@ -469,6 +470,9 @@ impl Segments<'_> {
     }
 }
 
+/// Most whole loops one [`Player::advance`] step plays out (events reported for each).
+pub const MAX_LOOPS_PER_STEP: f64 = 1000.0;
+
 #[allow(clippy::too_many_arguments)]
 fn advance_clock(
     c: &mut ClipClock,
@@ -503,6 +507,19 @@ fn advance_clock(
     let mut t = c.time.clamp(0.0, d);
     let mut forward = (delta >= 0.0) != c.reversed;
     let mut rem = delta.abs();
+    // A step spanning more than MAX_LOOPS_PER_STEP whole loops skips the excess (same final
+    // phase; the skipped loops' events and root motion are not reported) so that a huge `dt`
+    // cannot stall the frame.
+    let period = if mode == LoopMode::PingPong {
+        2.0 * d
+    } else {
+        d
+    };
+    let whole = (rem / period).floor() - MAX_LOOPS_PER_STEP;
+    if mode != LoopMode::Clamp && whole > 0.0 {
+        tracing::warn!(clip = %clip.name(), skipped_loops = whole, "player step spans too many loops; skipping");
+        rem -= whole * period;
+    }
     while rem > 0.0 {
         if forward {
             let room = d - t;

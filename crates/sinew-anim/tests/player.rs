@@ -115,6 +115,12 @@ fn large_steps_cross_several_loops() {
     let idx: Vec<usize> = ev.iter().map(|e| e.index).collect();
     assert_eq!(idx, vec![0, 1, 2, 3, 0, 1, 2, 3, 0, 1, 2]);
     assert!((p.time() - 0.9).abs() < 1e-5);
+    // A huge step is bounded (1000 loops reported) and lands on the right phase.
+    let mut p = Player::new(clip());
+    ev.clear();
+    p.advance(1.0e7 * p.clip().duration() as f64 + 0.5, &mut ev);
+    assert!((p.time() - 0.5).abs() < 1e-2, "{}", p.time());
+    assert!(ev.len() <= 4 * 1001 + 3);
     // Random step sizes keep the cyclic order.
     let mut p = Player::new(c);
     ev.clear();
