@@ -125,7 +125,8 @@ pub fn load_model(path: Option<&Path>) -> anyhow::Result<Arc<CharacterModel>> {
 }
 
 /// Picks the two clips to cross-fade between: "Walk" and "Run" when the model has them, else
-/// the first two; a model with one clip plays it alone.
+/// the first two; a model with one clip plays it alone (and one without clips holds its rest
+/// pose).
 pub fn pick_clips(model: &CharacterModel) -> (usize, Option<usize>) {
     let find = |name: &str| {
         model
@@ -169,7 +170,9 @@ pub fn spawn_crowd(rt: &mut Runtime, s: &Setup) -> anyhow::Result<Vec<sinew_ecs:
     let side = (s.count as f64).sqrt().ceil().max(1.0) as usize;
     let mut out = Vec::with_capacity(s.count);
     for i in 0..s.count {
-        let clip = if b.is_some() && i % 2 == 1 {
+        let clip = if s.model.clips.is_empty() {
+            None
+        } else if b.is_some() && i % 2 == 1 {
             b
         } else {
             Some(a)
