@@ -31,6 +31,7 @@ pub(crate) struct Decoded<T> {
     /// Number of elements.
     pub count: usize,
     /// Components per element.
+    #[allow(dead_code)]
     pub components: usize,
 }
 

@@ -76,9 +76,6 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
     let container = split_container(bytes)?;
     let root: Root = gltf::json::deserialize::from_slice(container.json)
         .map_err(|e| GltfError::new(ErrorKind::Json, "json", e.to_string()))?;
-    let root = gltf::Document::from_json(root)
-        .map_err(|e| GltfError::new(ErrorKind::Json, "json", e.to_string()))?
-        .into_json();
     for ext in &root.extensions_required {
         if UNSUPPORTED_REQUIRED.contains(&ext.as_str()) {
             return Err(GltfError::new(
@@ -88,6 +85,9 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
             ));
         }
     }
+    let root = gltf::Document::from_json(root)
+        .map_err(|e| GltfError::new(ErrorKind::Json, "json", e.to_string()))?
+        .into_json();
     let buffers = load_buffers(&root, container.bin, base, options)?;
     Builder {
         root: &root,

@@ -1,0 +1,448 @@
+//! Corrupted files made here: each must give a named error (file, glTF object, index) and never
+//! panic. A valid base model (a skinned triangle with a rotation clip) is mutated one way each.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::{Value, json};
+use sinew_gltf::{ErrorKind, LoadOptions};
+
+fn f32s(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// BIN layout: positions 0..36, indices 36..42 (+2 pad), joints 44..56, weights 56..104,
+/// IBMs 104..232, times 232..240, rotations 240..272.
+fn base_bin() -> Vec<u8> {
+    let mut b = f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+    for i in [0u16, 1, 2] {
+        b.extend_from_slice(&i.to_le_bytes());
+    }
+    b.extend_from_slice(&[0, 0]);
+    b.extend_from_slice(&[0, 1, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0]);
+    b.extend(f32s(&[
+        0.5, 0.5, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+    ]));
+    let id = glam::Mat4::IDENTITY.to_cols_array();
+    let ibm1 = glam::Mat4::from_translation(glam::Vec3::new(0.0, -1.0, 0.0)).to_cols_array();
+    b.extend(f32s(&id));
+    b.extend(f32s(&ibm1));
+    b.extend(f32s(&[0.0, 1.0]));
+    b.extend(f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.7071068, 0.7071068]));
+    assert_eq!(b.len(), 272);
+    b
+}
+
+fn base_json(uri: Option<&str>) -> Value {
+    let mut buffer = json!({"byteLength": 272});
+    if let Some(u) = uri {
+        buffer["uri"] = json!(u);
+    }
+    json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0, 2]}],
+        "nodes": [
+            {"name": "root", "children": [1]},
+            {"name": "tip", "translation": [0.0, 1.0, 0.0]},
+            {"name": "body", "mesh": 0, "skin": 0}
+        ],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "JOINTS_0": 2, "WEIGHTS_0": 3}, "indices": 1}]}],
+        "skins": [{"joints": [0, 1], "inverseBindMatrices": 4}],
+        "animations": [{"samplers": [{"input": 5, "output": 6}], "channels": [{"sampler": 0, "target": {"node": 1, "path": "rotation"}}]}],
+        "buffers": [buffer],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 6},
+            {"buffer": 0, "byteOffset": 44, "byteLength": 12},
+            {"buffer": 0, "byteOffset": 56, "byteLength": 48},
+            {"buffer": 0, "byteOffset": 104, "byteLength": 128},
+            {"buffer": 0, "byteOffset": 232, "byteLength": 8},
+            {"buffer": 0, "byteOffset": 240, "byteLength": 32}
+        ],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, 0.0], "max": [1.0, 1.0, 0.0]},
+            {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"},
+            {"bufferView": 2, "componentType": 5121, "count": 3, "type": "VEC4"},
+            {"bufferView": 3, "componentType": 5126, "count": 3, "type": "VEC4"},
+            {"bufferView": 4, "componentType": 5126, "count": 2, "type": "MAT4"},
+            {"bufferView": 5, "componentType": 5126, "count": 2, "type": "SCALAR", "min": [0.0], "max": [1.0]},
+            {"bufferView": 6, "componentType": 5126, "count": 2, "type": "VEC4"}
+        ]
+    })
+}
+
+fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
+    let mut j = serde_json::to_vec(json).unwrap();
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    let total = 12 + 8 + j.len() + 8 + bin.len();
+    let mut out = b"glTF".to_vec();
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((j.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(&j);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(bin);
+    out
+}
+
+struct Dir(PathBuf);
+
+impl Dir {
+    fn new(tag: &str) -> Self {
+        let d = std::env::temp_dir().join(format!("sinew-gltf-bad-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(d.join("sub")).unwrap();
+        Self(d)
+    }
+    fn write(&self, name: &str, bytes: &[u8]) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    }
+}
+
+impl Drop for Dir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Loads `path` and checks the error: kind, file name, and that the message mentions `needle`.
+fn expect_err(path: &Path, options: &LoadOptions, kind: ErrorKind, needle: &str) {
+    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+    let r = std::panic::catch_unwind(|| sinew_gltf::load_with(path, options));
+    let r = r.unwrap_or_else(|_| panic!("{name}: loader panicked"));
+    let e = r
+        .err()
+        .unwrap_or_else(|| panic!("{name}: loaded, expected an error mentioning {needle:?}"));
+    let msg = e.to_string();
+    assert_eq!(e.kind, kind, "{name}: {msg}");
+    assert!(
+        msg.starts_with(&format!("{name}: ")),
+        "{name}: error does not name the file: {msg}"
+    );
+    assert!(
+        msg.contains(needle),
+        "{name}: {msg:?} does not mention {needle:?}"
+    );
+}
+
+fn gltf_case(
+    dir: &Dir,
+    name: &str,
+    edit: impl FnOnce(&mut Value, &mut Vec<u8>),
+    kind: ErrorKind,
+    needle: &str,
+) {
+    let mut j = base_json(Some(&format!("{name}.bin")));
+    let mut b = base_bin();
+    edit(&mut j, &mut b);
+    dir.write(&format!("{name}.bin"), &b);
+    let p = dir.write(&format!("{name}.gltf"), &serde_json::to_vec(&j).unwrap());
+    expect_err(&p, &LoadOptions::default(), kind, needle);
+}
+
+#[test]
+fn base_model_is_valid() {
+    let d = Dir::new("base");
+    d.write("m.bin", &base_bin());
+    let p = d.write(
+        "m.gltf",
+        &serde_json::to_vec(&base_json(Some("m.bin"))).unwrap(),
+    );
+    let m = sinew_gltf::load(&p).unwrap();
+    assert_eq!(m.skins[0].joints, vec![0, 1]);
+    assert_eq!(m.animations[0].channels.len(), 1);
+    let p = d.write("m.glb", &glb(&base_json(None), &base_bin()));
+    let g = sinew_gltf::load(&p).unwrap();
+    assert_eq!(g.meshes, m.meshes);
+    assert_eq!(g.animations, m.animations);
+}
+
+#[test]
+fn corrupted_containers() {
+    let d = Dir::new("glb");
+    let good = glb(&base_json(None), &base_bin());
+    let o = LoadOptions::default();
+    // 1. Truncated GLB.
+    let p = d.write("truncated.glb", &good[..good.len() / 2]);
+    expect_err(&p, &o, ErrorKind::Container, "glb header");
+    // 2. JSON chunk length runs past the end.
+    let mut bad = good.clone();
+    bad[12..16].copy_from_slice(&100_000u32.to_le_bytes());
+    let p = d.write("chunk_length.glb", &bad);
+    expect_err(&p, &o, ErrorKind::Container, "glb chunk 0");
+    // 3. Wrong version.
+    let mut bad = good.clone();
+    bad[4] = 1;
+    let p = d.write("version.glb", &bad);
+    expect_err(&p, &o, ErrorKind::Container, "version 1");
+    // 4. Header only, shorter than 12 bytes.
+    let p = d.write("tiny.glb", b"glTF\x02\0");
+    expect_err(&p, &o, ErrorKind::Container, "12-byte header");
+    // 5. BIN chunk shorter than the buffer's byteLength.
+    let mut short = good.clone();
+    let cut = short.len() - 16;
+    short.truncate(cut);
+    let total = short.len() as u32;
+    short[8..12].copy_from_slice(&total.to_le_bytes());
+    let bin_len_at = 12 + 8 + u32::from_le_bytes(good[12..16].try_into().unwrap()) as usize;
+    short[bin_len_at..bin_len_at + 4].copy_from_slice(&(272u32 - 16).to_le_bytes());
+    let p = d.write("short_bin.glb", &short);
+    expect_err(&p, &o, ErrorKind::Invalid, "buffer 0");
+    // 6. Not JSON at all.
+    let p = d.write("garbage.gltf", b"{ this is not json");
+    expect_err(&p, &o, ErrorKind::Json, "json");
+    // 7. File over the size limit.
+    let p = d.write("big.glb", &good);
+    expect_err(
+        &p,
+        &LoadOptions {
+            max_file_bytes: 100,
+            ..o
+        },
+        ErrorKind::Limit,
+        "limit",
+    );
+    // 8. Missing main file.
+    expect_err(&d.0.join("absent.gltf"), &o, ErrorKind::Io, "cannot read");
+}
+
+#[test]
+fn corrupted_gltf_data() {
+    let d = Dir::new("data");
+    use ErrorKind::*;
+    // 9. Accessor past the end of its buffer view.
+    gltf_case(
+        &d,
+        "accessor_past_view",
+        |j, _| j["accessors"][0]["count"] = json!(96),
+        Invalid,
+        "accessor 0: count 96",
+    );
+    // 10. Buffer view past the end of the buffer.
+    gltf_case(
+        &d,
+        "view_past_buffer",
+        |j, _| j["bufferViews"][6]["byteLength"] = json!(64),
+        Invalid,
+        "buffer view 6",
+    );
+    // 11. Joint index out of range for the skin.
+    gltf_case(&d, "joint_range", |_, b| b[45] = 7, Invalid, "uses joint 7");
+    // 12. NaN key time.
+    gltf_case(
+        &d,
+        "nan_key",
+        |_, b| b[236..240].copy_from_slice(&f32::NAN.to_le_bytes()),
+        Invalid,
+        "not finite",
+    );
+    // 13. Non-increasing key times.
+    gltf_case(
+        &d,
+        "key_order",
+        |_, b| b[236..240].copy_from_slice(&0.0f32.to_le_bytes()),
+        Invalid,
+        "strictly increasing",
+    );
+    // 14. `../` URI escaping the folder.
+    gltf_case(
+        &d,
+        "escape",
+        |j, _| j["buffers"][0]["uri"] = json!("../escape.bin"),
+        Uri,
+        "escapes",
+    );
+    // 15. Absolute URI.
+    gltf_case(
+        &d,
+        "absolute",
+        |j, _| j["buffers"][0]["uri"] = json!("/etc/passwd"),
+        Uri,
+        "absolute",
+    );
+    // 16. Missing buffer file.
+    gltf_case(
+        &d,
+        "missing_bin",
+        |j, _| j["buffers"][0]["uri"] = json!("sub/nothere.bin"),
+        Io,
+        "buffer 0",
+    );
+    // 17. Empty mesh.
+    gltf_case(
+        &d,
+        "empty_mesh",
+        |j, _| j["meshes"][0]["primitives"] = json!([]),
+        Invalid,
+        "mesh 0",
+    );
+    // 18. Cycle in children.
+    gltf_case(
+        &d,
+        "cycle",
+        |j, _| j["nodes"][1]["children"] = json!([0]),
+        Invalid,
+        "cycle",
+    );
+    // 19. A node that is its own child.
+    gltf_case(
+        &d,
+        "self_child",
+        |j, _| j["nodes"][2]["children"] = json!([2]),
+        Invalid,
+        "node 2",
+    );
+    // 20. Node with two parents.
+    gltf_case(
+        &d,
+        "two_parents",
+        |j, _| j["nodes"][2]["children"] = json!([1]),
+        Invalid,
+        "two parents",
+    );
+    // 21. NaN position.
+    gltf_case(
+        &d,
+        "nan_position",
+        |_, b| b[4..8].copy_from_slice(&f32::NAN.to_le_bytes()),
+        Invalid,
+        "POSITION element 0",
+    );
+    // 22. Index out of range.
+    gltf_case(
+        &d,
+        "index_range",
+        |_, b| b[36..38].copy_from_slice(&9u16.to_le_bytes()),
+        Invalid,
+        "out of range",
+    );
+    // 23. Wrong component type for POSITION.
+    gltf_case(
+        &d,
+        "position_type",
+        |j, _| j["accessors"][0]["componentType"] = json!(5121),
+        Invalid,
+        "POSITION does not allow",
+    );
+    // 24. Byte stride smaller than the element.
+    gltf_case(
+        &d,
+        "stride",
+        |j, _| j["bufferViews"][0]["byteStride"] = json!(8),
+        Invalid,
+        "byteStride 8",
+    );
+    // 25. Fewer inverse bind matrices than joints.
+    gltf_case(
+        &d,
+        "ibm_count",
+        |j, _| j["accessors"][4]["count"] = json!(1),
+        Invalid,
+        "skin 0",
+    );
+    // 26. Output count does not match the keys.
+    gltf_case(
+        &d,
+        "output_count",
+        |j, _| j["accessors"][6]["count"] = json!(1),
+        Invalid,
+        "animation 0: sampler 0",
+    );
+    // 27. Reference to a mesh that does not exist.
+    gltf_case(
+        &d,
+        "dangling_mesh",
+        |j, _| j["nodes"][2]["mesh"] = json!(5),
+        Json,
+        "json",
+    );
+    // 28. Bad base64 in a data URI.
+    gltf_case(
+        &d,
+        "data_uri",
+        |j, _| j["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,@@@@"),
+        Uri,
+        "base64",
+    );
+    // 29. Sparse index out of range (the u16 at byte 14 of the positions is 0x3F80 = 16256).
+    gltf_case(
+        &d,
+        "sparse",
+        |j, _| {
+            j["accessors"][0]["sparse"] = json!({"count": 1, "indices": {"bufferView": 0, "componentType": 5123, "byteOffset": 14}, "values": {"bufferView": 0}});
+        },
+        Invalid,
+        "sparse index 0 = 16256",
+    );
+    // 30. Buffer over the size limit.
+    let mut j = base_json(Some("lim.bin"));
+    j["buffers"][0]["byteLength"] = json!(272);
+    d.write("lim.bin", &base_bin());
+    let p = d.write("lim.gltf", &serde_json::to_vec(&j).unwrap());
+    expect_err(
+        &p,
+        &LoadOptions {
+            max_buffer_bytes: 100,
+            ..LoadOptions::default()
+        },
+        Limit,
+        "buffer 0",
+    );
+    // 31. Required compression extension.
+    gltf_case(
+        &d,
+        "draco",
+        |j, _| {
+            j["extensionsUsed"] = json!(["KHR_draco_mesh_compression"]);
+            j["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
+        },
+        Unsupported,
+        "KHR_draco_mesh_compression",
+    );
+}
+
+#[test]
+fn sparse_accessors_substitute_values() {
+    let d = Dir::new("sparse_ok");
+    let mut j = base_json(Some("s.bin"));
+    // Replace vertex 2 with vertex 1's position (read from the POSITION view at offset 12).
+    j["accessors"][0]["sparse"] = json!({"count": 1, "indices": {"bufferView": 1, "componentType": 5123, "byteOffset": 2}, "values": {"bufferView": 0, "byteOffset": 12}});
+    // Sparse index 1 is at byte 2 of view 1: indices [0, 1, 2] as u16 -> index value 1.
+    d.write("s.bin", &base_bin());
+    let p = d.write("s.gltf", &serde_json::to_vec(&j).unwrap());
+    let m = sinew_gltf::load(&p).unwrap();
+    let pos = &m.meshes[0].primitives[0].positions;
+    assert_eq!(pos[0], glam::Vec3::ZERO);
+    assert_eq!(pos[1], glam::Vec3::X);
+    assert_eq!(pos[2], glam::Vec3::Y);
+    // Index value at byte 2 is 1: vertex 1 replaced by vertex 1 (X) — make it visibly change by
+    // pointing the values at vertex 2's position instead.
+    j["accessors"][0]["sparse"]["values"]["byteOffset"] = json!(24);
+    let p = d.write("s2.gltf", &serde_json::to_vec(&j).unwrap());
+    let m = sinew_gltf::load(&p).unwrap();
+    assert_eq!(m.meshes[0].primitives[0].positions[1], glam::Vec3::Y);
+}
+
+#[test]
+fn weights_are_renormalised() {
+    let d = Dir::new("renorm");
+    let mut b = base_bin();
+    // Vertex 0 weights 0.5, 0.5 -> 0.25, 0.25: renormalised back to 0.5, 0.5.
+    b[56..64].copy_from_slice(&f32s(&[0.25, 0.25]));
+    d.write("r.bin", &b);
+    let p = d.write(
+        "r.gltf",
+        &serde_json::to_vec(&base_json(Some("r.bin"))).unwrap(),
+    );
+    let m = sinew_gltf::load(&p).unwrap();
+    assert_eq!(
+        &m.meshes[0].primitives[0].weights[..4],
+        &[0.5, 0.5, 0.0, 0.0]
+    );
+}
