@@ -256,7 +256,7 @@ pub struct RigClip {
     pub channels: Vec<RigChannel>,
 }
 
-/// A skinned mesh bound to every joint of a rig (skin joint `j` = rig joint `j`).
+/// A skinned mesh of a rig: its joint indices index `skin_joints`, which lists rig joints.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigMesh {
     /// Name.
@@ -269,11 +269,13 @@ pub struct RigMesh {
     pub indices: Vec<u32>,
     /// Influences per vertex (a multiple of 4; 4 → JOINTS_0, 8 → JOINTS_0/1).
     pub influences: usize,
-    /// Joint indices, `influences` per vertex.
+    /// Skin joint indices, `influences` per vertex (indices into `skin_joints`).
     pub joints: Vec<u16>,
     /// Weights, `influences` per vertex.
     pub weights: Vec<f32>,
-    /// Inverse bind matrix per joint.
+    /// Rig joint of each skin joint.
+    pub skin_joints: Vec<usize>,
+    /// Inverse bind matrix per skin joint.
     pub inverse_bind: Vec<Mat4>,
 }
 
@@ -289,7 +291,7 @@ pub struct Rig {
 }
 
 /// Writes a rig as a GLB: nodes `0..J` are the joints (same order), node `J` holds the skinned
-/// mesh, skin 0 lists every joint, animation `k` is clip `k`.
+/// mesh, skin 0 lists `skin_joints`, animation `k` is clip `k`.
 ///
 /// # Errors
 /// [`ErrorKind::Export`] for inconsistent input (lengths, parents after children, joint
@@ -449,7 +451,7 @@ pub fn rig_glb(rig: &Rig) -> Result<Vec<u8>> {
         "scenes": [{"nodes": scene_nodes}],
         "nodes": nodes,
         "meshes": [{"name": m.name, "primitives": [prim]}],
-        "skins": [{"joints": (0..nj).collect::<Vec<_>>(), "inverseBindMatrices": ibm}],
+        "skins": [{"joints": m.skin_joints, "inverseBindMatrices": ibm}],
     });
     if !animations.is_empty() {
         root["animations"] = Value::Array(animations);
