@@ -52,15 +52,31 @@ pub fn to_anim(model: &Model) -> Result<AnimModel> {
         .enumerate()
         .map(|(i, n)| {
             if let Some(m) = n.matrix {
-                let back = glam::Mat4::from_scale_rotation_translation(n.scale, n.rotation, n.translation);
-                if !back.abs_diff_eq(m, 1e-4 * m.abs().to_cols_array().iter().fold(1.0f32, |a, &b| a.max(b))) {
-                    tracing::warn!(node = i, "node matrix has shear; the skeleton keeps its TRS part");
+                let back =
+                    glam::Mat4::from_scale_rotation_translation(n.scale, n.rotation, n.translation);
+                if !back.abs_diff_eq(
+                    m,
+                    1e-4 * m
+                        .abs()
+                        .to_cols_array()
+                        .iter()
+                        .fold(1.0f32, |a, &b| a.max(b)),
+                ) {
+                    tracing::warn!(
+                        node = i,
+                        "node matrix has shear; the skeleton keeps its TRS part"
+                    );
                 }
             }
-            JointDef::new(n.name.clone(), n.parent, Transform::new(n.translation, n.rotation, n.scale))
+            JointDef::new(
+                n.name.clone(),
+                n.parent,
+                Transform::new(n.translation, n.rotation, n.scale),
+            )
         })
         .collect();
-    let (skeleton, remap) = Skeleton::new(defs).map_err(|e| anim_err("nodes".into(), e).in_file(&model.name))?;
+    let (skeleton, remap) =
+        Skeleton::new(defs).map_err(|e| anim_err("nodes".into(), e).in_file(&model.name))?;
     let node_to_joint = remap.old_to_new.clone();
     let skins = model
         .skins
@@ -70,7 +86,10 @@ pub fn to_anim(model: &Model) -> Result<AnimModel> {
             sinew_anim::Skin::new(
                 &skeleton,
                 s.joints.iter().map(|&j| node_to_joint[j]).collect(),
-                s.inverse_bind.iter().map(|&m| Affine3A::from_mat4(m)).collect(),
+                s.inverse_bind
+                    .iter()
+                    .map(|&m| Affine3A::from_mat4(m))
+                    .collect(),
             )
             .map_err(|e| anim_err(format!("skin {i}"), e).in_file(&model.name))
         })
@@ -98,7 +117,11 @@ pub fn to_anim(model: &Model) -> Result<AnimModel> {
                     Property::Translation => b.translation(j, it, &c.times, &vec3s(&c.values)),
                     Property::Scale => b.scale(j, it, &c.times, &vec3s(&c.values)),
                     Property::Rotation => {
-                        let q: Vec<glam::Quat> = c.values.chunks_exact(4).map(glam::Quat::from_slice).collect();
+                        let q: Vec<glam::Quat> = c
+                            .values
+                            .chunks_exact(4)
+                            .map(glam::Quat::from_slice)
+                            .collect();
                         b.rotation(j, it, &c.times, &q)
                     }
                     Property::Weights => match morph_offsets[c.node] {
@@ -110,10 +133,18 @@ pub fn to_anim(model: &Model) -> Result<AnimModel> {
             if a.end > 0.0 {
                 b = b.duration(a.end);
             }
-            b.build().map_err(|e| anim_err(format!("animation {ai}"), e).in_file(&model.name))
+            b.build()
+                .map_err(|e| anim_err(format!("animation {ai}"), e).in_file(&model.name))
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(AnimModel { skeleton, node_to_joint, skins, clips, morph_offsets, morph_count })
+    Ok(AnimModel {
+        skeleton,
+        node_to_joint,
+        skins,
+        clips,
+        morph_offsets,
+        morph_count,
+    })
 }
 
 fn vec3s(v: &[f32]) -> Vec<glam::Vec3> {

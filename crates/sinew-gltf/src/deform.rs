@@ -30,7 +30,11 @@ pub fn instances(model: &Model) -> Vec<Instance> {
     while let Some(i) = stack.pop() {
         let n = &model.nodes[i];
         if let Some(mesh) = n.mesh {
-            out.push(Instance { node: i, mesh, skin: n.skin });
+            out.push(Instance {
+                node: i,
+                mesh,
+                skin: n.skin,
+            });
         }
         stack.extend(n.children.iter().rev().copied());
     }
@@ -64,7 +68,11 @@ struct PreparedPrimitive {
 }
 
 fn err(inst: &Instance, p: usize, message: String) -> GltfError {
-    GltfError::new(ErrorKind::Invalid, format!("node {} mesh {} primitive {p}", inst.node, inst.mesh), message)
+    GltfError::new(
+        ErrorKind::Invalid,
+        format!("node {} mesh {} primitive {p}", inst.node, inst.mesh),
+        message,
+    )
 }
 
 /// Everything needed to deform a model's instances frame after frame without allocating:
@@ -96,8 +104,13 @@ impl<'m> Deformer<'m> {
             for (pi, p) in mesh.primitives.iter().enumerate() {
                 let binding = match inst.skin {
                     Some(s) if p.influences > 0 => Some(
-                        SkinBinding::new(p.influences, p.joints.clone(), p.weights.clone(), model.skins[s].joints.len())
-                            .map_err(|e| err(inst, pi, e.to_string()))?,
+                        SkinBinding::new(
+                            p.influences,
+                            p.joints.clone(),
+                            p.weights.clone(),
+                            model.skins[s].joints.len(),
+                        )
+                        .map_err(|e| err(inst, pi, e.to_string()))?,
                     ),
                     _ => None,
                 };
@@ -113,7 +126,10 @@ impl<'m> Deformer<'m> {
                             tangents: t.tangents.clone(),
                         })
                         .collect();
-                    Some(MorphTargets::new(p.vertex_count(), deltas).map_err(|e| err(inst, pi, e.to_string()))?)
+                    Some(
+                        MorphTargets::new(p.vertex_count(), deltas)
+                            .map_err(|e| err(inst, pi, e.to_string()))?,
+                    )
                 };
                 v.push(PreparedPrimitive {
                     binding,
@@ -139,8 +155,19 @@ impl<'m> Deformer<'m> {
             prims,
             pose: Pose::rest(model),
             globals: vec![Mat4::IDENTITY; model.nodes.len()],
-            palettes: model.skins.iter().map(|s| SkinPalette::with_len(s.joints.len())).collect(),
-            matrices: Vec::with_capacity(model.skins.iter().map(|s| s.joints.len()).max().unwrap_or(0)),
+            palettes: model
+                .skins
+                .iter()
+                .map(|s| SkinPalette::with_len(s.joints.len()))
+                .collect(),
+            matrices: Vec::with_capacity(
+                model
+                    .skins
+                    .iter()
+                    .map(|s| s.joints.len())
+                    .max()
+                    .unwrap_or(0),
+            ),
             out,
         })
     }
@@ -155,7 +182,12 @@ impl<'m> Deformer<'m> {
     /// # Errors
     /// A deformer error (cannot happen for a model that prepared successfully, but reported
     /// rather than unwrapped).
-    pub fn evaluate(&mut self, animation: Option<usize>, time: f32, method: SkinMethod) -> Result<&[DeformedPrimitive]> {
+    pub fn evaluate(
+        &mut self,
+        animation: Option<usize>,
+        time: f32,
+        method: SkinMethod,
+    ) -> Result<&[DeformedPrimitive]> {
         match animation {
             Some(a) => sample(self.model, a, time, &mut self.pose),
             None => self.pose.reset(self.model),
@@ -178,9 +210,17 @@ impl<'m> Deformer<'m> {
     ///
     /// # Errors
     /// As [`Deformer::evaluate`]; also a pose whose size does not match the model.
-    pub fn evaluate_pose(&mut self, pose: &Pose, method: SkinMethod) -> Result<&[DeformedPrimitive]> {
+    pub fn evaluate_pose(
+        &mut self,
+        pose: &Pose,
+        method: SkinMethod,
+    ) -> Result<&[DeformedPrimitive]> {
         if pose.translations.len() != self.model.nodes.len() {
-            return Err(GltfError::new(ErrorKind::Invalid, "pose", "node count differs from the model"));
+            return Err(GltfError::new(
+                ErrorKind::Invalid,
+                "pose",
+                "node count differs from the model",
+            ));
         }
         self.pose.clone_from(pose);
         self.deform(method, false)
@@ -239,7 +279,11 @@ impl<'m> Deformer<'m> {
                             method,
                             b,
                             &self.palettes[s],
-                            &SkinInput { positions: pos, normals: nrm, tangents: tan },
+                            &SkinInput {
+                                positions: pos,
+                                normals: nrm,
+                                tangents: tan,
+                            },
                             &mut SkinOutput {
                                 positions: &mut out.positions,
                                 normals: out.normals.as_deref_mut(),
@@ -259,7 +303,10 @@ impl<'m> Deformer<'m> {
                         }
                         if let (Some(ot), Some(t)) = (out.tangents.as_deref_mut(), tan) {
                             for (o, v) in ot.iter_mut().zip(t) {
-                                *o = g.transform_vector3(v.truncate()).normalize_or_zero().extend(v.w);
+                                *o = g
+                                    .transform_vector3(v.truncate())
+                                    .normalize_or_zero()
+                                    .extend(v.w);
                             }
                         }
                     }

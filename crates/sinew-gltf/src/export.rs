@@ -28,7 +28,7 @@ struct Bin {
 
 impl Bin {
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.data.len() % 4 != 0 {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
         let mut v = json!({"buffer": 0, "byteOffset": self.data.len(), "byteLength": bytes.len()});
@@ -99,7 +99,7 @@ impl Bin {
 /// Assembles JSON + BIN into GLB bytes.
 fn glb(mut root: Value, bin: Bin) -> Result<Vec<u8>> {
     let mut data = bin.data;
-    while data.len() % 4 != 0 {
+    while !data.len().is_multiple_of(4) {
         data.push(0);
     }
     if !data.is_empty() {
@@ -108,7 +108,7 @@ fn glb(mut root: Value, bin: Bin) -> Result<Vec<u8>> {
         root["accessors"] = Value::Array(bin.accessors);
     }
     let mut text = serde_json::to_vec(&root).map_err(|e| export_err("json", e.to_string()))?;
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let total = 12 + 8 + text.len() + if data.is_empty() { 0 } else { 8 + data.len() };
@@ -311,7 +311,7 @@ pub fn rig_glb(rig: &Rig) -> Result<Vec<u8>> {
             ));
         }
     }
-    if m.normals.len() != nv || m.influences == 0 || m.influences % 4 != 0 {
+    if m.normals.len() != nv || m.influences == 0 || !m.influences.is_multiple_of(4) {
         return Err(export_err(
             "mesh",
             format!(

@@ -829,7 +829,7 @@ impl Builder<'_> {
                 }
             };
             let input = sampler.input.value();
-            let times = self.f32s(input, &TIMES).map_err(|e| ctx(e))?.values;
+            let times = self.f32s(input, &TIMES).map_err(&ctx)?.values;
             if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
                 return Err(ctx(invalid(
                     "sampler",
@@ -868,7 +868,7 @@ impl Builder<'_> {
                     (&OUT_WEIGHTS, targets)
                 }
             };
-            let d = self.f32s(output, want).map_err(|e| ctx(e))?;
+            let d = self.f32s(output, want).map_err(&ctx)?;
             let parts = if interpolation == Interpolation::CubicSpline {
                 3
             } else {

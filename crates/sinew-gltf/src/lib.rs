@@ -14,12 +14,18 @@
 //! `sinew-anim`.
 
 mod accessor;
+pub mod anim;
+pub mod deform;
 pub mod error;
 pub mod export;
 mod import;
 pub mod model;
 pub mod sample;
 mod source;
+
+/// The `gltf` crate this one builds on, re-exported so tools and benchmarks can compare against
+/// it without a dependency of their own.
+pub use gltf;
 
 pub use error::{ErrorKind, GltfError};
 pub use import::{from_slice, load, load_with};

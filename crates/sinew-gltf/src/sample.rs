@@ -109,8 +109,8 @@ pub fn sample_channel(c: &Channel, t: f32, out: &mut [f32]) {
             // Per key: in-tangent a, value v, out-tangent b (each `w` values).
             let v = |key: usize, part: usize, i: usize| c.values[(key * 3 + part) * w + i];
             if s == 0.0 || k == last {
-                for i in 0..w {
-                    out[i] = v(k, 1, i);
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = v(k, 1, i);
                 }
             } else {
                 let td = c.times[k + 1] - c.times[k];
@@ -119,8 +119,8 @@ pub fn sample_channel(c: &Channel, t: f32, out: &mut [f32]) {
                 let h10 = s3 - 2.0 * s2 + s;
                 let h01 = -2.0 * s3 + 3.0 * s2;
                 let h11 = s3 - s2;
-                for i in 0..w {
-                    out[i] = h00 * v(k, 1, i)
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = h00 * v(k, 1, i)
                         + h10 * td * v(k, 2, i)
                         + h01 * v(k + 1, 1, i)
                         + h11 * td * v(k + 1, 0, i);

@@ -1,6 +1,7 @@
 //! Corrupted files made here: each must give a named error (file, glTF object, index) and never
 //! panic. A valid base model (a skinned triangle with a rotation clip) is mutated one way each.
 
+use std::f32::consts::FRAC_1_SQRT_2;
 use std::path::{Path, PathBuf};
 
 use serde_json::{Value, json};
@@ -27,7 +28,16 @@ fn base_bin() -> Vec<u8> {
     b.extend(f32s(&id));
     b.extend(f32s(&ibm1));
     b.extend(f32s(&[0.0, 1.0]));
-    b.extend(f32s(&[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.7071068, 0.7071068]));
+    b.extend(f32s(&[
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        0.0,
+        FRAC_1_SQRT_2,
+        FRAC_1_SQRT_2,
+    ]));
     assert_eq!(b.len(), 272);
     b
 }
@@ -73,7 +83,7 @@ fn base_json(uri: Option<&str>) -> Value {
 
 fn glb(json: &Value, bin: &[u8]) -> Vec<u8> {
     let mut j = serde_json::to_vec(json).unwrap();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let total = 12 + 8 + j.len() + 8 + bin.len();

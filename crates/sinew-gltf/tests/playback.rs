@@ -7,7 +7,11 @@ use sinew_deform::skin::SkinMethod;
 use sinew_gltf::deform::Deformer;
 
 fn bounds(points: &[Vec3]) -> (Vec3, Vec3) {
-    points.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+    points
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(*p), hi.max(*p))
+        })
 }
 
 /// Skinning with every palette matrix at `global(joint) · IBM = identity` (the bind pose)
@@ -31,7 +35,11 @@ fn bind_pose_reproduces_bind_positions() {
                 let (lo, hi) = bounds(&src.positions);
                 let diag = (hi - lo).length().max(1e-6);
                 for (v, (a, b)) in p.positions.iter().zip(&src.positions).enumerate() {
-                    assert!((*a - *b).length() <= 1e-5 * diag, "{}: vertex {v}: {a} vs bind {b}", path.display());
+                    assert!(
+                        (*a - *b).length() <= 1e-5 * diag,
+                        "{}: vertex {v}: {a} vs bind {b}",
+                        path.display()
+                    );
                 }
                 skinned += 1;
             }
@@ -40,29 +48,46 @@ fn bind_pose_reproduces_bind_positions() {
     assert!(skinned >= 20, "only {skinned} skinned primitives checked");
 }
 
+/// Bounds of all deformed primitives together.
+fn union(prims: &[sinew_gltf::deform::DeformedPrimitive]) -> (Vec3, Vec3) {
+    prims
+        .iter()
+        .map(|p| bounds(&p.positions))
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (l, h)| {
+            (lo.min(l), hi.max(h))
+        })
+}
+
+/// Plays every clip over its whole duration (61 samples, LBS and DQS): positions stay finite and
+/// the deformed bounds stay inside the rest bounds scaled 10x about their centre (per axis; a
+/// flat axis gets 5% of the diagonal as its half-extent).
 fn play_all(rel: &str) {
     let path = common::model(rel);
     let model = sinew_gltf::load(&path).unwrap();
     assert!(!model.animations.is_empty(), "{rel} has no clips");
     let mut d = Deformer::new(&model).unwrap();
-    let bind: Vec<(Vec3, Vec3)> = d.evaluate(None, 0.0, SkinMethod::Lbs).unwrap().iter().map(|p| bounds(&p.positions)).collect();
+    let (blo, bhi) = union(d.evaluate(None, 0.0, SkinMethod::Lbs).unwrap());
+    let centre = (blo + bhi) * 0.5;
+    let half = ((bhi - blo) * 0.5).max(Vec3::splat((bhi - blo).length() * 0.05));
+    let (alo, ahi) = (centre - 10.0 * half, centre + 10.0 * half);
     for (ai, a) in model.animations.iter().enumerate() {
         let steps = 60;
         for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
             for k in 0..=steps {
                 let t = a.start + a.duration() * k as f32 / steps as f32;
                 let out = d.evaluate(Some(ai), t, method).unwrap();
-                for (p, (blo, bhi)) in out.iter().zip(&bind) {
-                    assert!(p.positions.iter().all(|v| v.is_finite()), "{rel} clip {ai} t={t}: non-finite");
-                    let (lo, hi) = bounds(&p.positions);
-                    let c = (*blo + *bhi) * 0.5;
-                    let r = ((*bhi - *blo).length() * 0.5).max(1e-3);
+                for p in out {
                     assert!(
-                        (lo - c).length() <= 10.0 * r * 2.0 && (hi - c).length() <= 10.0 * r * 2.0,
-                        "{rel} clip {} t={t}: bounds {lo}..{hi} outside 10x bind bounds {blo}..{bhi}",
-                        a.name
+                        p.positions.iter().all(|v| v.is_finite()),
+                        "{rel} clip {ai} t={t}: non-finite"
                     );
                 }
+                let (lo, hi) = union(out);
+                assert!(
+                    lo.cmpge(alo).all() && hi.cmple(ahi).all(),
+                    "{rel} clip {} t={t}: bounds {lo}..{hi} outside 10x rest bounds {blo}..{bhi}",
+                    a.name
+                );
             }
         }
     }

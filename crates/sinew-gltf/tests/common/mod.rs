@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests: where the test models are.
 #![allow(dead_code)]
 
+pub mod reference;
+
 use std::path::{Path, PathBuf};
 
 /// `$SINEW_SHARED/gltf`, default `<workspace>/../shared/gltf`. Panics if missing: the models

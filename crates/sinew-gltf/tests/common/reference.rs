@@ -8,7 +8,12 @@ use gltf::animation::{Interpolation, Property};
 
 pub type M4 = [[f64; 4]; 4];
 
-pub const ID: M4 = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+pub const ID: M4 = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
 
 pub fn mul(a: &M4, b: &M4) -> M4 {
     let mut r = [[0.0; 4]; 4];
@@ -32,9 +37,21 @@ pub fn trs(t: [f64; 3], q: [f64; 4], s: [f64; 3]) -> M4 {
     let n = (q.iter().map(|x| x * x).sum::<f64>()).sqrt();
     let [x, y, z, w] = [q[0] / n, q[1] / n, q[2] / n, q[3] / n];
     let r = [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + z * w), 2.0 * (x * z - y * w)],
-        [2.0 * (x * y - z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z + x * w)],
-        [2.0 * (x * z + y * w), 2.0 * (y * z - x * w), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y + z * w),
+            2.0 * (x * z - y * w),
+        ],
+        [
+            2.0 * (x * y - z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z + x * w),
+        ],
+        [
+            2.0 * (x * z + y * w),
+            2.0 * (y * z - x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ];
     let mut m = ID;
     for c in 0..3 {
@@ -61,7 +78,13 @@ fn f(v: &[f32]) -> Vec<f64> {
 }
 
 pub fn rest(doc: &gltf::Document) -> RefPose {
-    let mut p = RefPose { t: vec![], r: vec![], s: vec![], matrix: vec![], weights: vec![] };
+    let mut p = RefPose {
+        t: vec![],
+        r: vec![],
+        s: vec![],
+        matrix: vec![],
+        weights: vec![],
+    };
     for n in doc.nodes() {
         let (t, r, s) = n.transform().decomposed();
         p.t.push([t[0] as f64, t[1] as f64, t[2] as f64]);
@@ -71,8 +94,15 @@ pub fn rest(doc: &gltf::Document) -> RefPose {
             gltf::scene::Transform::Matrix { matrix } => Some(matrix.map(|c| c.map(|x| x as f64))),
             _ => None,
         });
-        let w = n.weights().map(f).or_else(|| n.mesh().and_then(|m| m.weights().map(f)));
-        let targets = n.mesh().map_or(0, |m| m.primitives().next().map_or(0, |p| p.morph_targets().count()));
+        let w = n
+            .weights()
+            .map(f)
+            .or_else(|| n.mesh().and_then(|m| m.weights().map(f)));
+        let targets = n.mesh().map_or(0, |m| {
+            m.primitives()
+                .next()
+                .map_or(0, |p| p.morph_targets().count())
+        });
         p.weights.push(w.unwrap_or_else(|| vec![0.0; targets]));
     }
     p
@@ -108,7 +138,16 @@ pub fn sample(doc: &gltf::Document, buffers: &[gltf::buffer::Data], ai: usize, t
         let node = ch.target().node().index();
         let vals: Vec<Vec<f64>> = match r.read_outputs().unwrap() {
             ReadOutputs::Translations(it) | ReadOutputs::Scales(it) => it.map(|v| f(&v)).collect(),
-            ReadOutputs::Rotations(it) => it.into_f32().map(|v| f(&v)).collect(),
+            // Quantised (or slightly off) keys are normalised before interpolating, as the
+            // spec requires unit quaternions.
+            ReadOutputs::Rotations(it) => it
+                .into_f32()
+                .map(|v| {
+                    let v = f(&v);
+                    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    v.iter().map(|x| x / n).collect()
+                })
+                .collect(),
             ReadOutputs::MorphTargetWeights(it) => {
                 let w: Vec<f64> = it.into_f32().map(f64::from).collect();
                 let n = p.weights[node].len();
@@ -116,7 +155,11 @@ pub fn sample(doc: &gltf::Document, buffers: &[gltf::buffer::Data], ai: usize, t
             }
         };
         let interp = ch.sampler().interpolation();
-        assert_ne!(interp, Interpolation::CubicSpline, "reference covers STEP and LINEAR");
+        assert_ne!(
+            interp,
+            Interpolation::CubicSpline,
+            "reference covers STEP and LINEAR"
+        );
         let n = times.len();
         let v = if t <= times[0] {
             vals[0].clone()
@@ -175,12 +218,22 @@ pub fn globals(doc: &gltf::Document, p: &RefPose) -> Vec<M4> {
 
 /// World-space positions of (node, primitive) under the reference pose: morph deltas, then
 /// skinning `Σ w_i · G(joint_i) · IBM_i · v` (weights renormalised), or the node's global.
-pub fn positions(doc: &gltf::Document, buffers: &[gltf::buffer::Data], pose: &RefPose, node: usize, prim: usize) -> Vec<[f64; 3]> {
+pub fn positions(
+    doc: &gltf::Document,
+    buffers: &[gltf::buffer::Data],
+    pose: &RefPose,
+    node: usize,
+    prim: usize,
+) -> Vec<[f64; 3]> {
     let g = globals(doc, pose);
     let n = doc.nodes().nth(node).unwrap();
     let p = n.mesh().unwrap().primitives().nth(prim).unwrap();
     let r = p.reader(|b| Some(&buffers[b.index()]));
-    let mut pos: Vec<[f64; 3]> = r.read_positions().unwrap().map(|v| [v[0] as f64, v[1] as f64, v[2] as f64]).collect();
+    let mut pos: Vec<[f64; 3]> = r
+        .read_positions()
+        .unwrap()
+        .map(|v| [v[0] as f64, v[1] as f64, v[2] as f64])
+        .collect();
     for (ti, (tp, _, _)) in r.read_morph_targets().enumerate() {
         if let Some(tp) = tp {
             let w = pose.weights[node][ti];
