@@ -364,7 +364,8 @@ fn gait(skeleton: &Skeleton, g: &Gait) -> Clip {
             &times,
             &rot(&|p| Quat::from_rotation_x(0.25 * g.thigh * (p + off).cos())),
         );
-        // Arms: lowered from the T-pose (about Z), swinging opposite to the leg of their side.
+        // Arms: lowered from the T-pose (about Z), swinging opposite to the leg of their side;
+        // elbows bend forward (+Z).
         b = b.rotation(
             UPPER_ARM[side],
             Interpolation::Linear,
@@ -377,7 +378,7 @@ fn gait(skeleton: &Skeleton, g: &Gait) -> Clip {
             FOREARM[side],
             Interpolation::Linear,
             &times,
-            &rot(&|p| Quat::from_rotation_y(s * (g.elbow + 0.3 * g.elbow * (p + off).sin()))),
+            &rot(&|p| Quat::from_rotation_y(-s * (g.elbow + 0.3 * g.elbow * (p + off).sin()))),
         );
     }
     b.event("foot_l", g.period * 0.25)
@@ -426,7 +427,10 @@ pub fn character() -> Character {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sinew_anim::{LocalPose, RotationMode, SamplingContext, local_to_model, sample};
+    use sinew_anim::{
+        LocalPose, RotationMode, SamplingContext, SkinPalette, compute_palette, local_to_model,
+        sample,
+    };
 
     #[test]
     fn character_is_complete_and_consistent() {
@@ -511,6 +515,17 @@ mod tests {
                 m[FOOT[0]].translation.z > m[FOOT[1]].translation.z + 0.1,
                 "{name}"
             );
+        }
+    }
+
+    #[test]
+    fn rest_pose_palette_is_identity() {
+        let c = character();
+        let mut pal = SkinPalette::with_len(0);
+        compute_palette(&c.skin, &c.skeleton.rest_model(), &mut pal).unwrap();
+        assert!(!pal.has_stretch);
+        for m in &pal.matrices {
+            assert!(m.abs_diff_eq(glam::Affine3A::IDENTITY, 1e-5));
         }
     }
 }
