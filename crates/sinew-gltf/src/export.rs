@@ -28,7 +28,7 @@ struct Bin {
 
 impl Bin {
     fn view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.data.len() % 4 != 0 {
+        while !self.data.len().is_multiple_of(4) {
             self.data.push(0);
         }
         let mut v = json!({"buffer": 0, "byteOffset": self.data.len(), "byteLength": bytes.len()});
@@ -99,7 +99,7 @@ impl Bin {
 /// Assembles JSON + BIN into GLB bytes.
 fn glb(mut root: Value, bin: Bin) -> Result<Vec<u8>> {
     let mut data = bin.data;
-    while data.len() % 4 != 0 {
+    while !data.len().is_multiple_of(4) {
         data.push(0);
     }
     if !data.is_empty() {
@@ -108,7 +108,7 @@ fn glb(mut root: Value, bin: Bin) -> Result<Vec<u8>> {
         root["accessors"] = Value::Array(bin.accessors);
     }
     let mut text = serde_json::to_vec(&root).map_err(|e| export_err("json", e.to_string()))?;
-    while text.len() % 4 != 0 {
+    while !text.len().is_multiple_of(4) {
         text.push(b' ');
     }
     let total = 12 + 8 + text.len() + if data.is_empty() { 0 } else { 8 + data.len() };
@@ -256,7 +256,7 @@ pub struct RigClip {
     pub channels: Vec<RigChannel>,
 }
 
-/// A skinned mesh bound to every joint of a rig (skin joint `j` = rig joint `j`).
+/// A skinned mesh of a rig: its joint indices index `skin_joints`, which lists rig joints.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigMesh {
     /// Name.
@@ -269,11 +269,13 @@ pub struct RigMesh {
     pub indices: Vec<u32>,
     /// Influences per vertex (a multiple of 4; 4 → JOINTS_0, 8 → JOINTS_0/1).
     pub influences: usize,
-    /// Joint indices, `influences` per vertex.
+    /// Skin joint indices, `influences` per vertex (indices into `skin_joints`).
     pub joints: Vec<u16>,
     /// Weights, `influences` per vertex.
     pub weights: Vec<f32>,
-    /// Inverse bind matrix per joint.
+    /// Rig joint of each skin joint.
+    pub skin_joints: Vec<usize>,
+    /// Inverse bind matrix per skin joint.
     pub inverse_bind: Vec<Mat4>,
 }
 
@@ -289,7 +291,7 @@ pub struct Rig {
 }
 
 /// Writes a rig as a GLB: nodes `0..J` are the joints (same order), node `J` holds the skinned
-/// mesh, skin 0 lists every joint, animation `k` is clip `k`.
+/// mesh, skin 0 lists `skin_joints`, animation `k` is clip `k`.
 ///
 /// # Errors
 /// [`ErrorKind::Export`] for inconsistent input (lengths, parents after children, joint
@@ -309,7 +311,7 @@ pub fn rig_glb(rig: &Rig) -> Result<Vec<u8>> {
             ));
         }
     }
-    if m.normals.len() != nv || m.influences == 0 || m.influences % 4 != 0 {
+    if m.normals.len() != nv || m.influences == 0 || !m.influences.is_multiple_of(4) {
         return Err(export_err(
             "mesh",
             format!(
@@ -449,7 +451,7 @@ pub fn rig_glb(rig: &Rig) -> Result<Vec<u8>> {
         "scenes": [{"nodes": scene_nodes}],
         "nodes": nodes,
         "meshes": [{"name": m.name, "primitives": [prim]}],
-        "skins": [{"joints": (0..nj).collect::<Vec<_>>(), "inverseBindMatrices": ibm}],
+        "skins": [{"joints": m.skin_joints, "inverseBindMatrices": ibm}],
     });
     if !animations.is_empty() {
         root["animations"] = Value::Array(animations);
