@@ -27,7 +27,8 @@ impl GpuContext {
     /// [`GpuError::NoAdapter`] when no adapter exists, [`GpuError::Device`] when the adapter
     /// refuses to create a device.
     pub fn new() -> Result<Self, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
         Self::with_instance(instance, None)
     }
 
@@ -59,14 +60,24 @@ impl GpuContext {
         }))
         .map_err(|e| GpuError::Device(e.to_string()))?;
         tracing::info!(adapter = %info.name, backend = ?info.backend, "GPU adapter opened");
-        Ok(Self { instance, adapter, device, queue, info })
+        Ok(Self {
+            instance,
+            adapter,
+            device,
+            queue,
+            info,
+        })
     }
 
     /// One line naming the adapter, its type, backend and driver (for reports and benchmarks).
     pub fn describe(&self) -> String {
         format!(
             "{} ({:?}, {:?}, driver {} {})",
-            self.info.name, self.info.device_type, self.info.backend, self.info.driver, self.info.driver_info
+            self.info.name,
+            self.info.device_type,
+            self.info.backend,
+            self.info.driver,
+            self.info.driver_info
         )
     }
 

@@ -34,7 +34,10 @@ pub struct GpuVertex {
 impl GpuVertex {
     /// Builds a vertex from a position and a normal.
     pub fn new(p: Vec3, n: Vec3) -> Self {
-        Self { position: [p.x, p.y, p.z, 1.0], normal: [n.x, n.y, n.z, 0.0] }
+        Self {
+            position: [p.x, p.y, p.z, 1.0],
+            normal: [n.x, n.y, n.z, 0.0],
+        }
     }
 
     /// The wgpu vertex layout of this struct: position at location 0, normal at location 1.
@@ -137,10 +140,18 @@ struct GpuJoint {
 
 impl GpuJoint {
     const IDENTITY: Self = Self {
-        m: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]],
+        m: [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ],
         real: [0.0, 0.0, 0.0, 1.0],
         dual: [0.0; 4],
-        s: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]],
+        s: [
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0],
+        ],
     };
 }
 
@@ -193,20 +204,27 @@ impl Deformers {
     /// Compiles the morph, skin and lattice pipelines on `ctx`'s device.
     pub fn new(ctx: &GpuContext) -> Self {
         let make = |stage: &str| {
-            let module = ctx.device.create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(stage),
-                source: wgpu::ShaderSource::Wgsl(stage_source(stage).into()),
-            });
-            ctx.device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(stage),
-                layout: None,
-                module: &module,
-                entry_point: Some("main"),
-                compilation_options: Default::default(),
-                cache: None,
-            })
+            let module = ctx
+                .device
+                .create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some(stage),
+                    source: wgpu::ShaderSource::Wgsl(stage_source(stage).into()),
+                });
+            ctx.device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(stage),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some("main"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
         };
-        Self { morph: make("morph"), skin: make("skin"), lattice: make("lattice") }
+        Self {
+            morph: make("morph"),
+            skin: make("skin"),
+            lattice: make("lattice"),
+        }
     }
 }
 
@@ -258,11 +276,12 @@ fn storage(ctx: &GpuContext, label: &str, bytes: &[u8], extra: wgpu::BufferUsage
     // wgpu refuses zero-sized bindings: pad empty data to one 16-byte element.
     let pad = [0u8; 32];
     let contents = if bytes.is_empty() { &pad[..] } else { bytes };
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some(label),
-        contents,
-        usage: wgpu::BufferUsages::STORAGE | extra,
-    })
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents,
+            usage: wgpu::BufferUsages::STORAGE | extra,
+        })
 }
 
 fn check_finite(mesh: usize, what: &str, v: &[Vec3]) -> Result<(), GpuError> {
@@ -279,7 +298,11 @@ impl DeformBatch {
     /// [`GpuError::Invalid`] naming the mesh and index for mismatched lengths, joint or
     /// control-point indices out of range, weight ranges outside the entries, non-finite data,
     /// or a batch larger than the device's storage binding limit.
-    pub fn new(ctx: &GpuContext, deformers: &Deformers, meshes: &[MeshDesc<'_>]) -> Result<Self, GpuError> {
+    pub fn new(
+        ctx: &GpuContext,
+        deformers: &Deformers,
+        meshes: &[MeshDesc<'_>],
+    ) -> Result<Self, GpuError> {
         let _span = tracing::info_span!("gpu_batch_new", meshes = meshes.len()).entered();
         let mut instances = Vec::with_capacity(meshes.len());
         let mut infos = Vec::with_capacity(meshes.len());
@@ -294,7 +317,10 @@ impl DeformBatch {
         for (mi, m) in meshes.iter().enumerate() {
             let n = m.positions.len();
             if m.normals.len() != n {
-                return Err(invalid(mi, format!("{} normals for {n} positions", m.normals.len())));
+                return Err(invalid(
+                    mi,
+                    format!("{} normals for {n} positions", m.normals.len()),
+                ));
             }
             check_finite(mi, "positions", m.positions)?;
             check_finite(mi, "normals", m.normals)?;
@@ -309,31 +335,50 @@ impl DeformBatch {
                 morph_targets: 0,
                 control_points: 0,
             };
-            rest.extend(m.positions.iter().zip(m.normals).map(|(p, q)| GpuVertex::new(*p, *q)));
+            rest.extend(
+                m.positions
+                    .iter()
+                    .zip(m.normals)
+                    .map(|(p, q)| GpuVertex::new(*p, *q)),
+            );
             vertex_instance.extend(std::iter::repeat_n(to_u32(mi)?, n));
             if let Some(md) = &m.morph {
                 let t = md.position_deltas.len();
                 if let Some(nd) = md.normal_deltas
                     && nd.len() != t
                 {
-                    return Err(invalid(mi, format!("{} normal delta targets for {t} position targets", nd.len())));
+                    return Err(invalid(
+                        mi,
+                        format!("{} normal delta targets for {t} position targets", nd.len()),
+                    ));
                 }
                 inst.morph_offset = to_u32(deltas.len())?;
                 inst.morph_count = to_u32(t)?;
                 inst.weight_offset = to_u32(weights)?;
                 for (ti, pd) in md.position_deltas.iter().enumerate() {
                     if pd.len() != n {
-                        return Err(invalid(mi, format!("morph target {ti} has {} deltas for {n} vertices", pd.len())));
+                        return Err(invalid(
+                            mi,
+                            format!("morph target {ti} has {} deltas for {n} vertices", pd.len()),
+                        ));
                     }
                     check_finite(mi, &format!("morph target {ti} deltas"), pd)?;
                     let nd = md.normal_deltas.map(|nd| &nd[ti]);
                     if let Some(nd) = nd {
                         if nd.len() != n {
-                            return Err(invalid(mi, format!("morph target {ti} has {} normal deltas for {n} vertices", nd.len())));
+                            return Err(invalid(
+                                mi,
+                                format!(
+                                    "morph target {ti} has {} normal deltas for {n} vertices",
+                                    nd.len()
+                                ),
+                            ));
                         }
                         check_finite(mi, &format!("morph target {ti} normal deltas"), nd)?;
                     }
-                    deltas.extend((0..n).map(|v| GpuVertex::new(pd[v], nd.map_or(Vec3::ZERO, |nd| nd[v]))));
+                    deltas.extend(
+                        (0..n).map(|v| GpuVertex::new(pd[v], nd.map_or(Vec3::ZERO, |nd| nd[v]))),
+                    );
                 }
                 weights += t;
                 info.morph_targets = t;
@@ -344,20 +389,40 @@ impl DeformBatch {
                 if k == 0 || sd.joints.len() != k * n || sd.weights.len() != k * n {
                     return Err(invalid(
                         mi,
-                        format!("skin needs {k} > 0 influences x {n} vertices, got {} joints and {} weights", sd.joints.len(), sd.weights.len()),
+                        format!(
+                            "skin needs {k} > 0 influences x {n} vertices, got {} joints and {} weights",
+                            sd.joints.len(),
+                            sd.weights.len()
+                        ),
                     ));
                 }
                 if let Some(i) = sd.joints.iter().position(|&j| j as usize >= sd.palette_len) {
-                    return Err(invalid(mi, format!("joint index {} at influence {i} (vertex {}) is outside the palette of {}", sd.joints[i], i / k, sd.palette_len)));
+                    return Err(invalid(
+                        mi,
+                        format!(
+                            "joint index {} at influence {i} (vertex {}) is outside the palette of {}",
+                            sd.joints[i],
+                            i / k,
+                            sd.palette_len
+                        ),
+                    ));
                 }
                 if let Some(i) = sd.weights.iter().position(|w| !w.is_finite()) {
-                    return Err(invalid(mi, format!("weight {i} (vertex {}) is not finite", i / k)));
+                    return Err(invalid(
+                        mi,
+                        format!("weight {i} (vertex {}) is not finite", i / k),
+                    ));
                 }
                 inst.influence_offset = to_u32(influences.len())?;
                 inst.influences = to_u32(k)?;
                 inst.joint_offset = to_u32(joints)?;
                 inst.joint_count = to_u32(sd.palette_len)?;
-                influences.extend(sd.joints.iter().zip(sd.weights).map(|(&j, &w)| [j as u32, w.to_bits()]));
+                influences.extend(
+                    sd.joints
+                        .iter()
+                        .zip(sd.weights)
+                        .map(|(&j, &w)| [j as u32, w.to_bits()]),
+                );
                 joints += sd.palette_len;
                 info.palette_len = sd.palette_len;
                 any_skin = true;
@@ -366,15 +431,39 @@ impl DeformBatch {
             ranges.resize(base_ranges + n, [0, 0]);
             if let Some(ld) = &m.lattice {
                 if ld.ranges.len() != n {
-                    return Err(invalid(mi, format!("lattice has {} vertex ranges for {n} vertices", ld.ranges.len())));
+                    return Err(invalid(
+                        mi,
+                        format!(
+                            "lattice has {} vertex ranges for {n} vertices",
+                            ld.ranges.len()
+                        ),
+                    ));
                 }
-                if let Some(e) = ld.entries.iter().position(|e| e.control_point as usize >= ld.control_points) {
-                    return Err(invalid(mi, format!("lattice entry {e} names control point {} of {}", ld.entries[e].control_point, ld.control_points)));
+                if let Some(e) = ld
+                    .entries
+                    .iter()
+                    .position(|e| e.control_point as usize >= ld.control_points)
+                {
+                    return Err(invalid(
+                        mi,
+                        format!(
+                            "lattice entry {e} names control point {} of {}",
+                            ld.entries[e].control_point, ld.control_points
+                        ),
+                    ));
                 }
                 let first = to_u32(entries.len())?;
                 for (v, r) in ld.ranges.iter().enumerate() {
                     if r[0] as usize + r[1] as usize > ld.entries.len() {
-                        return Err(invalid(mi, format!("lattice range of vertex {v} ({}, {}) is outside the {} entries", r[0], r[1], ld.entries.len())));
+                        return Err(invalid(
+                            mi,
+                            format!(
+                                "lattice range of vertex {v} ({}, {}) is outside the {} entries",
+                                r[0],
+                                r[1],
+                                ld.entries.len()
+                            ),
+                        ));
                     }
                     ranges[base_ranges + v] = [first + r[0], r[1]];
                 }
@@ -391,13 +480,25 @@ impl DeformBatch {
         let total = rest.len();
         let vbytes = (total.max(1) * std::mem::size_of::<GpuVertex>()) as u64;
         let limits = ctx.device.limits();
-        if vbytes > limits.max_storage_buffer_binding_size as u64 || vbytes > limits.max_buffer_size {
-            return Err(GpuError::Invalid(format!("batch of {total} vertices ({vbytes} bytes) exceeds the device's storage binding limit")));
+        if vbytes > limits.max_storage_buffer_binding_size || vbytes > limits.max_buffer_size {
+            return Err(GpuError::Invalid(format!(
+                "batch of {total} vertices ({vbytes} bytes) exceeds the device's storage binding limit"
+            )));
         }
 
         use wgpu::BufferUsages as U;
-        let instance_buf = storage(ctx, "instances", bytemuck::cast_slice(&instances), U::COPY_DST);
-        let vi_buf = storage(ctx, "vertex_instance", bytemuck::cast_slice(&vertex_instance), U::empty());
+        let instance_buf = storage(
+            ctx,
+            "instances",
+            bytemuck::cast_slice(&instances),
+            U::COPY_DST,
+        );
+        let vi_buf = storage(
+            ctx,
+            "vertex_instance",
+            bytemuck::cast_slice(&vertex_instance),
+            U::empty(),
+        );
         let rest_buf = storage(ctx, "rest", bytemuck::cast_slice(&rest), U::COPY_SRC);
         let mk_vertices = |label: &str| {
             ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -410,41 +511,88 @@ impl DeformBatch {
         let output = mk_vertices("deformed");
         let palette = vec![GpuJoint::IDENTITY; joints];
         let palette_buf = storage(ctx, "palette", bytemuck::cast_slice(&palette), U::COPY_DST);
-        let influence_buf = storage(ctx, "influences", bytemuck::cast_slice(&influences), U::empty());
-        let delta_buf = storage(ctx, "morph_deltas", bytemuck::cast_slice(&deltas), U::empty());
+        let influence_buf = storage(
+            ctx,
+            "influences",
+            bytemuck::cast_slice(&influences),
+            U::empty(),
+        );
+        let delta_buf = storage(
+            ctx,
+            "morph_deltas",
+            bytemuck::cast_slice(&deltas),
+            U::empty(),
+        );
         let morph_weights = vec![0.0f32; weights];
-        let morph_weight_buf = storage(ctx, "morph_weights", bytemuck::cast_slice(&morph_weights), U::COPY_DST);
-        let range_buf = storage(ctx, "lattice_ranges", bytemuck::cast_slice(&ranges), U::empty());
-        let entry_buf = storage(ctx, "lattice_entries", bytemuck::cast_slice(&entries), U::empty());
+        let morph_weight_buf = storage(
+            ctx,
+            "morph_weights",
+            bytemuck::cast_slice(&morph_weights),
+            U::COPY_DST,
+        );
+        let range_buf = storage(
+            ctx,
+            "lattice_ranges",
+            bytemuck::cast_slice(&ranges),
+            U::empty(),
+        );
+        let entry_buf = storage(
+            ctx,
+            "lattice_entries",
+            bytemuck::cast_slice(&entries),
+            U::empty(),
+        );
         let displacements = vec![[0.0f32; 4]; cps];
-        let displacement_buf = storage(ctx, "lattice_displacements", bytemuck::cast_slice(&displacements), U::COPY_DST);
+        let displacement_buf = storage(
+            ctx,
+            "lattice_displacements",
+            bytemuck::cast_slice(&displacements),
+            U::COPY_DST,
+        );
 
         let max_x = limits.max_compute_workgroups_per_dimension.max(1);
         let groups = (total as u32).div_ceil(WORKGROUP).max(1);
         let gx = groups.min(max_x);
         let gy = groups.div_ceil(gx);
-        let params = Params { total_vertices: total as u32, row_pitch: gx * WORKGROUP, _pad: [0; 2] };
-        let params_buf = ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("deform_params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: U::UNIFORM,
-        });
+        let params = Params {
+            total_vertices: total as u32,
+            row_pitch: gx * WORKGROUP,
+            _pad: [0; 2],
+        };
+        let params_buf = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("deform_params"),
+                contents: bytemuck::bytes_of(&params),
+                usage: U::UNIFORM,
+            });
 
         // The chain of active stages, ping-ponging through scratch buffers, ending in `output`.
-        let active: Vec<&str> = [("morph", any_morph), ("skin", any_skin), ("lattice", any_lattice)]
-            .iter()
-            .filter(|(_, on)| *on)
-            .map(|(s, _)| *s)
-            .collect();
+        let active: Vec<&str> = [
+            ("morph", any_morph),
+            ("skin", any_skin),
+            ("lattice", any_lattice),
+        ]
+        .iter()
+        .filter(|(_, on)| *on)
+        .map(|(s, _)| *s)
+        .collect();
         let scratch = [mk_vertices("scratch_a"), mk_vertices("scratch_b")];
         let mut stages = Vec::new();
         let mut src = &rest_buf;
         for (i, name) in active.iter().enumerate() {
-            let dst = if i + 1 == active.len() { &output } else { &scratch[i % 2] };
+            let dst = if i + 1 == active.len() {
+                &output
+            } else {
+                &scratch[i % 2]
+            };
             let (pipeline, extra): (&wgpu::ComputePipeline, Vec<&wgpu::Buffer>) = match *name {
                 "morph" => (&deformers.morph, vec![&delta_buf, &morph_weight_buf]),
                 "skin" => (&deformers.skin, vec![&influence_buf, &palette_buf]),
-                _ => (&deformers.lattice, vec![&range_buf, &entry_buf, &displacement_buf]),
+                _ => (
+                    &deformers.lattice,
+                    vec![&range_buf, &entry_buf, &displacement_buf],
+                ),
             };
             let mut bufs = vec![&instance_buf, &vi_buf, src, dst];
             bufs.extend(extra);
@@ -453,14 +601,20 @@ impl DeformBatch {
             let entries: Vec<wgpu::BindGroupEntry<'_>> = bufs
                 .iter()
                 .enumerate()
-                .map(|(b, buf)| wgpu::BindGroupEntry { binding: b as u32, resource: buf.as_entire_binding() })
+                .map(|(b, buf)| wgpu::BindGroupEntry {
+                    binding: b as u32,
+                    resource: buf.as_entire_binding(),
+                })
                 .collect();
             let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some(name),
                 layout: &layout,
                 entries: &entries,
             });
-            stages.push(Stage { pipeline: pipeline.clone(), bind_group });
+            stages.push(Stage {
+                pipeline: pipeline.clone(),
+                bind_group,
+            });
             src = dst;
         }
         if stages.is_empty() {
@@ -513,9 +667,12 @@ impl DeformBatch {
     }
 
     fn info(&self, instance: usize) -> Result<&InstanceInfo, GpuError> {
-        self.infos
-            .get(instance)
-            .ok_or_else(|| GpuError::Invalid(format!("instance {instance} is outside the batch of {}", self.infos.len())))
+        self.infos.get(instance).ok_or_else(|| {
+            GpuError::Invalid(format!(
+                "instance {instance} is outside the batch of {}",
+                self.infos.len()
+            ))
+        })
     }
 
     /// Chooses LBS or DQS for a skinned instance (takes effect at the next dispatch).
@@ -573,7 +730,11 @@ impl DeformBatch {
                 m: rows_of_affine(&palette.matrices[j]),
                 real: dq.real.to_array(),
                 dual: dq.dual.to_array(),
-                s: if stretch { rows_of_mat3(&palette.stretch[j]) } else { GpuJoint::IDENTITY.s },
+                s: if stretch {
+                    rows_of_mat3(&palette.stretch[j])
+                } else {
+                    GpuJoint::IDENTITY.s
+                },
             };
         }
         let flag = u32::from(stretch);
@@ -592,10 +753,15 @@ impl DeformBatch {
     pub fn set_morph_weights(&mut self, instance: usize, weights: &[f32]) -> Result<(), GpuError> {
         let t = self.info(instance)?.morph_targets;
         if weights.len() != t {
-            return Err(GpuError::Invalid(format!("instance {instance}: {} morph weights for {t} targets", weights.len())));
+            return Err(GpuError::Invalid(format!(
+                "instance {instance}: {} morph weights for {t} targets",
+                weights.len()
+            )));
         }
         if let Some(i) = weights.iter().position(|w| !w.is_finite()) {
-            return Err(GpuError::Invalid(format!("instance {instance}: morph weight {i} is not finite")));
+            return Err(GpuError::Invalid(format!(
+                "instance {instance}: morph weight {i} is not finite"
+            )));
         }
         let off = self.instances[instance].weight_offset as usize;
         self.morph_weights[off..off + t].copy_from_slice(weights);
@@ -607,14 +773,24 @@ impl DeformBatch {
     ///
     /// # Errors
     /// [`GpuError::Invalid`] for an instance outside the batch, a wrong count or non-finite values.
-    pub fn set_lattice_displacements(&mut self, instance: usize, displacements: &[Vec3]) -> Result<(), GpuError> {
+    pub fn set_lattice_displacements(
+        &mut self,
+        instance: usize,
+        displacements: &[Vec3],
+    ) -> Result<(), GpuError> {
         let c = self.info(instance)?.control_points;
         if displacements.len() != c {
-            return Err(GpuError::Invalid(format!("instance {instance}: {} displacements for {c} control points", displacements.len())));
+            return Err(GpuError::Invalid(format!(
+                "instance {instance}: {} displacements for {c} control points",
+                displacements.len()
+            )));
         }
         check_finite(instance, "lattice displacements", displacements)?;
         let off = self.instances[instance].lattice_offset as usize;
-        for (d, s) in self.displacements[off..off + c].iter_mut().zip(displacements) {
+        for (d, s) in self.displacements[off..off + c]
+            .iter_mut()
+            .zip(displacements)
+        {
             *d = [s.x, s.y, s.z, 0.0];
         }
         self.lattice_dirty = true;
@@ -626,25 +802,38 @@ impl DeformBatch {
     pub fn encode(&mut self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder) {
         let _span = tracing::trace_span!("gpu_deform", vertices = self.total_vertices).entered();
         if self.instances_dirty {
-            ctx.queue.write_buffer(&self.instance_buf, 0, bytemuck::cast_slice(&self.instances));
+            ctx.queue
+                .write_buffer(&self.instance_buf, 0, bytemuck::cast_slice(&self.instances));
             self.instances_dirty = false;
         }
         if self.palette_dirty && !self.palette.is_empty() {
-            ctx.queue.write_buffer(&self.palette_buf, 0, bytemuck::cast_slice(&self.palette));
+            ctx.queue
+                .write_buffer(&self.palette_buf, 0, bytemuck::cast_slice(&self.palette));
         }
         self.palette_dirty = false;
         if self.morph_dirty && !self.morph_weights.is_empty() {
-            ctx.queue.write_buffer(&self.morph_weight_buf, 0, bytemuck::cast_slice(&self.morph_weights));
+            ctx.queue.write_buffer(
+                &self.morph_weight_buf,
+                0,
+                bytemuck::cast_slice(&self.morph_weights),
+            );
         }
         self.morph_dirty = false;
         if self.lattice_dirty && !self.displacements.is_empty() {
-            ctx.queue.write_buffer(&self.displacement_buf, 0, bytemuck::cast_slice(&self.displacements));
+            ctx.queue.write_buffer(
+                &self.displacement_buf,
+                0,
+                bytemuck::cast_slice(&self.displacements),
+            );
         }
         self.lattice_dirty = false;
         if self.total_vertices == 0 {
             return;
         }
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("deform"), timestamp_writes: None });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("deform"),
+            timestamp_writes: None,
+        });
         for stage in &self.stages {
             pass.set_pipeline(&stage.pipeline);
             pass.set_bind_group(0, &stage.bind_group, &[]);
@@ -654,7 +843,11 @@ impl DeformBatch {
 
     /// Uploads, dispatches and submits (no wait).
     pub fn run(&mut self, ctx: &GpuContext) {
-        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("deform") });
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("deform"),
+            });
         self.encode(ctx, &mut encoder);
         ctx.queue.submit([encoder.finish()]);
     }
@@ -664,18 +857,35 @@ impl DeformBatch {
     ///
     /// # Errors
     /// [`GpuError::Invalid`] for an instance outside the batch, [`GpuError::Readback`] when mapping fails.
-    pub fn read_back(&self, ctx: &GpuContext, instance: usize) -> Result<(Vec<Vec3>, Vec<Vec3>), GpuError> {
+    pub fn read_back(
+        &self,
+        ctx: &GpuContext,
+        instance: usize,
+    ) -> Result<(Vec<Vec3>, Vec<Vec3>), GpuError> {
         let r = self.info(instance)?.vertices.clone();
-        let verts: Vec<GpuVertex> = read_buffer(ctx, &self.output, r.start as u64 * 32, (r.end - r.start) as u64 * 32, "deformed vertices")?;
+        let verts: Vec<GpuVertex> = read_buffer(
+            ctx,
+            &self.output,
+            r.start as u64 * 32,
+            (r.end - r.start) as u64 * 32,
+            "deformed vertices",
+        )?;
         Ok((
-            verts.iter().map(|v| Vec3::new(v.position[0], v.position[1], v.position[2])).collect(),
-            verts.iter().map(|v| Vec3::new(v.normal[0], v.normal[1], v.normal[2])).collect(),
+            verts
+                .iter()
+                .map(|v| Vec3::new(v.position[0], v.position[1], v.position[2]))
+                .collect(),
+            verts
+                .iter()
+                .map(|v| Vec3::new(v.normal[0], v.normal[1], v.normal[2]))
+                .collect(),
         ))
     }
 }
 
 fn to_u32(n: usize) -> Result<u32, GpuError> {
-    u32::try_from(n).map_err(|_| GpuError::Invalid(format!("batch too large: {n} does not fit in 32 bits")))
+    u32::try_from(n)
+        .map_err(|_| GpuError::Invalid(format!("batch too large: {n} does not fit in 32 bits")))
 }
 
 /// Copies `size` bytes of `buffer` from `offset` into a mappable buffer, waits, and returns them
@@ -683,7 +893,13 @@ fn to_u32(n: usize) -> Result<u32, GpuError> {
 ///
 /// # Errors
 /// [`GpuError::Readback`] when mapping fails.
-pub fn read_buffer<T: Pod>(ctx: &GpuContext, buffer: &wgpu::Buffer, offset: u64, size: u64, what: &'static str) -> Result<Vec<T>, GpuError> {
+pub fn read_buffer<T: Pod>(
+    ctx: &GpuContext,
+    buffer: &wgpu::Buffer,
+    offset: u64,
+    size: u64,
+    what: &'static str,
+) -> Result<Vec<T>, GpuError> {
     if size == 0 {
         return Ok(Vec::new());
     }
@@ -700,21 +916,43 @@ pub fn read_buffer<T: Pod>(ctx: &GpuContext, buffer: &wgpu::Buffer, offset: u64,
 }
 
 /// Maps a `MAP_READ` buffer, waits and copies its contents out.
-pub(crate) fn map_and_read<T: Pod>(ctx: &GpuContext, staging: &wgpu::Buffer, what: &'static str) -> Result<Vec<T>, GpuError> {
+pub(crate) fn map_and_read<T: Pod>(
+    ctx: &GpuContext,
+    staging: &wgpu::Buffer,
+    what: &'static str,
+) -> Result<Vec<T>, GpuError> {
     let (tx, rx) = std::sync::mpsc::channel();
     staging.map_async(wgpu::MapMode::Read, .., move |r| {
         let _ = tx.send(r);
     });
     ctx.device
         .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| GpuError::Readback { what, reason: e.to_string() })?;
+        .map_err(|e| GpuError::Readback {
+            what,
+            reason: e.to_string(),
+        })?;
     match rx.recv() {
         Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(GpuError::Readback { what, reason: e.to_string() }),
-        Err(e) => return Err(GpuError::Readback { what, reason: e.to_string() }),
+        Ok(Err(e)) => {
+            return Err(GpuError::Readback {
+                what,
+                reason: e.to_string(),
+            });
+        }
+        Err(e) => {
+            return Err(GpuError::Readback {
+                what,
+                reason: e.to_string(),
+            });
+        }
     }
     let out = {
-        let view = staging.get_mapped_range(..).map_err(|e| GpuError::Readback { what, reason: e.to_string() })?;
+        let view = staging
+            .get_mapped_range(..)
+            .map_err(|e| GpuError::Readback {
+                what,
+                reason: e.to_string(),
+            })?;
         bytemuck::cast_slice::<u8, T>(&view).to_vec()
     };
     staging.unmap();
@@ -728,13 +966,22 @@ pub(crate) fn map_and_read<T: Pod>(ctx: &GpuContext, staging: &wgpu::Buffer, wha
 ///
 /// # Errors
 /// [`GpuError::Invalid`] for fewer than 2 control points on an axis or an empty box.
-pub fn bernstein_binding(lo: Vec3, hi: Vec3, res: [usize; 3], positions: &[Vec3]) -> Result<(Vec<[u32; 2]>, Vec<LatticeEntry>), GpuError> {
+pub fn bernstein_binding(
+    lo: Vec3,
+    hi: Vec3,
+    res: [usize; 3],
+    positions: &[Vec3],
+) -> Result<(Vec<[u32; 2]>, Vec<LatticeEntry>), GpuError> {
     if res.iter().any(|&r| !(2..=32).contains(&r)) {
-        return Err(GpuError::Invalid(format!("lattice resolution {res:?} must be 2..=32 per axis")));
+        return Err(GpuError::Invalid(format!(
+            "lattice resolution {res:?} must be 2..=32 per axis"
+        )));
     }
     let size = hi - lo;
-    if !(size.min_element() > 0.0) {
-        return Err(GpuError::Invalid(format!("lattice box {lo}..{hi} is empty")));
+    if size.min_element().partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return Err(GpuError::Invalid(format!(
+            "lattice box {lo}..{hi} is empty"
+        )));
     }
     let basis = |n: usize, s: f32, out: &mut [f32], d: &mut [f32]| {
         // B_i^n(s) and derivatives, via binomials.
@@ -766,7 +1013,11 @@ pub fn bernstein_binding(lo: Vec3, hi: Vec3, res: [usize; 3], positions: &[Vec3]
                     entries.push(LatticeEntry {
                         control_point: (i + res[0] * (j + res[1] * k)) as u32,
                         weight: bx[i] * by[j] * bz[k],
-                        gradient: [dx[i] * by[j] * bz[k] / size.x, bx[i] * dy[j] * bz[k] / size.y, bx[i] * by[j] * dz[k] / size.z],
+                        gradient: [
+                            dx[i] * by[j] * bz[k] / size.x,
+                            bx[i] * dy[j] * bz[k] / size.y,
+                            bx[i] * by[j] * dz[k] / size.z,
+                        ],
                     });
                 }
             }

@@ -20,14 +20,14 @@ mod render;
 
 pub use context::{GpuContext, REQUIRE_GPU_ENV, require_gpu};
 pub use deform::{
-    DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeDesc, LatticeEntry, MeshDesc, MorphDesc,
-    SkinDesc, bernstein_binding, read_buffer, vertex_bytes,
+    DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeDesc, LatticeEntry, MeshDesc,
+    MorphDesc, SkinDesc, bernstein_binding, read_buffer, vertex_bytes,
 };
 pub use error::GpuError;
-/// The wgpu version this crate is built on (so callers name the same types).
-pub use wgpu;
 pub use render::{
     Camera, DEPTH_FORMAT, DrawMesh, GridVertex, LineVertex, OFFSCREEN_FORMAT, OffscreenTarget,
     OrbitCamera, PointSprite, Renderer, Scene, TexturedGrid, depth_view, index_buffer,
     read_texture_rgba,
 };
+/// The wgpu version this crate is built on (so callers name the same types).
+pub use wgpu;

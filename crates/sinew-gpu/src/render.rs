@@ -105,7 +105,12 @@ impl OrbitCamera {
         let near = (self.distance * 0.01).max(1e-4);
         Camera {
             view: glam::camera::rh::view::look_at_mat4(eye, self.target, Vec3::Y),
-            proj: glam::camera::rh::proj::directx::perspective(self.fov_y, aspect.max(1e-3), near, self.distance * 10.0 + 10.0),
+            proj: glam::camera::rh::proj::directx::perspective(
+                self.fov_y,
+                aspect.max(1e-3),
+                near,
+                self.distance * 10.0 + 10.0,
+            ),
             eye,
         }
     }
@@ -176,9 +181,14 @@ impl TexturedGrid {
     /// [`GpuError::Invalid`] when the count differs.
     pub fn update(&self, ctx: &GpuContext, vertices: &[GridVertex]) -> Result<(), GpuError> {
         if vertices.len() != self.vertex_count {
-            return Err(GpuError::Invalid(format!("grid has {} vertices, got {}", self.vertex_count, vertices.len())));
+            return Err(GpuError::Invalid(format!(
+                "grid has {} vertices, got {}",
+                self.vertex_count,
+                vertices.len()
+            )));
         }
-        ctx.queue.write_buffer(&self.vertices, 0, bytemuck::cast_slice(vertices));
+        ctx.queue
+            .write_buffer(&self.vertices, 0, bytemuck::cast_slice(vertices));
         Ok(())
     }
 }
@@ -245,8 +255,17 @@ struct Dynamic {
 impl Dynamic {
     fn new(ctx: &GpuContext, label: &'static str, usage: wgpu::BufferUsages, size: u64) -> Self {
         let usage = usage | wgpu::BufferUsages::COPY_DST;
-        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some(label), size, usage, mapped_at_creation: false });
-        Self { buffer, usage, label }
+        let buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        });
+        Self {
+            buffer,
+            usage,
+            label,
+        }
     }
 
     /// Makes room for `size` bytes; true when the buffer was re-created.
@@ -255,7 +274,12 @@ impl Dynamic {
             return false;
         }
         let size = size.next_power_of_two();
-        self.buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor { label: Some(self.label), size, usage: self.usage, mapped_at_creation: false });
+        self.buffer = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(self.label),
+            size,
+            usage: self.usage,
+            mapped_at_creation: false,
+        });
         true
     }
 }
@@ -297,8 +321,14 @@ impl Renderer {
             },
             count: None,
         };
-        let globals_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("globals"), entries: &[uniform_entry(false)] });
-        let mesh_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("mesh"), entries: &[uniform_entry(true)] });
+        let globals_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("globals"),
+            entries: &[uniform_entry(false)],
+        });
+        let mesh_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("mesh"),
+            entries: &[uniform_entry(true)],
+        });
         let grid_bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("grid"),
             entries: &[
@@ -344,8 +374,17 @@ impl Renderer {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
-                vertex: wgpu::VertexState { module: &module, entry_point: Some(vs), compilation_options: Default::default(), buffers },
-                primitive: wgpu::PrimitiveState { topology, cull_mode: None, ..Default::default() },
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology,
+                    cull_mode: None,
+                    ..Default::default()
+                },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_FORMAT,
                     depth_write_enabled: Some(depth.0),
@@ -368,25 +407,57 @@ impl Renderer {
                 cache: None,
             })
         };
-        let mesh_pipeline = pipeline("mesh", &mesh_layout, "vs_mesh", "fs_mesh", &[Some(GpuVertex::LAYOUT)], wgpu::PrimitiveTopology::TriangleList, (true, wgpu::CompareFunction::Less));
+        let mesh_pipeline = pipeline(
+            "mesh",
+            &mesh_layout,
+            "vs_mesh",
+            "fs_mesh",
+            &[Some(GpuVertex::LAYOUT)],
+            wgpu::PrimitiveTopology::TriangleList,
+            (true, wgpu::CompareFunction::Less),
+        );
         let line_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<LineVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x4],
         };
-        let line_pipeline = pipeline("lines", &plain_layout, "vs_line", "fs_color", &[Some(line_layout)], wgpu::PrimitiveTopology::LineList, (false, wgpu::CompareFunction::Always));
+        let line_pipeline = pipeline(
+            "lines",
+            &plain_layout,
+            "vs_line",
+            "fs_color",
+            &[Some(line_layout)],
+            wgpu::PrimitiveTopology::LineList,
+            (false, wgpu::CompareFunction::Always),
+        );
         let point_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<PointSprite>() as u64,
             step_mode: wgpu::VertexStepMode::Instance,
             attributes: &wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32, 2 => Float32x4],
         };
-        let point_pipeline = pipeline("points", &plain_layout, "vs_point", "fs_color", &[Some(point_layout)], wgpu::PrimitiveTopology::TriangleList, (false, wgpu::CompareFunction::Always));
+        let point_pipeline = pipeline(
+            "points",
+            &plain_layout,
+            "vs_point",
+            "fs_color",
+            &[Some(point_layout)],
+            wgpu::PrimitiveTopology::TriangleList,
+            (false, wgpu::CompareFunction::Always),
+        );
         let grid_vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GridVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
             attributes: &wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x2],
         };
-        let grid_pipeline = pipeline("grid", &grid_layout, "vs_grid", "fs_grid", &[Some(grid_vertex_layout)], wgpu::PrimitiveTopology::TriangleList, (true, wgpu::CompareFunction::LessEqual));
+        let grid_pipeline = pipeline(
+            "grid",
+            &grid_layout,
+            "vs_grid",
+            "fs_grid",
+            &[Some(grid_vertex_layout)],
+            wgpu::PrimitiveTopology::TriangleList,
+            (true, wgpu::CompareFunction::LessEqual),
+        );
 
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("globals"),
@@ -397,9 +468,17 @@ impl Renderer {
         let globals_bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("globals"),
             layout: &globals_bgl,
-            entries: &[wgpu::BindGroupEntry { binding: 0, resource: globals.as_entire_binding() }],
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: globals.as_entire_binding(),
+            }],
         });
-        let mesh_uniforms = Dynamic::new(ctx, "mesh_uniforms", wgpu::BufferUsages::UNIFORM, UNIFORM_STRIDE * 16);
+        let mesh_uniforms = Dynamic::new(
+            ctx,
+            "mesh_uniforms",
+            wgpu::BufferUsages::UNIFORM,
+            UNIFORM_STRIDE * 16,
+        );
         let mesh_bg = Self::mesh_bind_group(ctx, &mesh_bgl, &mesh_uniforms.buffer);
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("grid"),
@@ -426,7 +505,11 @@ impl Renderer {
         }
     }
 
-    fn mesh_bind_group(ctx: &GpuContext, layout: &wgpu::BindGroupLayout, buffer: &wgpu::Buffer) -> wgpu::BindGroup {
+    fn mesh_bind_group(
+        ctx: &GpuContext,
+        layout: &wgpu::BindGroupLayout,
+        buffer: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
         ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mesh"),
             layout,
@@ -460,16 +543,28 @@ impl Renderer {
         indices: &[u32],
     ) -> Result<TexturedGrid, GpuError> {
         if rgba.len() != (width as usize) * (height as usize) * 4 || width == 0 || height == 0 {
-            return Err(GpuError::Invalid(format!("image of {width}x{height} needs {} RGBA bytes, got {}", width as usize * height as usize * 4, rgba.len())));
+            return Err(GpuError::Invalid(format!(
+                "image of {width}x{height} needs {} RGBA bytes, got {}",
+                width as usize * height as usize * 4,
+                rgba.len()
+            )));
         }
         if let Some(i) = indices.iter().position(|&i| i as usize >= vertices.len()) {
-            return Err(GpuError::Invalid(format!("grid index {i} = {} is outside {} vertices", indices[i], vertices.len())));
+            return Err(GpuError::Invalid(format!(
+                "grid index {i} = {} is outside {} vertices",
+                indices[i],
+                vertices.len()
+            )));
         }
         let texture = ctx.device.create_texture_with_data(
             &ctx.queue,
             &wgpu::TextureDescriptor {
                 label: Some("grid_image"),
-                size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+                size: wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
                 mip_level_count: 1,
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
@@ -485,17 +580,31 @@ impl Renderer {
             label: Some("grid"),
             layout: &self.grid_bgl,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) },
-                wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&self.sampler) },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
             ],
         });
-        let vb = ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("grid_vertices"),
-            contents: bytemuck::cast_slice(vertices),
-            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-        });
+        let vb = ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("grid_vertices"),
+                contents: bytemuck::cast_slice(vertices),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            });
         let ib = index_buffer(ctx, indices);
-        Ok(TexturedGrid { bind_group, vertices: vb, indices: ib, index_count: indices.len() as u32, vertex_count: vertices.len() })
+        Ok(TexturedGrid {
+            bind_group,
+            vertices: vb,
+            indices: ib,
+            index_count: indices.len() as u32,
+            vertex_count: vertices.len(),
+        })
     }
 
     /// Records the scene into `encoder`, clearing `color` and `depth` (both `width × height`).
@@ -513,9 +622,15 @@ impl Renderer {
             view_proj: scene.camera.view_proj().to_cols_array_2d(),
             light_dir: scene.light_dir.normalize_or(Vec3::Y).extend(0.0).to_array(),
             eye: scene.camera.eye.extend(1.0).to_array(),
-            viewport: [width as f32, height as f32, scene.ambient.clamp(0.0, 1.0), 0.0],
+            viewport: [
+                width as f32,
+                height as f32,
+                scene.ambient.clamp(0.0, 1.0),
+                0.0,
+            ],
         };
-        ctx.queue.write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
+        ctx.queue
+            .write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
         let need = UNIFORM_STRIDE * scene.meshes.len().max(1) as u64;
         if self.mesh_uniforms.reserve(ctx, need) {
             self.mesh_bg = Self::mesh_bind_group(ctx, &self.mesh_bgl, &self.mesh_uniforms.buffer);
@@ -523,11 +638,16 @@ impl Renderer {
         self.staging.clear();
         self.staging.resize(need as usize, 0);
         for (i, m) in scene.meshes.iter().enumerate() {
-            let u = MeshUniform { model: m.model.to_cols_array_2d(), color: m.color };
+            let u = MeshUniform {
+                model: m.model.to_cols_array_2d(),
+                color: m.color,
+            };
             let at = i * UNIFORM_STRIDE as usize;
-            self.staging[at..at + std::mem::size_of::<MeshUniform>()].copy_from_slice(bytemuck::bytes_of(&u));
+            self.staging[at..at + std::mem::size_of::<MeshUniform>()]
+                .copy_from_slice(bytemuck::bytes_of(&u));
         }
-        ctx.queue.write_buffer(&self.mesh_uniforms.buffer, 0, &self.staging);
+        ctx.queue
+            .write_buffer(&self.mesh_uniforms.buffer, 0, &self.staging);
         if !scene.lines.is_empty() {
             let bytes: &[u8] = bytemuck::cast_slice(scene.lines);
             self.lines.reserve(ctx, bytes.len() as u64);
@@ -546,7 +666,12 @@ impl Renderer {
                 resolve_target: None,
                 ops: wgpu::Operations {
                     load: match scene.clear {
-                        Some(c) => wgpu::LoadOp::Clear(wgpu::Color { r: c[0], g: c[1], b: c[2], a: c[3] }),
+                        Some(c) => wgpu::LoadOp::Clear(wgpu::Color {
+                            r: c[0],
+                            g: c[1],
+                            b: c[2],
+                            a: c[3],
+                        }),
                         None => wgpu::LoadOp::Load,
                     },
                     store: wgpu::StoreOp::Store,
@@ -555,7 +680,11 @@ impl Renderer {
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: depth,
                 depth_ops: Some(wgpu::Operations {
-                    load: if scene.clear.is_some() { wgpu::LoadOp::Clear(1.0) } else { wgpu::LoadOp::Load },
+                    load: if scene.clear.is_some() {
+                        wgpu::LoadOp::Clear(1.0)
+                    } else {
+                        wgpu::LoadOp::Load
+                    },
                     store: wgpu::StoreOp::Store,
                 }),
                 stencil_ops: None,
@@ -600,11 +729,12 @@ impl Renderer {
 pub fn index_buffer(ctx: &GpuContext, indices: &[u32]) -> wgpu::Buffer {
     let pad = [0u32; 4];
     let contents: &[u32] = if indices.is_empty() { &pad } else { indices };
-    ctx.device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-        label: Some("indices"),
-        contents: bytemuck::cast_slice(contents),
-        usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST,
-    })
+    ctx.device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: bytemuck::cast_slice(contents),
+            usage: wgpu::BufferUsages::INDEX | wgpu::BufferUsages::COPY_DST,
+        })
 }
 
 /// Creates a depth texture view of the given size.
@@ -612,7 +742,11 @@ pub fn depth_view(ctx: &GpuContext, width: u32, height: u32) -> wgpu::TextureVie
     ctx.device
         .create_texture(&wgpu::TextureDescriptor {
             label: Some("depth"),
-            size: wgpu::Extent3d { width: width.max(1), height: height.max(1), depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width: width.max(1),
+                height: height.max(1),
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -640,11 +774,17 @@ impl OffscreenTarget {
     pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
         let max = ctx.device.limits().max_texture_dimension_2d;
         if width == 0 || height == 0 || width > max || height > max {
-            return Err(GpuError::Invalid(format!("offscreen size {width}x{height} must be within 1..={max}")));
+            return Err(GpuError::Invalid(format!(
+                "offscreen size {width}x{height} must be within 1..={max}"
+            )));
         }
         let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
             label: Some("offscreen"),
-            size: wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+            size: wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
             mip_level_count: 1,
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
@@ -653,7 +793,13 @@ impl OffscreenTarget {
             view_formats: &[],
         });
         let view = texture.create_view(&Default::default());
-        Ok(Self { texture, view, depth: depth_view(ctx, width, height), width, height })
+        Ok(Self {
+            texture,
+            view,
+            depth: depth_view(ctx, width, height),
+            width,
+            height,
+        })
     }
 
     /// Size in pixels.
@@ -672,10 +818,27 @@ impl OffscreenTarget {
     }
 
     /// Renders `scene` (after whatever `prepare` records, e.g. deformer dispatches) and submits.
-    pub fn render(&self, ctx: &GpuContext, renderer: &mut Renderer, scene: &Scene<'_>, prepare: impl FnOnce(&mut wgpu::CommandEncoder)) {
-        let mut encoder = ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("offscreen") });
+    pub fn render(
+        &self,
+        ctx: &GpuContext,
+        renderer: &mut Renderer,
+        scene: &Scene<'_>,
+        prepare: impl FnOnce(&mut wgpu::CommandEncoder),
+    ) {
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("offscreen"),
+            });
         prepare(&mut encoder);
-        renderer.render(ctx, &mut encoder, &self.view, &self.depth, (self.width, self.height), scene);
+        renderer.render(
+            ctx,
+            &mut encoder,
+            &self.view,
+            &self.depth,
+            (self.width, self.height),
+            scene,
+        );
         ctx.queue.submit([encoder.finish()]);
     }
 
@@ -692,9 +855,15 @@ impl OffscreenTarget {
 ///
 /// # Errors
 /// [`GpuError::Readback`] when mapping fails.
-pub fn read_texture_rgba(ctx: &GpuContext, texture: &wgpu::Texture, width: u32, height: u32) -> Result<Vec<u8>, GpuError> {
+pub fn read_texture_rgba(
+    ctx: &GpuContext,
+    texture: &wgpu::Texture,
+    width: u32,
+    height: u32,
+) -> Result<Vec<u8>, GpuError> {
     let row = width * 4;
-    let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let padded =
+        row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
     let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("texture_readback"),
         size: padded as u64 * height as u64,
@@ -703,16 +872,32 @@ pub fn read_texture_rgba(ctx: &GpuContext, texture: &wgpu::Texture, width: u32, 
     });
     let mut enc = ctx.device.create_command_encoder(&Default::default());
     enc.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo { texture, mip_level: 0, origin: wgpu::Origin3d::ZERO, aspect: wgpu::TextureAspect::All },
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
         wgpu::TexelCopyBufferInfo {
             buffer: &staging,
-            layout: wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(padded), rows_per_image: Some(height) },
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(height),
+            },
         },
-        wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
     );
     ctx.queue.submit([enc.finish()]);
     let data: Vec<u8> = map_and_read(ctx, &staging, "colour target")?;
-    let bgra = matches!(texture.format(), wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb);
+    let bgra = matches!(
+        texture.format(),
+        wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
+    );
     let mut out = Vec::with_capacity((row * height) as usize);
     for y in 0..height as usize {
         let line = &data[y * padded as usize..y * padded as usize + row as usize];

@@ -1,12 +1,16 @@
 //! GPU deformers against an f64 reference on procedural rigs: morph, LBS, DQS (rigid and
 //! two-phase with stretch) and lattice, each alone and chained, all in one batch.
 
+#![allow(clippy::needless_range_loop)] // index-based f64 reference code
+
 mod common;
 
 use common::*;
 use glam::Vec3;
 use sinew_deform::skin::SkinMethod;
-use sinew_gpu::{DeformBatch, Deformers, GpuContext, LatticeDesc, LatticeEntry, MeshDesc, MorphDesc, SkinDesc};
+use sinew_gpu::{
+    DeformBatch, Deformers, GpuContext, LatticeDesc, LatticeEntry, MeshDesc, MorphDesc, SkinDesc,
+};
 
 /// Three joints along the cylinder: root fixed, middle twisted and bent, tip twisted 150°
 /// (past a quarter turn, so LBS collapses and DQS needs hemisphere handling).
@@ -33,7 +37,11 @@ fn bernstein(n: usize, i: usize, s: f64) -> f64 {
 
 fn bernstein_d(n: usize, i: usize, s: f64) -> f64 {
     // d/ds B_i^n = n (B_{i-1}^{n-1} - B_i^{n-1})
-    let a = if i > 0 { bernstein(n - 1, i - 1, s) } else { 0.0 };
+    let a = if i > 0 {
+        bernstein(n - 1, i - 1, s)
+    } else {
+        0.0
+    };
     let b = if i < n { bernstein(n - 1, i, s) } else { 0.0 };
     n as f64 * (a - b)
 }
@@ -55,23 +63,44 @@ impl Lattice {
         for i in 0..3 {
             for j in 0..3 {
                 for k in 0..3 {
-                    let p = [lo[0] + size[0] * i as f64 / 2.0, lo[1] + size[1] * j as f64 / 2.0, lo[2] + size[2] * k as f64 / 2.0];
+                    let p = [
+                        lo[0] + size[0] * i as f64 / 2.0,
+                        lo[1] + size[1] * j as f64 / 2.0,
+                        lo[2] + size[2] * k as f64 / 2.0,
+                    ];
                     rest.push(p);
                     let f = (i * 9 + j * 3 + k) as f64;
-                    disp.push([0.05 * (f * 0.7).sin(), 0.08 * (f * 1.3).cos(), 0.04 * (f * 0.4).sin()]);
+                    disp.push([
+                        0.05 * (f * 0.7).sin(),
+                        0.08 * (f * 1.3).cos(),
+                        0.04 * (f * 0.4).sin(),
+                    ]);
                 }
             }
         }
-        Self { lo, size, rest, disp }
+        Self {
+            lo,
+            size,
+            rest,
+            disp,
+        }
     }
 
     fn weights(&self, p: V3) -> Vec<(usize, f64, V3)> {
-        let s = [(p[0] - self.lo[0]) / self.size[0], (p[1] - self.lo[1]) / self.size[1], (p[2] - self.lo[2]) / self.size[2]];
+        let s = [
+            (p[0] - self.lo[0]) / self.size[0],
+            (p[1] - self.lo[1]) / self.size[1],
+            (p[2] - self.lo[2]) / self.size[2],
+        ];
         let mut out = vec![];
         for i in 0..3 {
             for j in 0..3 {
                 for k in 0..3 {
-                    let (bi, bj, bk) = (bernstein(2, i, s[0]), bernstein(2, j, s[1]), bernstein(2, k, s[2]));
+                    let (bi, bj, bk) = (
+                        bernstein(2, i, s[0]),
+                        bernstein(2, j, s[1]),
+                        bernstein(2, k, s[2]),
+                    );
                     let g = [
                         bernstein_d(2, i, s[0]) * bj * bk / self.size[0],
                         bi * bernstein_d(2, j, s[1]) * bk / self.size[1],
@@ -117,13 +146,32 @@ impl Lattice {
 }
 
 fn morph_targets(rig: &Rig) -> (Vec<Vec<Vec3>>, Vec<Vec<Vec3>>) {
-    let bulge: Vec<Vec3> = rig.positions.iter().map(|p| Vec3::new(p.x, 0.0, p.z) * 0.3 * (p.y * 2.0).sin()).collect();
-    let shift: Vec<Vec3> = rig.positions.iter().map(|p| Vec3::new(0.02 * p.y, 0.0, -0.01)).collect();
-    let nd: Vec<Vec3> = rig.normals.iter().map(|n| Vec3::new(0.0, 0.2, 0.0) * n.x).collect();
-    (vec![bulge, shift], vec![nd, vec![Vec3::ZERO; rig.positions.len()]])
+    let bulge: Vec<Vec3> = rig
+        .positions
+        .iter()
+        .map(|p| Vec3::new(p.x, 0.0, p.z) * 0.3 * (p.y * 2.0).sin())
+        .collect();
+    let shift: Vec<Vec3> = rig
+        .positions
+        .iter()
+        .map(|p| Vec3::new(0.02 * p.y, 0.0, -0.01))
+        .collect();
+    let nd: Vec<Vec3> = rig
+        .normals
+        .iter()
+        .map(|n| Vec3::new(0.0, 0.2, 0.0) * n.x)
+        .collect();
+    (
+        vec![bulge, shift],
+        vec![nd, vec![Vec3::ZERO; rig.positions.len()]],
+    )
 }
 
-fn ref_morph(rig: &Rig, deltas: &(Vec<Vec<Vec3>>, Vec<Vec<Vec3>>), w: &[f32]) -> (Vec<V3>, Vec<V3>) {
+fn ref_morph(
+    rig: &Rig,
+    deltas: &(Vec<Vec<Vec3>>, Vec<Vec<Vec3>>),
+    w: &[f32],
+) -> (Vec<V3>, Vec<V3>) {
     let mut ps = vec![];
     let mut ns = vec![];
     for v in 0..rig.positions.len() {
@@ -139,7 +187,13 @@ fn ref_morph(rig: &Rig, deltas: &(Vec<Vec<Vec3>>, Vec<Vec<Vec3>>), w: &[f32]) ->
     (ps, ns)
 }
 
-fn ref_skin(method: SkinMethod, rig: &Rig, joints: &[RefJoint], p: &[V3], n: &[V3]) -> (Vec<V3>, Vec<V3>) {
+fn ref_skin(
+    method: SkinMethod,
+    rig: &Rig,
+    joints: &[RefJoint],
+    p: &[V3],
+    n: &[V3],
+) -> (Vec<V3>, Vec<V3>) {
     let k = rig.k;
     (0..p.len())
         .map(|v| {
@@ -155,26 +209,66 @@ fn ref_skin(method: SkinMethod, rig: &Rig, joints: &[RefJoint], p: &[V3], n: &[V
 
 #[test]
 fn gpu_matches_f64_reference_on_procedural_rigs() {
-    let Some(ctx) = GpuContext::for_tests("GPU parity on procedural rigs") else { return };
+    let Some(ctx) = GpuContext::for_tests("GPU parity on procedural rigs") else {
+        return;
+    };
     eprintln!("adapter: {}", ctx.describe());
     let deformers = Deformers::new(&ctx);
     let rig = cylinder(24, 16, 0.2, 2.0, 3);
     let n = rig.positions.len();
-    let skin = SkinDesc { influences: rig.k, joints: &rig.joints, weights: &rig.weights, palette_len: 3 };
+    let skin = SkinDesc {
+        influences: rig.k,
+        joints: &rig.joints,
+        weights: &rig.weights,
+        palette_len: 3,
+    };
     let deltas = morph_targets(&rig);
     let lattice = Lattice::new([-0.3, -0.1, -0.3], [0.3, 2.1, 0.3]);
     let (ranges, entries) = lattice.binding(&rig.positions);
-    let lat = LatticeDesc { control_points: 27, ranges: &ranges, entries: &entries };
-    let morph = MorphDesc { position_deltas: &deltas.0, normal_deltas: Some(&deltas.1) };
-    let base = MeshDesc { positions: &rig.positions, normals: &rig.normals, morph: None, skin: None, lattice: None };
+    let lat = LatticeDesc {
+        control_points: 27,
+        ranges: &ranges,
+        entries: &entries,
+    };
+    let morph = MorphDesc {
+        position_deltas: &deltas.0,
+        normal_deltas: Some(&deltas.1),
+    };
+    let base = MeshDesc {
+        positions: &rig.positions,
+        normals: &rig.normals,
+        morph: None,
+        skin: None,
+        lattice: None,
+    };
     let meshes = [
-        MeshDesc { skin: Some(skin), ..base },                                       // 0: LBS
-        MeshDesc { skin: Some(skin), ..base },                                       // 1: DQS
-        MeshDesc { skin: Some(skin), ..base },                                       // 2: DQS two-phase
-        MeshDesc { morph: Some(morph), ..base },                                     // 3: morph only
-        MeshDesc { lattice: Some(lat), ..base },                                     // 4: lattice only
-        MeshDesc { morph: Some(morph), skin: Some(skin), lattice: Some(lat), ..base }, // 5: all three
-        base,                                                                        // 6: nothing
+        MeshDesc {
+            skin: Some(skin),
+            ..base
+        }, // 0: LBS
+        MeshDesc {
+            skin: Some(skin),
+            ..base
+        }, // 1: DQS
+        MeshDesc {
+            skin: Some(skin),
+            ..base
+        }, // 2: DQS two-phase
+        MeshDesc {
+            morph: Some(morph),
+            ..base
+        }, // 3: morph only
+        MeshDesc {
+            lattice: Some(lat),
+            ..base
+        }, // 4: lattice only
+        MeshDesc {
+            morph: Some(morph),
+            skin: Some(skin),
+            lattice: Some(lat),
+            ..base
+        }, // 5: all three
+        base, // 6: nothing
     ];
     let mut batch = DeformBatch::new(&ctx, &deformers, &meshes).expect("batch");
     assert_eq!(batch.vertex_count() as usize, 7 * n);
@@ -247,13 +341,32 @@ fn gpu_matches_f64_reference_on_procedural_rigs() {
 
 #[test]
 fn lbs_collapses_and_dqs_keeps_volume_on_a_half_turn() {
-    let Some(ctx) = GpuContext::for_tests("GPU candy-wrapper check") else { return };
+    let Some(ctx) = GpuContext::for_tests("GPU candy-wrapper check") else {
+        return;
+    };
     let deformers = Deformers::new(&ctx);
     let rig = cylinder(21, 16, 0.2, 2.0, 2);
-    let skin = SkinDesc { influences: rig.k, joints: &rig.joints, weights: &rig.weights, palette_len: 2 };
-    let m = MeshDesc { positions: &rig.positions, normals: &rig.normals, morph: None, skin: Some(skin), lattice: None };
+    let skin = SkinDesc {
+        influences: rig.k,
+        joints: &rig.joints,
+        weights: &rig.weights,
+        palette_len: 2,
+    };
+    let m = MeshDesc {
+        positions: &rig.positions,
+        normals: &rig.normals,
+        morph: None,
+        skin: Some(skin),
+        lattice: None,
+    };
     let mut batch = DeformBatch::new(&ctx, &deformers, &[m, m]).unwrap();
-    let joints = vec![RefJoint::rigid([0.0, 0.0, 0.0, 1.0], [0.0; 3]), RefJoint::rigid(axis_angle([0.0, 1.0, 0.0], std::f64::consts::PI * 0.999), [0.0; 3])];
+    let joints = vec![
+        RefJoint::rigid([0.0, 0.0, 0.0, 1.0], [0.0; 3]),
+        RefJoint::rigid(
+            axis_angle([0.0, 1.0, 0.0], std::f64::consts::PI * 0.999),
+            [0.0; 3],
+        ),
+    ];
     let pal = palette(&joints);
     batch.set_palette(0, &pal).unwrap();
     batch.set_palette(1, &pal).unwrap();
@@ -273,18 +386,46 @@ fn lbs_collapses_and_dqs_keeps_volume_on_a_half_turn() {
 
 #[test]
 fn bad_input_is_an_error_naming_mesh_and_index() {
-    let Some(ctx) = GpuContext::for_tests("GPU input validation") else { return };
+    let Some(ctx) = GpuContext::for_tests("GPU input validation") else {
+        return;
+    };
     let deformers = Deformers::new(&ctx);
     let rig = cylinder(3, 4, 0.2, 1.0, 2);
     let mut joints = rig.joints.clone();
     joints[5] = 7;
-    let skin = SkinDesc { influences: rig.k, joints: &joints, weights: &rig.weights, palette_len: 2 };
-    let good = MeshDesc { positions: &rig.positions, normals: &rig.normals, morph: None, skin: None, lattice: None };
-    let bad = MeshDesc { skin: Some(skin), ..good };
-    let err = DeformBatch::new(&ctx, &deformers, &[good, bad]).err().expect("must fail").to_string();
-    assert!(err.contains("mesh 1") && err.contains("joint index 7") && err.contains("vertex 1"), "{err}");
-    let short = MeshDesc { normals: &rig.normals[1..], ..good };
-    let err = DeformBatch::new(&ctx, &deformers, &[short]).err().expect("must fail").to_string();
+    let skin = SkinDesc {
+        influences: rig.k,
+        joints: &joints,
+        weights: &rig.weights,
+        palette_len: 2,
+    };
+    let good = MeshDesc {
+        positions: &rig.positions,
+        normals: &rig.normals,
+        morph: None,
+        skin: None,
+        lattice: None,
+    };
+    let bad = MeshDesc {
+        skin: Some(skin),
+        ..good
+    };
+    let err = DeformBatch::new(&ctx, &deformers, &[good, bad])
+        .err()
+        .expect("must fail")
+        .to_string();
+    assert!(
+        err.contains("mesh 1") && err.contains("joint index 7") && err.contains("vertex 1"),
+        "{err}"
+    );
+    let short = MeshDesc {
+        normals: &rig.normals[1..],
+        ..good
+    };
+    let err = DeformBatch::new(&ctx, &deformers, &[short])
+        .err()
+        .expect("must fail")
+        .to_string();
     assert!(err.contains("mesh 0") && err.contains("normals"), "{err}");
     let mut batch = DeformBatch::new(&ctx, &deformers, &[good]).unwrap();
     assert!(batch.set_morph_weights(0, &[1.0]).is_err());

@@ -1,6 +1,6 @@
 //! Shared helpers of the GPU tests: procedural rigs and an f64 reference that shares no code
 //! with the WGSL kernels or sinew-deform.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use glam::{Affine3A, Mat3, Quat, Vec3};
 use sinew_math::{DualQuat, SkinPalette};
@@ -20,7 +20,11 @@ pub fn dot(a: V3, b: V3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 pub fn cross(a: V3, b: V3) -> V3 {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 pub fn norm(a: V3) -> f64 {
     dot(a, a).sqrt()
@@ -64,9 +68,21 @@ pub fn normal_transform(m: &M3, n: V3) -> V3 {
 pub fn quat_mat(q: [f64; 4]) -> M3 {
     let [x, y, z, w] = q;
     [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - z * w), 2.0 * (x * z + y * w)],
-        [2.0 * (x * y + z * w), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - x * w)],
-        [2.0 * (x * z - y * w), 2.0 * (y * z + x * w), 1.0 - 2.0 * (x * x + y * y)],
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - z * w),
+            2.0 * (x * z + y * w),
+        ],
+        [
+            2.0 * (x * y + z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - x * w),
+        ],
+        [
+            2.0 * (x * z - y * w),
+            2.0 * (y * z + x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
     ]
 }
 pub fn quat_mul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
@@ -91,7 +107,11 @@ pub struct RefJoint {
 
 impl RefJoint {
     pub fn rigid(q: [f64; 4], t: V3) -> Self {
-        Self { q, t, s: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]] }
+        Self {
+            q,
+            t,
+            s: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        }
     }
     pub fn linear(&self) -> M3 {
         mat_mul(&quat_mat(self.q), &self.s)
@@ -114,7 +134,12 @@ pub fn palette(joints: &[RefJoint]) -> SkinPalette {
         let d = quat_mul([j.t[0], j.t[1], j.t[2], 0.0], q);
         p.dual_quats[i] = DualQuat {
             real: Quat::from_xyzw(q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32),
-            dual: Quat::from_xyzw((0.5 * d[0]) as f32, (0.5 * d[1]) as f32, (0.5 * d[2]) as f32, (0.5 * d[3]) as f32),
+            dual: Quat::from_xyzw(
+                (0.5 * d[0]) as f32,
+                (0.5 * d[1]) as f32,
+                (0.5 * d[2]) as f32,
+                (0.5 * d[3]) as f32,
+            ),
         };
         let s = j.s;
         let sm = Mat3::from_cols(
@@ -126,7 +151,8 @@ pub fn palette(joints: &[RefJoint]) -> SkinPalette {
             p.stretch.resize(joints.len(), Mat3::IDENTITY);
         }
         p.stretch[i] = sm;
-        stretch |= (0..3).any(|a| (0..3).any(|b| (s[a][b] - if a == b { 1.0 } else { 0.0 }).abs() > 1e-6));
+        stretch |=
+            (0..3).any(|a| (0..3).any(|b| (s[a][b] - if a == b { 1.0 } else { 0.0 }).abs() > 1e-6));
     }
     p.has_stretch = stretch;
     p
@@ -170,7 +196,11 @@ pub fn ref_dqs(joints: &[RefJoint], js: &[u16], ws: &[f32], p: V3, n: V3) -> (V3
             }
         }
         let d = quat_mul([jt.t[0], jt.t[1], jt.t[2], 0.0], jt.q);
-        let sign = if (0..4).map(|i| jt.q[i] * pq[i]).sum::<f64>() < 0.0 { -w } else { w };
+        let sign = if (0..4).map(|i| jt.q[i] * pq[i]).sum::<f64>() < 0.0 {
+            -w
+        } else {
+            w
+        };
         for i in 0..4 {
             b0[i] += sign * jt.q[i];
             be[i] += sign * 0.5 * d[i];
@@ -181,7 +211,10 @@ pub fn ref_dqs(joints: &[RefJoint], js: &[u16], ws: &[f32], p: V3, n: V3) -> (V3
     let ce: Vec<f64> = be.iter().map(|x| x / len).collect();
     // Rotation of the normalised real part, translation 2 cε c0*.
     let r = quat_mat([c0[0], c0[1], c0[2], c0[3]]);
-    let tq = quat_mul([ce[0], ce[1], ce[2], ce[3]], [-c0[0], -c0[1], -c0[2], c0[3]]);
+    let tq = quat_mul(
+        [ce[0], ce[1], ce[2], ce[3]],
+        [-c0[0], -c0[1], -c0[2], c0[3]],
+    );
     let t = [2.0 * tq[0], 2.0 * tq[1], 2.0 * tq[2]];
     let ps = mat_vec(&s, p);
     let ns = normal_transform(&s, n);
@@ -200,9 +233,22 @@ pub struct Rig {
     pub k: usize,
 }
 
-pub fn cylinder(rings: usize, segments: usize, radius: f32, length: f32, joint_count: usize) -> Rig {
+pub fn cylinder(
+    rings: usize,
+    segments: usize,
+    radius: f32,
+    length: f32,
+    joint_count: usize,
+) -> Rig {
     let k = 4;
-    let mut r = Rig { positions: vec![], normals: vec![], indices: vec![], joints: vec![], weights: vec![], k };
+    let mut r = Rig {
+        positions: vec![],
+        normals: vec![],
+        indices: vec![],
+        joints: vec![],
+        weights: vec![],
+        k,
+    };
     for i in 0..rings {
         let y = length * i as f32 / (rings - 1) as f32;
         for s in 0..segments {
@@ -213,7 +259,12 @@ pub fn cylinder(rings: usize, segments: usize, radius: f32, length: f32, joint_c
             // Hat functions around each joint's position along the axis.
             let seg = length / (joint_count - 1).max(1) as f32;
             let mut ws: Vec<(u16, f32)> = (0..joint_count)
-                .map(|j| (j as u16, (1.0 - ((y - seg * j as f32) / seg).abs()).max(0.0)))
+                .map(|j| {
+                    (
+                        j as u16,
+                        (1.0 - ((y - seg * j as f32) / seg).abs()).max(0.0),
+                    )
+                })
                 .filter(|(_, w)| *w > 0.0)
                 .collect();
             ws.truncate(k);
@@ -265,12 +316,25 @@ pub fn assert_close(what: &str, gpu_p: &[Vec3], gpu_n: &[Vec3], ref_p: &[V3], re
     let mut worst_n = 0.0f64;
     for i in 0..ref_p.len() {
         let dp = norm(sub(v64(gpu_p[i]), ref_p[i]));
-        assert!(dp <= tol, "{what}: vertex {i} position off by {dp:e} (> {tol:e}): gpu {:?} ref {:?}", gpu_p[i], ref_p[i]);
+        assert!(
+            dp <= tol,
+            "{what}: vertex {i} position off by {dp:e} (> {tol:e}): gpu {:?} ref {:?}",
+            gpu_p[i],
+            ref_p[i]
+        );
         let g = normalize(v64(gpu_n[i]));
         let ang = dot(g, ref_n[i]).clamp(-1.0, 1.0).acos();
-        assert!(ang <= 1e-3, "{what}: vertex {i} normal off by {ang:e} rad: gpu {:?} ref {:?}", gpu_n[i], ref_n[i]);
+        assert!(
+            ang <= 1e-3,
+            "{what}: vertex {i} normal off by {ang:e} rad: gpu {:?} ref {:?}",
+            gpu_n[i],
+            ref_n[i]
+        );
         worst_p = worst_p.max(dp);
         worst_n = worst_n.max(ang);
     }
-    eprintln!("{what}: {} vertices, worst position error {worst_p:.3e} (tol {tol:.3e}), worst normal error {worst_n:.3e} rad", ref_p.len());
+    eprintln!(
+        "{what}: {} vertices, worst position error {worst_p:.3e} (tol {tol:.3e}), worst normal error {worst_n:.3e} rad",
+        ref_p.len()
+    );
 }
