@@ -37,25 +37,43 @@ fn setup(basis: LatticeBasis) -> (Lattice, Vec<Vec3>, Vec<Vec3>) {
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("lattice_100k_4x4x4_pos_nrm");
     group.throughput(Throughput::Elements(N as u64));
-    for (basis, name) in [(LatticeBasis::BSpline, "bspline"), (LatticeBasis::Bernstein, "bernstein")] {
+    for (basis, name) in [
+        (LatticeBasis::BSpline, "bspline"),
+        (LatticeBasis::Bernstein, "bernstein"),
+    ] {
         let (lattice, pts, nrm) = setup(basis);
         let binding = LatticeBinding::bind(&lattice, &pts).expect("bind");
-        let input = LatticeInput { positions: &pts, normals: Some(&nrm), tangents: None };
+        let input = LatticeInput {
+            positions: &pts,
+            normals: Some(&nrm),
+            tangents: None,
+        };
         let (mut op, mut on) = (vec![Vec3::ZERO; N], vec![Vec3::ZERO; N]);
         group.bench_function(BenchmarkId::new(name, "serial"), |b| {
             b.iter(|| {
-                let mut out = LatticeOutput { positions: &mut op, normals: Some(&mut on), tangents: None };
+                let mut out = LatticeOutput {
+                    positions: &mut op,
+                    normals: Some(&mut on),
+                    tangents: None,
+                };
                 deform(black_box(&lattice), &binding, &input, &mut out).expect("deform");
             })
         });
         for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("pool");
             group.bench_function(BenchmarkId::new(name, format!("par_{threads}t")), |b| {
                 b.iter(|| {
                     pool.install(|| {
-                        let mut out =
-                            LatticeOutput { positions: &mut op, normals: Some(&mut on), tangents: None };
-                        deform_par(black_box(&lattice), &binding, &input, &mut out).expect("deform");
+                        let mut out = LatticeOutput {
+                            positions: &mut op,
+                            normals: Some(&mut on),
+                            tangents: None,
+                        };
+                        deform_par(black_box(&lattice), &binding, &input, &mut out)
+                            .expect("deform");
                     })
                 })
             });

@@ -30,7 +30,12 @@ fn targets(rest: &[Vec2], frame: u64) -> Vec<Vec2> {
 
 fn bench(c: &mut Criterion) {
     let src = RgbaImage::from_fn(W, W, |x, y| {
-        Rgba([(x / 4) as u8, (y / 4) as u8, (((x / 32 + y / 32) % 2) * 255) as u8, 255])
+        Rgba([
+            (x / 4) as u8,
+            (y / 4) as u8,
+            (((x / 32 + y / 32) % 2) * 255) as u8,
+            255,
+        ])
     });
     let rest = handles();
     let mut group = c.benchmark_group("warp_1024_rigid_16h_64grid");
@@ -38,7 +43,10 @@ fn bench(c: &mut Criterion) {
         b.iter(|| ImageWarp::new(W, W, MlsMethod::Rigid, 1.0, 64, black_box(&rest)).expect("warp"))
     });
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("pool");
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
         let mut warp = ImageWarp::new(W, W, MlsMethod::Rigid, 1.0, 64, &rest).expect("warp");
         let mut dst = RgbaImage::new(W, W);
         let mut frame = 0u64;

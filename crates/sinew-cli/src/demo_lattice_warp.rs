@@ -44,7 +44,8 @@ impl Mesh {
                 let (sn, cs) = t.sin_cos();
                 self.positions
                     .push(centre + Vec3::new(ring_r * cs, y, ring_r * sn));
-                self.normals.push(Vec3::new(nr * cs, ny, nr * sn).normalize());
+                self.normals
+                    .push(Vec3::new(nr * cs, ny, nr * sn).normalize());
             }
         }
         let stride = segs as u32 + 1;
@@ -72,7 +73,12 @@ fn figure() -> Mesh {
     m
 }
 
-fn write_obj(path: &Path, positions: &[Vec3], normals: &[Vec3], indices: &[u32]) -> anyhow::Result<()> {
+fn write_obj(
+    path: &Path,
+    positions: &[Vec3],
+    normals: &[Vec3],
+    indices: &[u32],
+) -> anyhow::Result<()> {
     let mut s = String::with_capacity(positions.len() * 64);
     s.push_str("# sinew demo: lattice-deformed figure\n");
     for p in positions {
@@ -99,7 +105,11 @@ fn pose_lattice(lattice: &mut Lattice) -> anyhow::Result<()> {
                 let squash = -0.15 * h * h;
                 let bulge = 1.0 + 0.25 * h;
                 let rest = lattice.rest_point(i, j, k)?;
-                let d = Vec3::new(bend + rest.x * (bulge - 1.0), squash, rest.z * (bulge - 1.0));
+                let d = Vec3::new(
+                    bend + rest.x * (bulge - 1.0),
+                    squash,
+                    rest.z * (bulge - 1.0),
+                );
                 lattice.set_displacement(i, j, k, d)?;
             }
         }
@@ -137,10 +147,18 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
 
     // Lattice-bent figure.
     let mesh = figure();
-    write_obj(&out.join("lattice_rest.obj"), &mesh.positions, &mesh.normals, &mesh.indices)?;
+    write_obj(
+        &out.join("lattice_rest.obj"),
+        &mesh.positions,
+        &mesh.normals,
+        &mesh.indices,
+    )?;
     let n = mesh.positions.len();
     let mut summary = Vec::new();
-    for (basis, name) in [(LatticeBasis::BSpline, "bspline"), (LatticeBasis::Bernstein, "bernstein")] {
+    for (basis, name) in [
+        (LatticeBasis::BSpline, "bspline"),
+        (LatticeBasis::Bernstein, "bernstein"),
+    ] {
         let mut lattice = Lattice::from_bounds(
             Vec3::new(-0.6, -0.05, -0.35),
             Vec3::new(0.6, 2.0, 0.35),
@@ -212,7 +230,10 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
         let path = out.join(format!("warp_{name}.png"));
         dst.save(&path)
             .with_context(|| format!("cannot write {}", path.display()))?;
-        summary.push(format!("  MLS {name}: 7 handles, 64x64 grid -> {}", path.display()));
+        summary.push(format!(
+            "  MLS {name}: 7 handles, 64x64 grid -> {}",
+            path.display()
+        ));
     }
     println!("lattice + warp demo:");
     for line in summary {

@@ -33,7 +33,11 @@ pub struct Args {
     /// Input image (PNG or any format the `image` crate was built with).
     pub input: PathBuf,
     /// Handles as "x,y>x2,y2; x,y>x2,y2; ..." (rest position > target, pixel centres).
-    #[arg(long, required_unless_present = "handles_file", conflicts_with = "handles_file")]
+    #[arg(
+        long,
+        required_unless_present = "handles_file",
+        conflicts_with = "handles_file"
+    )]
     pub handles: Option<String>,
     /// JSON file of handles: `[{"from": [x, y], "to": [x2, y2]}, ...]`.
     #[arg(long)]
@@ -66,7 +70,12 @@ struct HandleJson {
 /// Parses `"x,y>x2,y2; ..."` into rest handles and targets.
 pub fn parse_handles(s: &str) -> anyhow::Result<(Vec<Vec2>, Vec<Vec2>)> {
     let (mut rest, mut targets) = (Vec::new(), Vec::new());
-    for (i, item) in s.split(';').map(str::trim).filter(|t| !t.is_empty()).enumerate() {
+    for (i, item) in s
+        .split(';')
+        .map(str::trim)
+        .filter(|t| !t.is_empty())
+        .enumerate()
+    {
         let parse = || -> Option<(Vec2, Vec2)> {
             let (a, b) = item.split_once('>')?;
             let point = |t: &str| -> Option<Vec2> {
@@ -142,7 +151,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             );
             let mut frame_targets = targets.clone();
             for f in 0..k {
-                let t = if k == 1 { 1.0 } else { f as f32 / (k - 1) as f32 };
+                let t = if k == 1 {
+                    1.0
+                } else {
+                    f as f32 / (k - 1) as f32
+                };
                 for ((ft, p), q) in frame_targets.iter_mut().zip(&rest).zip(&targets) {
                     *ft = p.lerp(*q, t);
                 }
@@ -153,7 +166,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     .with_context(|| format!("cannot write {}", path.display()))?;
                 bar.inc(1);
             }
-            bar.finish_with_message(format!("written as {}", frame_path(&args.output, 0).display()));
+            bar.finish_with_message(format!(
+                "written as {}",
+                frame_path(&args.output, 0).display()
+            ));
         }
     }
     Ok(())

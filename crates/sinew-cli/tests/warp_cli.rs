@@ -22,10 +22,24 @@ fn out_dir(name: &str) -> PathBuf {
 }
 
 const P: [(u32, u32); 8] = [
-    (120, 100), (380, 90), (250, 200), (100, 400), (420, 410), (256, 330), (180, 260), (330, 250),
+    (120, 100),
+    (380, 90),
+    (250, 200),
+    (100, 400),
+    (420, 410),
+    (256, 330),
+    (180, 260),
+    (330, 250),
 ];
 const Q: [(u32, u32); 8] = [
-    (130, 110), (370, 80), (262, 190), (90, 410), (430, 400), (250, 345), (170, 268), (340, 240),
+    (130, 110),
+    (370, 80),
+    (262, 190),
+    (90, 410),
+    (430, 400),
+    (250, 345),
+    (170, 268),
+    (340, 240),
 ];
 
 fn handle_arg() -> String {
@@ -47,7 +61,15 @@ fn astronaut_pixels_at_targets_equal_source_at_handles() {
     let status = sinew()
         .arg("warp")
         .arg(&input)
-        .args(["--handles", &handle_arg(), "--method", "rigid", "--grid", "64", "-o"])
+        .args([
+            "--handles",
+            &handle_arg(),
+            "--method",
+            "rigid",
+            "--grid",
+            "64",
+            "-o",
+        ])
         .arg(&out)
         .status()
         .expect("run sinew");
@@ -66,7 +88,10 @@ fn astronaut_pixels_at_targets_equal_source_at_handles() {
                 .collect();
             let (lo, hi) = (*nb.iter().min().unwrap(), *nb.iter().max().unwrap());
             let v = o[c] as i32;
-            assert!(v >= lo - 2 && v <= hi + 2, "handle {i} channel {c}: {v} not in [{lo}, {hi}]");
+            assert!(
+                v >= lo - 2 && v <= hi + 2,
+                "handle {i} channel {c}: {v} not in [{lo}, {hi}]"
+            );
         }
     }
 }
@@ -79,7 +104,12 @@ fn frames_mode_writes_a_sequence_from_rest_to_targets() {
     let list: Vec<String> = P
         .iter()
         .zip(&Q)
-        .map(|(p, q)| format!("{{\"from\": [{}, {}], \"to\": [{}, {}]}}", p.0, p.1, q.0, q.1))
+        .map(|(p, q)| {
+            format!(
+                "{{\"from\": [{}, {}], \"to\": [{}, {}]}}",
+                p.0, p.1, q.0, q.1
+            )
+        })
         .collect();
     std::fs::write(&json, format!("[{}]", list.join(", "))).expect("write json");
     let status = sinew()
@@ -87,13 +117,23 @@ fn frames_mode_writes_a_sequence_from_rest_to_targets() {
         .arg(&input)
         .arg("--handles-file")
         .arg(&json)
-        .args(["--method", "similarity", "--grid", "32", "--frames", "3", "-o"])
+        .args([
+            "--method",
+            "similarity",
+            "--grid",
+            "32",
+            "--frames",
+            "3",
+            "-o",
+        ])
         .arg(dir.join("seq.png"))
         .status()
         .expect("run sinew");
     assert!(status.success());
     let src = image::open(&input).expect("source").to_rgba8();
-    let first = image::open(dir.join("seq_000.png")).expect("frame 0").to_rgba8();
+    let first = image::open(dir.join("seq_000.png"))
+        .expect("frame 0")
+        .to_rgba8();
     // Frame 0 is the identity (up to bilinear rounding).
     let max = src
         .pixels()
@@ -118,9 +158,23 @@ fn clear_errors() {
     let input = input.to_str().expect("utf-8 path");
     let out = out_dir("errors").join("x.png");
     let out = out.to_str().expect("utf-8 path");
-    let e = stderr_of(&["/nonexistent/in.png", "--handles", "1,1>2,2; 5,5>6,6", "-o", out]);
+    let e = stderr_of(&[
+        "/nonexistent/in.png",
+        "--handles",
+        "1,1>2,2; 5,5>6,6",
+        "-o",
+        out,
+    ]);
     assert!(e.contains("cannot read image /nonexistent/in.png"), "{e}");
-    let e = stderr_of(&[input, "--handles", "10,10>12,12; 50,50>55,52", "--method", "affine", "-o", out]);
+    let e = stderr_of(&[
+        input,
+        "--handles",
+        "10,10>12,12; 50,50>55,52",
+        "--method",
+        "affine",
+        "-o",
+        out,
+    ]);
     assert!(e.contains("needs at least 3 handles"), "{e}");
     let e = stderr_of(&[input, "--handles", "10,10>12,12; 10,10>55,52", "-o", out]);
     assert!(e.contains("coincide"), "{e}");
