@@ -1,1 +1,52 @@
-fn main() {} // placeholder: replaced by the issue that owns this benchmark
+//! Load + prepare of Fox.glb and CesiumMan.glb with sinew-gltf (parse, validate, decode every
+//! accessor, build skin bindings and morph targets) versus `gltf::import` alone (parse + buffers,
+//! no accessor decoding) on the same file, in the same criterion group.
+//!
+//! `cargo bench --bench gltf_load -- --warm-up-time 1 --measurement-time 3`
+
+use std::path::PathBuf;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sinew_gltf::gltf;
+
+fn shared() -> PathBuf {
+    let shared = std::env::var_os("SINEW_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let dir = shared.join("gltf");
+    assert!(
+        dir.is_dir(),
+        "test models not found at {} (set SINEW_SHARED)",
+        dir.display()
+    );
+    dir
+}
+
+fn bench(c: &mut Criterion) {
+    for rel in ["Fox/Fox.glb", "CesiumMan/CesiumMan.glb"] {
+        let path = shared().join(rel);
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let mut g = c.benchmark_group(format!("gltf_load/{name}"));
+        g.bench_function("gltf_import", |b| {
+            b.iter(|| std::hint::black_box(gltf::import(&path).expect("gltf::import")))
+        });
+        g.bench_function("sinew_load_prepare", |b| {
+            b.iter(|| {
+                let model = sinew_gltf::load(&path).expect("load");
+                let d = sinew_gltf::deform::Deformer::new(&model).expect("prepare");
+                std::hint::black_box(d.instances().len());
+                std::hint::black_box(&model);
+            })
+        });
+        g.bench_function("sinew_load", |b| {
+            b.iter(|| std::hint::black_box(sinew_gltf::load(&path).expect("load")))
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,10 +1,203 @@
-//! `sinew bake` (placeholder until its issue lands; it fails with a clear message).
+//! `sinew bake MODEL [--clip NAME|INDEX] [--times T1,T2,...|--fps F] [--skin lbs|dqs]
+//! [--format json|glb] -o OUT`: samples a clip, applies morph targets then skinning, and writes
+//! the deformed meshes in world space.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use serde_json::json;
+use sinew_deform::skin::SkinMethod;
+use sinew_gltf::Model;
+use sinew_gltf::deform::Deformer;
+use sinew_gltf::export::{BakedFrame, BakedPrimitive, baked_glb};
+
+/// Skinning method on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Skin {
+    /// Linear blend skinning.
+    Lbs,
+    /// Dual quaternion skinning.
+    Dqs,
+}
+
+/// Output format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// JSON with flattened positions and normals per primitive per frame.
+    Json,
+    /// A GLB with one static mesh per primitive per frame.
+    Glb,
+}
 
 /// Arguments of `sinew bake`.
 #[derive(clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The `.gltf` or `.glb` file.
+    pub model: PathBuf,
+    /// Clip name or index (default: the first clip; the rest pose if the model has none).
+    #[arg(long)]
+    pub clip: Option<String>,
+    /// Comma-separated times in seconds on the glTF timeline (clamped to the clip's range).
+    #[arg(long, value_delimiter = ',', conflicts_with = "fps")]
+    pub times: Option<Vec<f32>>,
+    /// Sample the clip's range at this many frames per second instead of at its key times.
+    #[arg(long)]
+    pub fps: Option<f32>,
+    /// Skinning method.
+    #[arg(long, value_enum, default_value_t = Skin::Lbs)]
+    pub skin: Skin,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
+    pub format: Format,
+    /// Output file.
+    #[arg(short = 'o', long)]
+    pub out: PathBuf,
+}
+
+/// Resolves `--clip` to an animation index.
+pub fn find_clip(model: &Model, clip: Option<&str>) -> anyhow::Result<Option<usize>> {
+    match clip {
+        None => Ok(if model.animations.is_empty() {
+            None
+        } else {
+            Some(0)
+        }),
+        Some(c) => {
+            if let Some(i) = model.animations.iter().position(|a| a.name == c) {
+                return Ok(Some(i));
+            }
+            match c.parse::<usize>() {
+                Ok(i) if i < model.animations.len() => Ok(Some(i)),
+                _ => {
+                    let names: Vec<&str> =
+                        model.animations.iter().map(|a| a.name.as_str()).collect();
+                    bail!("{}: no clip {c:?} (clips: {names:?})", model.name)
+                }
+            }
+        }
+    }
+}
+
+/// The sample times: given times clamped to the clip range, an fps grid, or all key times.
+pub fn sample_times(
+    model: &Model,
+    clip: Option<usize>,
+    times: Option<&[f32]>,
+    fps: Option<f32>,
+) -> anyhow::Result<Vec<f32>> {
+    let (start, end, keys) = match clip {
+        Some(c) => {
+            let a = &model.animations[c];
+            (a.start, a.end, a.key_times())
+        }
+        None => (0.0, 0.0, vec![0.0]),
+    };
+    if let Some(t) = times {
+        if let Some(bad) = t.iter().find(|t| !t.is_finite()) {
+            bail!("time {bad} is not finite");
+        }
+        return Ok(t.iter().map(|&t| t.clamp(start, end)).collect());
+    }
+    if let Some(f) = fps {
+        if !(f.is_finite() && f > 0.0) {
+            bail!("--fps must be positive, got {f}");
+        }
+        let n = ((end - start) * f).floor() as usize;
+        let mut v: Vec<f32> = (0..=n).map(|i| start + i as f32 / f).collect();
+        if v.last().is_some_and(|&l| l < end - 1e-6) {
+            v.push(end);
+        }
+        return Ok(v);
+    }
+    Ok(if keys.is_empty() { vec![start] } else { keys })
+}
+
+/// Bakes the frames (also used by tests).
+pub fn bake(
+    model: &Model,
+    clip: Option<usize>,
+    times: &[f32],
+    method: SkinMethod,
+) -> anyhow::Result<Vec<BakedFrame>> {
+    let _span = tracing::info_span!("bake", model = %model.name, frames = times.len()).entered();
+    let mut deformer = Deformer::new(model)?;
+    let bar = indicatif::ProgressBar::new(times.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message("baking");
+    let mut frames = Vec::with_capacity(times.len());
+    for &t in times {
+        let prims = deformer.evaluate(clip, t, method)?;
+        frames.push(BakedFrame {
+            time: t,
+            primitives: prims
+                .iter()
+                .map(|p| {
+                    let src = &model.meshes[p.mesh].primitives[p.primitive];
+                    BakedPrimitive {
+                        node: p.node,
+                        mesh: p.mesh,
+                        primitive: p.primitive,
+                        mode: src.mode,
+                        positions: p.positions.clone(),
+                        normals: p.normals.clone(),
+                        indices: src.indices.clone(),
+                    }
+                })
+                .collect(),
+        });
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok(frames)
+}
+
+/// The JSON document of `sinew bake --format json`.
+pub fn frames_json(
+    model: &Model,
+    clip: Option<usize>,
+    method: SkinMethod,
+    frames: &[BakedFrame],
+) -> serde_json::Value {
+    let flat = |v: &[glam::Vec3]| -> Vec<f32> { v.iter().flat_map(|p| p.to_array()).collect() };
+    json!({
+        "model": model.name,
+        "clip": clip.map_or(String::new(), |c| model.animations[c].name.clone()),
+        "skin": if method == SkinMethod::Dqs { "dqs" } else { "lbs" },
+        "frames": frames.iter().map(|f| json!({
+            "time": f.time,
+            "primitives": f.primitives.iter().map(|p| json!({
+                "node": p.node,
+                "mesh": p.mesh,
+                "primitive": p.primitive,
+                "positions": flat(&p.positions),
+                "normals": p.normals.as_deref().map(flat).unwrap_or_default(),
+            })).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    })
+}
 
 /// Runs `sinew bake`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`sinew bake` is not available in this build yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let model = sinew_gltf::load(&args.model)?;
+    let clip = find_clip(&model, args.clip.as_deref())?;
+    let times = sample_times(&model, clip, args.times.as_deref(), args.fps)?;
+    let method = match args.skin {
+        Skin::Lbs => SkinMethod::Lbs,
+        Skin::Dqs => SkinMethod::Dqs,
+    };
+    let frames = bake(&model, clip, &times, method)?;
+    let bytes = match args.format {
+        Format::Json => serde_json::to_vec(&frames_json(&model, clip, method, &frames))?,
+        Format::Glb => baked_glb(&frames)?,
+    };
+    let mut f = std::fs::File::create(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    f.write_all(&bytes)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    tracing::info!(frames = frames.len(), out = %args.out.display(), "baked");
+    Ok(())
 }
