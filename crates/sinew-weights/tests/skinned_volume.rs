@@ -1,0 +1,219 @@
+//! Bone heat weights used for skinning: Fox (its skeleton and mesh, posed by its Walk clip) and
+//! the built-in character (its walk clip); LBS and DQS volumes stay within 10 % of the bind
+//! volume and no vertex is left without influence.
+
+use std::path::PathBuf;
+
+use glam::{Affine3A, Mat4, Vec3};
+use sinew_deform::skin::{SkinBinding, SkinInput, SkinMethod, SkinOutput, skin};
+use sinew_math::SkinPalette;
+use sinew_weights::{HeatOptions, Influences, OpenMeshPolicy, bone_heat, bones_from_skeleton};
+
+fn shared() -> PathBuf {
+    let dir = std::env::var_os("SINEW_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
+    assert!(
+        dir.is_dir(),
+        "shared test data folder {} is missing (set SINEW_SHARED)",
+        dir.display()
+    );
+    dir
+}
+
+/// Signed volume by the divergence theorem (f64, written here).
+fn volume(p: &[Vec3], idx: &[u32]) -> f64 {
+    idx.chunks_exact(3)
+        .map(|t| {
+            let [a, b, c] = [t[0], t[1], t[2]].map(|i| p[i as usize].as_dvec3());
+            a.dot(b.cross(c)) / 6.0
+        })
+        .sum()
+}
+
+fn check_influences(inf: &Influences, n: usize) {
+    assert_eq!(inf.repaired, 0, "vertices without influence");
+    for v in 0..n {
+        let w = &inf.weights[v * inf.influences..(v + 1) * inf.influences];
+        let s: f32 = w.iter().sum();
+        assert!((s - 1.0).abs() < 1e-5 && w[0] > 0.0, "vertex {v}: {w:?}");
+    }
+}
+
+fn skin_volume(
+    method: SkinMethod,
+    b: &SkinBinding,
+    pal: &SkinPalette,
+    rest: &[Vec3],
+    idx: &[u32],
+) -> f64 {
+    let mut out = vec![Vec3::ZERO; rest.len()];
+    let input = SkinInput {
+        positions: rest,
+        normals: None,
+        tangents: None,
+    };
+    let mut output = SkinOutput {
+        positions: &mut out,
+        normals: None,
+        tangents: None,
+    };
+    skin(method, b, pal, &input, &mut output).expect("skin");
+    volume(&out, idx)
+}
+
+#[test]
+fn fox_walk_volume() {
+    let model = sinew_gltf::load(shared().join("gltf/Fox/Fox.glb")).expect("Fox.glb");
+    let (node, mesh, skin_i) = model
+        .nodes
+        .iter()
+        .enumerate()
+        .find_map(|(i, n)| Some((i, n.mesh?, n.skin?)))
+        .expect("skinned node");
+    let _ = node;
+    let skin_def = &model.skins[skin_i];
+    let prim = &model.meshes[mesh].primitives[0];
+    let rest = prim.positions.clone();
+    let idx: Vec<u32> = prim
+        .indices
+        .clone()
+        .unwrap_or_else(|| (0..rest.len() as u32).collect());
+    let tris: Vec<[u32; 3]> = idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    let nj = skin_def.joints.len();
+    let joint_pos: Vec<Vec3> = skin_def
+        .inverse_bind
+        .iter()
+        .map(|m| m.inverse().w_axis.truncate())
+        .collect();
+    let parents: Vec<Option<u16>> = skin_def
+        .joints
+        .iter()
+        .map(|&n| {
+            model.nodes[n]
+                .parent
+                .and_then(|p| skin_def.joints.iter().position(|&j| j == p))
+                .map(|s| s as u16)
+        })
+        .collect();
+    let bones = bones_from_skeleton(&joint_pos, &parents);
+    // Fox's mesh is not watertight (open seams): proceed with the documented warning.
+    let closed = sinew_weights::mesh::boundary_edges(&tris).is_empty();
+    let opts = HeatOptions {
+        open_mesh: OpenMeshPolicy::Proceed,
+        ..Default::default()
+    };
+    if !closed {
+        let strict = bone_heat(&rest, &tris, &bones, nj, &HeatOptions::default());
+        assert!(strict.is_err(), "open mesh must be rejected by default");
+    }
+    let w = bone_heat(&rest, &tris, &bones, nj, &opts).expect("bone heat on Fox");
+    assert!(w.max_partition_error() <= 1e-6);
+    let inf = w.to_influences(4);
+    check_influences(&inf, rest.len());
+    let binding =
+        SkinBinding::new(4, inf.joints.clone(), inf.weights.clone(), nj).expect("binding");
+
+    let walk = model
+        .animations
+        .iter()
+        .position(|a| a.name == "Walk")
+        .expect("Walk clip");
+    let mut pose = sinew_gltf::sample::Pose::rest(&model);
+    let mut globals = vec![Mat4::IDENTITY; model.nodes.len()];
+    let mut pal = SkinPalette::with_len(nj);
+    let bind_vol = volume(&rest, &idx);
+    assert!(bind_vol.abs() > 0.0);
+    let anim = &model.animations[walk];
+    for k in 0..8 {
+        let t = anim.start + (anim.end - anim.start) * k as f32 / 8.0;
+        sinew_gltf::sample::sample(&model, walk, t, &mut pose);
+        sinew_gltf::sample::globals(&model, &pose, &mut globals);
+        let m: Vec<Affine3A> = skin_def
+            .joints
+            .iter()
+            .zip(&skin_def.inverse_bind)
+            .map(|(&j, ib)| Affine3A::from_mat4(globals[j] * *ib))
+            .collect();
+        pal.set_from_matrices(&m);
+        for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
+            let v = skin_volume(method, &binding, &pal, &rest, &idx);
+            let r = v / bind_vol;
+            assert!(
+                (r - 1.0).abs() <= 0.10,
+                "Fox {method:?} at t = {t}: volume ratio {r}"
+            );
+        }
+    }
+}
+
+#[test]
+fn builtin_character_walk_volume() {
+    let c = sinew_assets::character::character();
+    let n = c.skeleton.len();
+    let rest = c.mesh.positions.clone();
+    let idx = c.mesh.indices.clone();
+    let tris: Vec<[u32; 3]> = idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+    // Joint positions at bind: inverse of the skin's inverse bind matrices (skin joint order).
+    let joint_pos: Vec<Vec3> = c
+        .skin
+        .inverse_bind
+        .iter()
+        .map(|m| m.inverse().translation.into())
+        .collect();
+    let skin_of = |j: usize| c.skin.joints.iter().position(|&s| s as usize == j);
+    let parents: Vec<Option<u16>> = c
+        .skin
+        .joints
+        .iter()
+        .map(|&j| {
+            c.skeleton
+                .parent(j as usize)
+                .and_then(skin_of)
+                .map(|s| s as u16)
+        })
+        .collect();
+    let bones = bones_from_skeleton(&joint_pos, &parents);
+    let opts = HeatOptions {
+        open_mesh: OpenMeshPolicy::Proceed,
+        ..Default::default()
+    };
+    let w = bone_heat(&rest, &tris, &bones, c.skin.joints.len(), &opts)
+        .expect("bone heat on the character");
+    let inf = w.to_influences(4);
+    check_influences(&inf, rest.len());
+    let binding = SkinBinding::new(
+        4,
+        inf.joints.clone(),
+        inf.weights.clone(),
+        c.skin.joints.len(),
+    )
+    .expect("binding");
+    let walk = c.clip("walk").expect("walk clip");
+    let mut ctx = sinew_anim::SamplingContext::new();
+    let mut local = sinew_anim::LocalPose::rest(&c.skeleton, 0);
+    let mut model = vec![Affine3A::IDENTITY; n];
+    let mut pal = SkinPalette::with_len(c.skin.joints.len());
+    let bind_vol = volume(&rest, &idx);
+    for k in 0..8 {
+        let t = walk.duration() * k as f32 / 8.0;
+        sinew_anim::sample(
+            walk,
+            &c.skeleton,
+            &mut ctx,
+            t,
+            sinew_anim::RotationMode::Slerp,
+            &mut local,
+        )
+        .expect("sample");
+        sinew_anim::local_to_model(&c.skeleton, &local, None, &mut model).expect("model");
+        sinew_anim::compute_palette(&c.skin, &model, &mut pal).expect("palette");
+        for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
+            let r = skin_volume(method, &binding, &pal, &rest, &idx) / bind_vol;
+            assert!(
+                (r - 1.0).abs() <= 0.10,
+                "character {method:?} at t = {t}: volume ratio {r}"
+            );
+        }
+    }
+}
