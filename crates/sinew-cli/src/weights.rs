@@ -268,6 +268,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             influences: inf.influences,
             joints: joints_remapped,
             weights: inf.weights,
+            // Every rig joint is a skin joint, in the same order.
+            skin_joints: (0..order.len()).collect(),
             inverse_bind,
         },
         clips,

@@ -7,8 +7,15 @@ use std::process::Command;
 use glam::Mat4;
 
 fn gen_into(dir: &Path) {
-    let out = Command::new(env!("CARGO_BIN_EXE_sinew")).args(["gen-assets", "--out", dir.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(["gen-assets", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 const FILES: [&str; 3] = ["twist_arm.glb", "bent_arm.glb", "character.glb"];
@@ -24,7 +31,8 @@ fn regenerating_is_byte_identical_to_the_committed_assets() {
         let x = std::fs::read(a.join(f)).unwrap();
         let y = std::fs::read(b.join(f)).unwrap();
         assert_eq!(x, y, "{f} differs between two runs");
-        let c = std::fs::read(committed.join(f)).unwrap_or_else(|e| panic!("assets/{f}: {e} (run `sinew gen-assets`)"));
+        let c = std::fs::read(committed.join(f))
+            .unwrap_or_else(|e| panic!("assets/{f}: {e} (run `sinew gen-assets`)"));
         assert_eq!(x, c, "assets/{f} is stale: run `sinew gen-assets`");
     }
     let _ = std::fs::remove_dir_all(&a);
@@ -34,7 +42,10 @@ fn regenerating_is_byte_identical_to_the_committed_assets() {
 #[test]
 fn assets_load_back_equal() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../assets");
-    for (f, arm) in [("twist_arm.glb", sinew_assets::arms::twist_arm()), ("bent_arm.glb", sinew_assets::arms::bent_arm())] {
+    for (f, arm) in [
+        ("twist_arm.glb", sinew_assets::arms::twist_arm()),
+        ("bent_arm.glb", sinew_assets::arms::bent_arm()),
+    ] {
         let m = sinew_gltf::load(dir.join(f)).unwrap();
         let p = &m.meshes[0].primitives[0];
         assert_eq!(p.positions, arm.positions, "{f}");

@@ -25,13 +25,29 @@ fn compare(rel: &str) {
             let t = a.start + a.duration() * k as f32 / 20.0;
             sinew_gltf::sample::sample(&model, ai, t, &mut pose);
             globals(&model, &pose, &mut g);
-            sample(&am.clips[ai], &am.skeleton, &mut ctx, t, RotationMode::Slerp, &mut local).unwrap();
+            sample(
+                &am.clips[ai],
+                &am.skeleton,
+                &mut ctx,
+                t,
+                RotationMode::Slerp,
+                &mut local,
+            )
+            .unwrap();
             local_to_model(&am.skeleton, &local, None, &mut model_space).unwrap();
             for n in 0..model.nodes.len() {
                 let j = am.node_to_joint[n] as usize;
                 let a = Mat4::from(model_space[j]);
-                let scale = g[n].abs().to_cols_array().iter().fold(1.0f32, |m, &x| m.max(x));
-                assert!(a.abs_diff_eq(g[n], 1e-4 * scale), "{rel} clip {ai} t={t} node {n}: {a} vs {}", g[n]);
+                let scale = g[n]
+                    .abs()
+                    .to_cols_array()
+                    .iter()
+                    .fold(1.0f32, |m, &x| m.max(x));
+                assert!(
+                    a.abs_diff_eq(g[n], 1e-4 * scale),
+                    "{rel} clip {ai} t={t} node {n}: {a} vs {}",
+                    g[n]
+                );
             }
         }
     }

@@ -4,7 +4,9 @@
 use glam::{Mat4, Quat, Vec3};
 use sinew_deform::skin::SkinMethod;
 use sinew_gltf::deform::Deformer;
-use sinew_gltf::export::{BakedFrame, BakedPrimitive, Rig, RigChannel, RigClip, RigJoint, RigMesh, baked_glb, rig_glb};
+use sinew_gltf::export::{
+    BakedFrame, BakedPrimitive, Rig, RigChannel, RigClip, RigJoint, RigMesh, baked_glb, rig_glb,
+};
 use sinew_gltf::{Interpolation, LoadOptions, PrimitiveMode, Property};
 
 /// A chain of 8 joints along +y, one unit apart; three vertices, each weighted on all 8.
@@ -18,7 +20,11 @@ fn chain_rig() -> Rig {
             scale: Vec3::ONE,
         })
         .collect();
-    let positions = vec![Vec3::new(0.5, 0.0, 0.0), Vec3::new(0.5, 3.5, 0.0), Vec3::new(-0.5, 7.0, 0.2)];
+    let positions = vec![
+        Vec3::new(0.5, 0.0, 0.0),
+        Vec3::new(0.5, 3.5, 0.0),
+        Vec3::new(-0.5, 7.0, 0.2),
+    ];
     let mut jv = Vec::new();
     let mut wv = Vec::new();
     for v in 0..3 {
@@ -27,11 +33,22 @@ fn chain_rig() -> Rig {
             wv.push((k as f32 + 1.0) / 36.0);
         }
     }
-    let inverse_bind = (0..8).map(|j| Mat4::from_translation(Vec3::new(0.0, -(j as f32), 0.0))).collect();
+    let inverse_bind = (0..8)
+        .map(|j| Mat4::from_translation(Vec3::new(0.0, -(j as f32), 0.0)))
+        .collect();
     let times = vec![0.0, 1.0];
-    let rot: Vec<f32> = [Quat::IDENTITY, Quat::from_rotation_z(0.3)].iter().flat_map(|q| q.to_array()).collect();
+    let rot: Vec<f32> = [Quat::IDENTITY, Quat::from_rotation_z(0.3)]
+        .iter()
+        .flat_map(|q| q.to_array())
+        .collect();
     let channels = (0..8)
-        .map(|j| RigChannel { joint: j, property: Property::Rotation, interpolation: Interpolation::Linear, times: times.clone(), values: rot.clone() })
+        .map(|j| RigChannel {
+            joint: j,
+            property: Property::Rotation,
+            interpolation: Interpolation::Linear,
+            times: times.clone(),
+            values: rot.clone(),
+        })
         .collect();
     Rig {
         joints,
@@ -46,7 +63,10 @@ fn chain_rig() -> Rig {
             skin_joints: (0..8).collect(),
             inverse_bind,
         },
-        clips: vec![RigClip { name: "curl".into(), channels }],
+        clips: vec![RigClip {
+            name: "curl".into(),
+            channels,
+        }],
     }
 }
 
@@ -58,7 +78,10 @@ fn eight_influences_round_trip_and_skin() {
     let m = sinew_gltf::from_slice(&bytes, None, "chain.glb", &LoadOptions::default()).unwrap();
     let p = &m.meshes[0].primitives[0];
     assert_eq!(p.influences, 8);
-    assert!(p.attributes.contains(&"JOINTS_1".to_string()) && p.attributes.contains(&"WEIGHTS_1".to_string()));
+    assert!(
+        p.attributes.contains(&"JOINTS_1".to_string())
+            && p.attributes.contains(&"WEIGHTS_1".to_string())
+    );
     assert_eq!(p.joints, rig.mesh.joints);
     for (a, b) in p.weights.iter().zip(&rig.mesh.weights) {
         assert!((a - b).abs() < 1e-6);
@@ -94,7 +117,10 @@ fn eight_influences_round_trip_and_skin() {
         }
         let got = out[0].positions[v];
         for i in 0..3 {
-            assert!((got[i] as f64 - e[i]).abs() < 1e-5 * 8.0, "vertex {v}: {got} vs {e:?}");
+            assert!(
+                (got[i] as f64 - e[i]).abs() < 1e-5 * 8.0,
+                "vertex {v}: {got} vs {e:?}"
+            );
         }
     }
 }
@@ -110,12 +136,27 @@ fn baked_glb_loads_back_equal() {
         normals: Some(vec![Vec3::Z; 3]),
         indices: Some(vec![0, 1, 2]),
     };
-    let frames = vec![BakedFrame { time: 0.0, primitives: vec![prim(1.0)] }, BakedFrame { time: 0.5, primitives: vec![prim(2.0)] }];
+    let frames = vec![
+        BakedFrame {
+            time: 0.0,
+            primitives: vec![prim(1.0)],
+        },
+        BakedFrame {
+            time: 0.5,
+            primitives: vec![prim(2.0)],
+        },
+    ];
     let bytes = baked_glb(&frames).unwrap();
     let m = sinew_gltf::from_slice(&bytes, None, "baked.glb", &LoadOptions::default()).unwrap();
     assert_eq!(m.meshes.len(), 2);
-    assert_eq!(m.meshes[1].primitives[0].positions, frames[1].primitives[0].positions);
-    assert_eq!(m.meshes[0].primitives[0].normals.as_ref().unwrap(), &vec![Vec3::Z; 3]);
+    assert_eq!(
+        m.meshes[1].primitives[0].positions,
+        frames[1].primitives[0].positions
+    );
+    assert_eq!(
+        m.meshes[0].primitives[0].normals.as_ref().unwrap(),
+        &vec![Vec3::Z; 3]
+    );
     assert_eq!(m.scene_roots, vec![0], "scene 0 shows frame 0");
     let mut bad = frames.clone();
     bad[0].primitives[0].normals = Some(vec![Vec3::Z]);
