@@ -199,7 +199,7 @@ impl Crowd {
 
 fn bench(c: &mut Criterion) {
     let model = fox();
-    assert_eq!(model.joint_count(), 24, "Fox has 24 joints");
+    assert_eq!(model.skins[0].len(), 24, "Fox skin has 24 joints");
     let mut g = c.benchmark_group("ecs_frame");
     g.sample_size(20);
     {

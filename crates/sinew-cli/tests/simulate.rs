@@ -101,7 +101,8 @@ fn fox_without_skinning_runs_advance_to_palette_only() {
         "--threads",
         "1",
     ]);
-    assert_eq!(r["joints_per_character"], 24);
+    // Every glTF node is a joint: Fox's 24 skin joints plus its mesh node and scene root.
+    assert_eq!(r["joints_per_character"], 26);
     assert_eq!(r["vertices_per_character"], 0);
     assert_eq!(r["vertices_per_s"], 0.0);
     assert!(r["joints_per_s"].as_f64().unwrap() > 0.0);
