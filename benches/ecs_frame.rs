@@ -180,7 +180,7 @@ impl Crowd {
     fn frame(&mut self) {
         let period = 60;
         for (i, &e) in self.chars.iter().enumerate() {
-            if (self.frame + i as u64) % period == 0 {
+            if (self.frame + i as u64).is_multiple_of(period) {
                 self.playing_b[i] = !self.playing_b[i];
                 let clip = self.clips[usize::from(self.playing_b[i])];
                 self.rt.command(PlayerCommand {

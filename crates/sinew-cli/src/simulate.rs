@@ -220,7 +220,7 @@ pub fn run_crowd(
         if let Some(b) = b {
             for (i, &e) in characters.iter().enumerate() {
                 // Stagger: character i switches on frames where (f + i) % period == 0.
-                if (f + i as u64) % period_frames == 0 {
+                if (f + i as u64).is_multiple_of(period_frames) {
                     playing_b[i] = !playing_b[i];
                     let clip = if playing_b[i] { b } else { a };
                     rt.command(PlayerCommand {

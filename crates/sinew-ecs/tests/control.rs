@@ -129,7 +129,11 @@ fn update_rate_lod_evaluates_every_nth_frame_and_keeps_time() {
         let changed = rt.pose(lod).unwrap() != &before;
         let frame = rt.frame();
         // First frame always; then frames where frame % 3 == 0.
-        assert_eq!(changed, frame == 1 || frame.is_multiple_of(3), "frame {frame}");
+        assert_eq!(
+            changed,
+            frame == 1 || frame.is_multiple_of(3),
+            "frame {frame}"
+        );
         if frame.is_multiple_of(3) {
             let t = |e| {
                 rt.world()

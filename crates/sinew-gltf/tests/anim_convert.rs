@@ -35,18 +35,18 @@ fn compare(rel: &str) {
             )
             .unwrap();
             local_to_model(&am.skeleton, &local, None, &mut model_space).unwrap();
-            for n in 0..model.nodes.len() {
+            for (n, gn) in g.iter().enumerate().take(model.nodes.len()) {
                 let j = am.node_to_joint[n] as usize;
                 let a = Mat4::from(model_space[j]);
-                let scale = g[n]
+                let scale = gn
                     .abs()
                     .to_cols_array()
                     .iter()
                     .fold(1.0f32, |m, &x| m.max(x));
                 assert!(
-                    a.abs_diff_eq(g[n], 1e-4 * scale),
+                    a.abs_diff_eq(*gn, 1e-4 * scale),
                     "{rel} clip {ai} t={t} node {n}: {a} vs {}",
-                    g[n]
+                    *gn
                 );
             }
         }

@@ -1,6 +1,5 @@
 //! Shared test meshes (built here, independent of the crate's code).
 #![allow(dead_code)]
-
 #![allow(clippy::needless_range_loop)] // index loops mirror the reference formulas
 
 use glam::Vec3;
