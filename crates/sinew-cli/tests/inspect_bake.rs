@@ -97,8 +97,9 @@ fn bake_json_schema_and_values() {
         .map(|x| x.as_f64().unwrap())
         .collect();
     assert_eq!(pos.len(), 30);
-    // At t = 0 SimpleSkin is in its bind pose: the first vertex stays at the origin.
-    assert!(pos[0].abs() < 1e-6 && pos[1].abs() < 1e-6 && pos[2].abs() < 1e-6);
+    // At t = 0 SimpleSkin is in its bind pose: the first vertex stays at its bind position
+    // (-0.5, 0, 0), read by hand from the file's POSITION accessor.
+    assert!((pos[0] + 0.5).abs() < 1e-6 && pos[1].abs() < 1e-6 && pos[2].abs() < 1e-6);
     // The top vertices move as the joint rotates.
     let later: Vec<f64> = frames[1]["primitives"][0]["positions"]
         .as_array()
