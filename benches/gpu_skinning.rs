@@ -1,1 +1,0 @@
-fn main() {} // placeholder: replaced by the issue that owns this benchmark

@@ -1,1 +1,0 @@
-//! Sinew viewer: a winit window over sinew-gpu.
