@@ -1,6 +1,7 @@
 //! Animation clips: T/R/S tracks per joint, morph-weight tracks and named events, with all keys
 //! in a few contiguous buffers, validated once by [`ClipBuilder::build`].
 
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -588,11 +589,18 @@ impl ClipBuilder {
             morph_covered: 0,
         };
         let mut renormalised = 0usize;
+        // Tracks with bit-identical key times share one copy (glTF samplers usually share their
+        // input accessor), so sampling locates a time once per distinct key array.
+        let mut shared_times: HashMap<Vec<u32>, u32> = HashMap::new();
         for &i in &order {
             let p = &self.pending[i];
-            let key_offset = out.times.len() as u32;
-            out.times
-                .extend_from_slice(&self.times[p.times.0..p.times.0 + p.times.1]);
+            let times = &self.times[p.times.0..p.times.0 + p.times.1];
+            let bits: Vec<u32> = times.iter().map(|t| t.to_bits()).collect();
+            let key_offset = *shared_times.entry(bits).or_insert_with(|| {
+                let o = out.times.len() as u32;
+                out.times.extend_from_slice(times);
+                o
+            });
             let vr = p.values.0..p.values.0 + p.values.1;
             let value_offset = match p.channel {
                 Channel::Translation | Channel::Scale => {

@@ -63,12 +63,12 @@ pub fn compute_palette(
         match classify(&a.matrix3) {
             Kind::Rigid => {
                 // As DualQuat::from_rigid_affine, inlined (this is the hot path).
-                *dq = rigid_dq(glam::Quat::from_mat3a(&a.matrix3).normalize(), t);
+                *dq = rigid_dq(renormalize(glam::Quat::from_mat3a(&a.matrix3)), t);
                 *s = Mat3::IDENTITY;
             }
             Kind::Uniform(k) => {
                 // M = (M / k) · (k I): the polar decomposition of a uniformly scaled rotation.
-                let r = glam::Quat::from_mat3a(&(a.matrix3 * k.recip())).normalize();
+                let r = renormalize(glam::Quat::from_mat3a(&(a.matrix3 * k.recip())));
                 *dq = rigid_dq(r, t);
                 *s = Mat3::from_diagonal(Vec3::splat(k));
                 any = true;
@@ -83,6 +83,14 @@ pub fn compute_palette(
     }
     out.has_stretch = any;
     Ok(())
+}
+
+/// Unit length for a quaternion already within ~1e-5 of it (from a matrix that is rigid within
+/// `STRETCH_EPS`): one Newton step for `1/|q|`, `q·(3 − |q|²)/2`, which leaves a norm error of
+/// `¾δ²` for `|q|² = 1 + δ` (below 1e-9 here) without a square root or a division.
+#[inline(always)]
+fn renormalize(q: glam::Quat) -> glam::Quat {
+    q * (1.5 - 0.5 * q.length_squared())
 }
 
 /// `real = r`, `dual = ½ (0, t) · r` (the layout of `DualQuat::from_rotation_translation`).

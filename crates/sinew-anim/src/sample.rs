@@ -152,13 +152,19 @@ fn hermite(u: f32) -> (f32, f32, f32, f32) {
 
 #[inline(always)]
 pub(crate) fn eval_vec3(track: &Track, clip: &Clip, cursor: &mut u32, t: f32) -> Vec3 {
-    let times = clip.track_times(track);
+    let key = locate(clip.track_times(track), cursor, t);
+    eval_vec3_at(track, clip, key)
+}
+
+#[inline(always)]
+fn eval_vec3_at(track: &Track, clip: &Clip, key: Key) -> Vec3 {
     let v = &clip.vec3_values()[track.value_offset as usize..];
-    match (track.interpolation, locate(times, cursor, t)) {
+    match (track.interpolation, key) {
         (Interpolation::CubicSpline, Key::At(k)) => v[3 * k + 1],
         (_, Key::At(k)) | (Interpolation::Step, Key::Between(k, _)) => v[k],
         (Interpolation::Linear, Key::Between(k, u)) => v[k].lerp(v[k + 1], u),
         (Interpolation::CubicSpline, Key::Between(k, u)) => {
+            let times = clip.track_times(track);
             let td = times[k + 1] - times[k];
             let (h00, h10, h01, h11) = hermite(u);
             v[3 * k + 1] * h00
@@ -169,24 +175,133 @@ pub(crate) fn eval_vec3(track: &Track, clip: &Clip, cursor: &mut u32, t: f32) ->
     }
 }
 
-/// Shortest-arc spherical linear interpolation, following the glTF 2.0 specification's
-/// reference implementation (nlerp when the keys are nearly equal).
+/// Terms of the slerp coefficient series below.
+const SLERP_TERMS: usize = 12;
+
+/// Per-term constants `(uᵢ, vᵢ)` of Eberly's series for `sin(tθ)/sin θ` in powers of
+/// `cos θ − 1` (`uᵢ = 1/(i(2i+1))`, `vᵢ = i/(2i+1)`, `i = 1..=n`), the last term scaled by
+/// `1 + μ` to absorb the truncated tail.
+const SLERP_UV: [(f32, f32); SLERP_TERMS] = {
+    const ONE_PLUS_MU: f64 = 1.901_107_453_517_300_4;
+    let mut uv = [(0.0f32, 0.0f32); SLERP_TERMS];
+    let mut i = 1;
+    while i <= SLERP_TERMS {
+        let (fi, d) = (i as f64, (2 * i + 1) as f64);
+        let scale = if i == SLERP_TERMS { ONE_PLUS_MU } else { 1.0 };
+        uv[i - 1] = ((scale / (fi * d)) as f32, (scale * fi / d) as f32);
+        i += 1;
+    }
+    uv
+};
+
+/// `sin(tθ) / sin θ` for `x = cos θ ∈ [0, 1]`, `t ∈ [0, 1]`, by Horner's rule on Eberly's
+/// series: no trigonometric functions, no division, no special case near `θ = 0`.
+#[inline(always)]
+fn slerp_coefficient(t: f32, xm1: f32) -> f32 {
+    let t2 = t * t;
+    let mut acc = 1.0f32;
+    for &(u, v) in SLERP_UV.iter().rev() {
+        acc = (u * t2 - v) * xm1 * acc + 1.0;
+    }
+    t * acc
+}
+
+/// Shortest-arc spherical linear interpolation as glTF specifies it, evaluated with
+/// D. Eberly's polynomial form ("A fast and accurate algorithm for computing SLERP", JGGGT
+/// 2011) instead of `acos`/`sin`: `slerp = a·c(1−u) + b·c(u)` with `c(t) = sin(tθ)/sin θ`
+/// summed in 12 terms. Both coefficients differ from the trigonometric ones by less than
+/// 8e-7 over every angle and are exact at `u = 0` and `u = 1`, so the keys are reproduced
+/// exactly (the crate's tests compare against an f64 trigonometric slerp).
 #[inline(always)]
 pub(crate) fn slerp(a: Quat, b: Quat, u: f32) -> Quat {
-    let mut d = a.dot(b);
-    let mut b = b;
-    if d < 0.0 {
-        b = -b;
-        d = -d;
+    let d = a.dot(b);
+    let (b, d) = if d < 0.0 { (-b, -d) } else { (b, d) };
+    let xm1 = d.min(1.0) - 1.0;
+    a * slerp_coefficient(1.0 - u, xm1) + b * slerp_coefficient(u, xm1)
+}
+
+/// Lanes of [`SlerpBatch`].
+const BATCH: usize = 8;
+
+/// Up to [`BATCH`] pending slerps of different tracks, evaluated together by [`slerp`]'s
+/// arithmetic written lane by lane (bit-identical to calling [`slerp`] on each).
+struct SlerpBatch {
+    len: usize,
+    target: [u32; BATCH],
+    a: [Quat; BATCH],
+    b: [Quat; BATCH],
+    u: [f32; BATCH],
+}
+
+impl Default for SlerpBatch {
+    fn default() -> Self {
+        Self {
+            len: 0,
+            target: [0; BATCH],
+            a: [Quat::IDENTITY; BATCH],
+            b: [Quat::IDENTITY; BATCH],
+            u: [0.0; BATCH],
+        }
     }
-    if d > 0.9995 {
-        return (a * (1.0 - u) + b * u).normalize();
+}
+
+impl SlerpBatch {
+    /// Queues one slerp; true when the batch is full.
+    #[inline(always)]
+    fn push(&mut self, target: u32, a: Quat, b: Quat, u: f32) -> bool {
+        let i = self.len;
+        self.target[i] = target;
+        self.a[i] = a;
+        self.b[i] = b;
+        self.u[i] = u;
+        self.len += 1;
+        self.len == BATCH
     }
-    let theta0 = d.acos();
-    let theta = u * theta0;
-    let (s, c) = theta.sin_cos();
-    let s0 = theta0.sin();
-    a * (c - d * s / s0) + b * (s / s0)
+
+    /// Evaluates the queued slerps into `out[target]` and empties the batch.
+    #[inline(always)]
+    fn flush(&mut self, out: &mut [Quat]) {
+        if self.len == 0 {
+            return;
+        }
+        // Unused lanes repeat harmless values (identity, u = 0) and are not written.
+        let mut xm1 = [0.0f32; BATCH];
+        let mut ta = [0.0f32; BATCH];
+        for i in 0..BATCH {
+            let d = self.a[i].dot(self.b[i]);
+            if d < 0.0 {
+                self.b[i] = -self.b[i];
+            }
+            xm1[i] = d.abs().min(1.0) - 1.0;
+            ta[i] = 1.0 - self.u[i];
+        }
+        let ca = slerp_coefficients(&ta, &xm1);
+        let cb = slerp_coefficients(&self.u, &xm1);
+        for i in 0..self.len {
+            out[self.target[i] as usize] = self.a[i] * ca[i] + self.b[i] * cb[i];
+        }
+        self.len = 0;
+    }
+}
+
+/// [`slerp_coefficient`] for [`BATCH`] lanes at once.
+#[inline(always)]
+fn slerp_coefficients(t: &[f32; BATCH], xm1: &[f32; BATCH]) -> [f32; BATCH] {
+    let mut t2 = [0.0f32; BATCH];
+    let mut acc = [1.0f32; BATCH];
+    for i in 0..BATCH {
+        t2[i] = t[i] * t[i];
+    }
+    for &(u, v) in SLERP_UV.iter().rev() {
+        for i in 0..BATCH {
+            acc[i] = (u * t2[i] - v) * xm1[i] * acc[i] + 1.0;
+        }
+    }
+    let mut c = [0.0f32; BATCH];
+    for i in 0..BATCH {
+        c[i] = t[i] * acc[i];
+    }
+    c
 }
 
 /// Shortest-arc normalised linear interpolation.
@@ -205,9 +320,14 @@ pub(crate) fn eval_quat(
     t: f32,
     mode: RotationMode,
 ) -> Quat {
-    let times = clip.track_times(track);
+    let key = locate(clip.track_times(track), cursor, t);
+    eval_quat_at(track, clip, key, mode)
+}
+
+#[inline(always)]
+fn eval_quat_at(track: &Track, clip: &Clip, key: Key, mode: RotationMode) -> Quat {
     let v = &clip.quat_values()[track.value_offset as usize..];
-    match (track.interpolation, locate(times, cursor, t)) {
+    match (track.interpolation, key) {
         (Interpolation::CubicSpline, Key::At(k)) => v[3 * k + 1],
         (_, Key::At(k)) | (Interpolation::Step, Key::Between(k, _)) => v[k],
         (Interpolation::Linear, Key::Between(k, u)) => match mode {
@@ -215,6 +335,7 @@ pub(crate) fn eval_quat(
             RotationMode::Nlerp => nlerp(v[k], v[k + 1], u),
         },
         (Interpolation::CubicSpline, Key::Between(k, u)) => {
+            let times = clip.track_times(track);
             let td = times[k + 1] - times[k];
             let (h00, h10, h01, h11) = hermite(u);
             let q = v[3 * k + 1] * h00
@@ -231,11 +352,11 @@ pub(crate) fn eval_quat(
     }
 }
 
-fn eval_morph(track: &Track, clip: &Clip, cursor: &mut u32, t: f32, out: &mut [f32]) {
+fn eval_morph(track: &Track, clip: &Clip, key: Key, out: &mut [f32]) {
     let times = clip.track_times(track);
     let w = track.width as usize;
     let v = &clip.float_values()[track.value_offset as usize..];
-    match (track.interpolation, locate(times, cursor, t)) {
+    match (track.interpolation, key) {
         (Interpolation::CubicSpline, Key::At(k)) => {
             out.copy_from_slice(&v[(3 * k + 1) * w..(3 * k + 2) * w])
         }
@@ -315,24 +436,86 @@ fn sample_into(
     let (ct, rest) = cursors.split_at_mut(te);
     let (cr, rest) = rest.split_at_mut(re - te);
     let (cs, cm) = rest.split_at_mut(se - re);
+    // Tracks sharing one key array (see `ClipBuilder::build`) reuse the previous location:
+    // `locate` is canonical, so this gives the same key and parameter bit for bit.
+    let mut memo = Memo::default();
     for (tr, c) in tracks[..te].iter().zip(ct) {
-        out.translations[tr.target as usize] = eval_vec3(tr, clip, c, time);
+        let key = memo.locate(clip, tr, c, time);
+        out.translations[tr.target as usize] = eval_vec3_at(tr, clip, key);
     }
-    for (tr, c) in tracks[te..re].iter().zip(cr) {
-        out.rotations[tr.target as usize] = eval_quat(tr, clip, c, time, mode);
+    if mode == RotationMode::Slerp {
+        // Linear rotation tracks are slerped in batches across tracks, so the series'
+        // dependency chains of several tracks run side by side.
+        let mut batch = SlerpBatch::default();
+        for (tr, c) in tracks[te..re].iter().zip(cr) {
+            let key = memo.locate(clip, tr, c, time);
+            match (tr.interpolation, key) {
+                (Interpolation::Linear, Key::Between(k, u)) => {
+                    let v = &clip.quat_values()[tr.value_offset as usize + k..][..2];
+                    if batch.push(tr.target, v[0], v[1], u) {
+                        batch.flush(&mut out.rotations);
+                    }
+                }
+                _ => out.rotations[tr.target as usize] = eval_quat_at(tr, clip, key, mode),
+            }
+        }
+        batch.flush(&mut out.rotations);
+    } else {
+        for (tr, c) in tracks[te..re].iter().zip(cr) {
+            let key = memo.locate(clip, tr, c, time);
+            out.rotations[tr.target as usize] = eval_quat_at(tr, clip, key, mode);
+        }
     }
     for (tr, c) in tracks[re..se].iter().zip(cs) {
-        out.scales[tr.target as usize] = eval_vec3(tr, clip, c, time);
+        let key = memo.locate(clip, tr, c, time);
+        out.scales[tr.target as usize] = eval_vec3_at(tr, clip, key);
     }
     for (tr, c) in tracks[se..].iter().zip(cm) {
+        let key = memo.locate(clip, tr, c, time);
         let first = tr.target as usize;
         eval_morph(
             tr,
             clip,
-            c,
-            time,
+            key,
             &mut out.morph_weights[first..first + tr.width as usize],
         );
+    }
+}
+
+/// The last located key array (by offset and count) and its result, within one sample call.
+struct Memo {
+    offset: u32,
+    count: u32,
+    cursor: u32,
+    key: Key,
+}
+
+impl Default for Memo {
+    fn default() -> Self {
+        Self {
+            offset: u32::MAX,
+            count: 0,
+            cursor: 0,
+            key: Key::At(0),
+        }
+    }
+}
+
+impl Memo {
+    #[inline(always)]
+    fn locate(&mut self, clip: &Clip, tr: &Track, cursor: &mut u32, time: f32) -> Key {
+        if tr.key_offset == self.offset && tr.key_count == self.count {
+            *cursor = self.cursor;
+            return self.key;
+        }
+        let key = locate(clip.track_times(tr), cursor, time);
+        *self = Self {
+            offset: tr.key_offset,
+            count: tr.key_count,
+            cursor: *cursor,
+            key,
+        };
+        key
     }
 }
 
@@ -403,13 +586,54 @@ pub fn sample_uncached(
     }
     for tr in &tracks[se..] {
         let first = tr.target as usize;
+        let key = locate(clip.track_times(tr), &mut fresh(tr), time);
         eval_morph(
             tr,
             clip,
-            &mut fresh(tr),
-            time,
+            key,
             &mut out.morph_weights[first..first + tr.width as usize],
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The polynomial slerp against an f64 trigonometric slerp over the whole angle range,
+    /// including keys 180° apart and nearly equal keys.
+    #[test]
+    fn polynomial_slerp_matches_trigonometric() {
+        let axis_a = glam::DVec3::new(0.3, -0.8, 0.5).normalize();
+        let axis_b = glam::DVec3::new(-0.6, 0.2, 0.77).normalize();
+        let mut worst = 0.0f64;
+        for i in 0..=400 {
+            // Relative angle from 0 to 360° (beyond 180° the shortest arc flips sign).
+            let angle = i as f64 / 400.0 * std::f64::consts::TAU;
+            let qa = glam::DQuat::from_axis_angle(axis_a, 0.7);
+            let qb = glam::DQuat::from_axis_angle(axis_b, angle) * qa;
+            for j in 0..=20 {
+                let u = j as f64 / 20.0;
+                let got = slerp(qa.as_quat(), qb.as_quat(), u as f32).as_dquat();
+                let (mut b, mut d) = (qb, qa.dot(qb));
+                if d < 0.0 {
+                    b = -b;
+                    d = -d;
+                }
+                let th = d.min(1.0).acos();
+                let want = if th < 1e-12 {
+                    qa
+                } else {
+                    qa * (((1.0 - u) * th).sin() / th.sin()) + b * ((u * th).sin() / th.sin())
+                };
+                worst = worst.max((got - want).length());
+            }
+        }
+        assert!(worst < 2e-6, "worst |Δq| = {worst:e}");
+        // Exact at the keys.
+        let (a, b) = (Quat::from_rotation_y(0.4), Quat::from_rotation_x(1.9));
+        assert_eq!(slerp(a, b, 0.0), a);
+        assert_eq!(slerp(a, b, 1.0), b);
+    }
 }
