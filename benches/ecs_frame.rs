@@ -13,12 +13,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use glam::{Affine3A, Quat, Vec3};
-use sinew_anim::{ClipBuilder, Interpolation, JointDef, Skeleton, Skin, Transform};
-use sinew_deform::skin::{SkinBinding, SkinMethod};
+use sinew_deform::skin::SkinMethod;
 use sinew_ecs::{
-    CharacterModel, Entity, MeshAsset, MeshMode, PlayerAction, PlayerCommand, Runtime,
-    RuntimeConfig, SpawnParams,
+    CharacterModel, Entity, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig,
+    SpawnParams,
 };
 
 fn shared() -> PathBuf {
@@ -27,106 +25,12 @@ fn shared() -> PathBuf {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"))
 }
 
-/// Fox.glb as a `CharacterModel` (same conversion as `sinew simulate --model`).
+/// Fox.glb as a `CharacterModel` (the conversion `sinew simulate --model` uses).
 fn fox() -> Arc<CharacterModel> {
     let path = shared().join("gltf/Fox/Fox.glb");
     let g =
         sinew_gltf::load(&path).unwrap_or_else(|e| panic!("cannot load {}: {e}", path.display()));
-    let joints = g
-        .nodes
-        .iter()
-        .map(|n| {
-            let (s, r, t) = n.matrix.map_or((n.scale, n.rotation, n.translation), |m| {
-                m.to_scale_rotation_translation()
-            });
-            JointDef::new(
-                n.name.clone(),
-                n.parent,
-                Transform::new(t, r.normalize(), s),
-            )
-        })
-        .collect();
-    let (skeleton, remap) = Skeleton::new(joints).expect("Fox skeleton");
-    let skins: Vec<Skin> = g
-        .skins
-        .iter()
-        .map(|s| {
-            let js = s.joints.iter().map(|&n| remap.old_to_new[n]).collect();
-            Skin::new(
-                &skeleton,
-                js,
-                s.inverse_bind
-                    .iter()
-                    .map(|m| Affine3A::from_mat4(*m))
-                    .collect(),
-            )
-            .expect("Fox skin")
-        })
-        .collect();
-    let clips = g
-        .animations
-        .iter()
-        .map(|a| {
-            let mut b = ClipBuilder::new(a.name.clone()).duration(a.end);
-            for c in &a.channels {
-                let i = match c.interpolation {
-                    sinew_gltf::Interpolation::Step => Interpolation::Step,
-                    sinew_gltf::Interpolation::Linear => Interpolation::Linear,
-                    sinew_gltf::Interpolation::CubicSpline => Interpolation::CubicSpline,
-                };
-                let j = usize::from(remap.old_to_new[c.node]);
-                let v3 = || {
-                    c.values
-                        .chunks_exact(3)
-                        .map(Vec3::from_slice)
-                        .collect::<Vec<_>>()
-                };
-                b = match c.property {
-                    sinew_gltf::Property::Translation => b.translation(j, i, &c.times, &v3()),
-                    sinew_gltf::Property::Scale => b.scale(j, i, &c.times, &v3()),
-                    sinew_gltf::Property::Rotation => b.rotation(
-                        j,
-                        i,
-                        &c.times,
-                        &c.values
-                            .chunks_exact(4)
-                            .map(Quat::from_slice)
-                            .collect::<Vec<_>>(),
-                    ),
-                    sinew_gltf::Property::Weights => {
-                        b.morph_weights(0, c.width, i, &c.times, &c.values)
-                    }
-                };
-            }
-            b.build().expect("Fox clip")
-        })
-        .collect();
-    let mut meshes = Vec::new();
-    for n in &g.nodes {
-        if let (Some(mi), Some(si)) = (n.mesh, n.skin) {
-            for p in &g.meshes[mi].primitives {
-                let binding = SkinBinding::new(
-                    p.influences,
-                    p.joints.clone(),
-                    p.weights.clone(),
-                    skins[si].len(),
-                )
-                .expect("binding");
-                meshes.push(
-                    MeshAsset::new(
-                        "fox",
-                        p.positions.clone(),
-                        p.normals.clone(),
-                        None,
-                        p.indices.clone().unwrap_or_default(),
-                        Some((si, binding)),
-                    )
-                    .expect("mesh"),
-                );
-            }
-        }
-    }
-    CharacterModel::new("Fox", skeleton, skins, clips, meshes).expect("Fox model")
+    CharacterModel::from_gltf(&g, "Fox").expect("Fox model")
 }
 
 struct Crowd {

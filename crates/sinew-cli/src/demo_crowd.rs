@@ -9,8 +9,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::Context;
-use glam::{Affine3A, Quat, Vec3};
-use sinew_anim::{ClipBuilder, Interpolation, JointDef, Skeleton, Skin, Transform};
+use glam::Affine3A;
 use sinew_deform::skin::{SkinBinding, SkinMethod};
 use sinew_ecs::{CharacterModel, MeshAsset, MeshMode, Runtime, RuntimeConfig, UpdateRate};
 
@@ -39,136 +38,14 @@ pub fn builtin_model() -> anyhow::Result<Arc<CharacterModel>> {
     )?)
 }
 
-/// Loads a glTF file as a shared model: every node is a joint (nodes given as a matrix are
-/// decomposed to T/R/S), every skin and animation is converted, and every skinned triangle
-/// primitive becomes a mesh (unskinned primitives are left out: the crowd only deforms
-/// skinned meshes).
+/// Loads a glTF file as a shared model ([`CharacterModel::from_gltf`]: every node a joint,
+/// every skin and animation converted, every skinned triangle primitive a mesh).
 pub fn model_from_gltf(path: &Path) -> anyhow::Result<Arc<CharacterModel>> {
     let g = sinew_gltf::load(path).with_context(|| format!("loading {}", path.display()))?;
     let name = path
         .file_name()
         .map_or_else(|| g.name.clone(), |n| n.to_string_lossy().into_owned());
-    let joints: Vec<JointDef> = g
-        .nodes
-        .iter()
-        .map(|n| {
-            let (s, r, t) = match n.matrix {
-                Some(m) => m.to_scale_rotation_translation(),
-                None => (n.scale, n.rotation, n.translation),
-            };
-            JointDef::new(
-                n.name.clone(),
-                n.parent,
-                Transform::new(t, r.normalize(), s),
-            )
-        })
-        .collect();
-    let (skeleton, remap) = Skeleton::new(joints).with_context(|| format!("{name}: skeleton"))?;
-    let joint_of = |node: usize| -> anyhow::Result<usize> {
-        remap
-            .old_to_new
-            .get(node)
-            .map(|&j| usize::from(j))
-            .with_context(|| format!("{name}: node {node} is not in the skeleton"))
-    };
-    let mut skins = Vec::with_capacity(g.skins.len());
-    for (si, s) in g.skins.iter().enumerate() {
-        let js = s
-            .joints
-            .iter()
-            .map(|&n| joint_of(n).map(|j| j as u16))
-            .collect::<anyhow::Result<Vec<u16>>>()?;
-        let ib = s
-            .inverse_bind
-            .iter()
-            .map(|m| Affine3A::from_mat4(*m))
-            .collect();
-        skins.push(Skin::new(&skeleton, js, ib).with_context(|| format!("{name}: skin {si}"))?);
-    }
-    let mut clips = Vec::with_capacity(g.animations.len());
-    for (ai, a) in g.animations.iter().enumerate() {
-        let mut b = ClipBuilder::new(a.name.clone()).duration(a.end.max(0.0));
-        for c in &a.channels {
-            let interp = match c.interpolation {
-                sinew_gltf::Interpolation::Step => Interpolation::Step,
-                sinew_gltf::Interpolation::Linear => Interpolation::Linear,
-                sinew_gltf::Interpolation::CubicSpline => Interpolation::CubicSpline,
-            };
-            let j = joint_of(c.node)?;
-            b = match c.property {
-                sinew_gltf::Property::Translation => b.translation(
-                    j,
-                    interp,
-                    &c.times,
-                    &c.values
-                        .chunks_exact(3)
-                        .map(Vec3::from_slice)
-                        .collect::<Vec<_>>(),
-                ),
-                sinew_gltf::Property::Scale => b.scale(
-                    j,
-                    interp,
-                    &c.times,
-                    &c.values
-                        .chunks_exact(3)
-                        .map(Vec3::from_slice)
-                        .collect::<Vec<_>>(),
-                ),
-                sinew_gltf::Property::Rotation => b.rotation(
-                    j,
-                    interp,
-                    &c.times,
-                    &c.values
-                        .chunks_exact(4)
-                        .map(Quat::from_slice)
-                        .collect::<Vec<_>>(),
-                ),
-                sinew_gltf::Property::Weights => {
-                    b.morph_weights(0, c.width, interp, &c.times, &c.values)
-                }
-            };
-        }
-        clips.push(
-            b.build()
-                .with_context(|| format!("{name}: animation {ai} `{}`", a.name))?,
-        );
-    }
-    let mut meshes = Vec::new();
-    for node in &g.nodes {
-        let (Some(mi), Some(si)) = (node.mesh, node.skin) else {
-            continue;
-        };
-        let mesh = g
-            .meshes
-            .get(mi)
-            .with_context(|| format!("{name}: node `{}` mesh {mi}", node.name))?;
-        let palette_len = skins
-            .get(si)
-            .with_context(|| format!("{name}: node `{}` skin {si}", node.name))?
-            .len();
-        for (pi, p) in mesh.primitives.iter().enumerate() {
-            if p.influences == 0 || p.mode != sinew_gltf::PrimitiveMode::Triangles {
-                continue;
-            }
-            let label = format!("{}/{}#{pi}", name, mesh.name);
-            let binding = SkinBinding::new(
-                p.influences,
-                p.joints.clone(),
-                p.weights.clone(),
-                palette_len,
-            )
-            .with_context(|| format!("{label}: skin binding"))?;
-            meshes.push(MeshAsset::new(
-                label,
-                p.positions.clone(),
-                p.normals.clone(),
-                p.tangents.clone(),
-                p.indices.clone().unwrap_or_default(),
-                Some((si, binding)),
-            )?);
-        }
-    }
-    Ok(CharacterModel::new(name, skeleton, skins, clips, meshes)?)
+    Ok(CharacterModel::from_gltf(&g, &name)?)
 }
 
 /// Runs the crowd section, writing `crowd.json` under `out`.

@@ -188,9 +188,10 @@ impl Deformer {
                         ctx.mesh.name
                     )));
                 };
-                let Some(weights) = ctx.morph_weights.get(..targets.len()) else {
+                let first = ctx.mesh.morph_offset;
+                let Some(weights) = ctx.morph_weights.get(first..first + targets.len()) else {
                     return Err(err(format!(
-                        "mesh `{}` has {} targets but the pose has {} morph weights",
+                        "mesh `{}` has {} targets from weight {first} but the pose has {} morph weights",
                         ctx.mesh.name,
                         targets.len(),
                         ctx.morph_weights.len()

@@ -5,8 +5,9 @@
 //! local→model, palettes) or `sinew-deform` (skinning and the other deformers), called on the
 //! arrays held in components; this crate decides the order (the [`SinewSet`]s, chained) and the
 //! parallelism (`par_iter_mut` over characters or meshes, one item per task, so results are
-//! bit-identical for any thread count). It knows nothing of glTF, files or the GPU: importers
-//! build a [`CharacterModel`]; a GPU backend marks meshes [`DeformBackend::External`] and reads
+//! bit-identical for any thread count). It knows nothing of files or the GPU: importers build a
+//! [`CharacterModel`] (with the `gltf` feature, [`CharacterModel::from_gltf`] converts a
+//! `sinew-gltf` model); a GPU backend marks meshes [`DeformBackend::External`] and reads
 //! [`ExtractedFrame`].
 //!
 //! # Entities
@@ -28,6 +29,8 @@
 
 mod components;
 mod deformer;
+#[cfg(feature = "gltf")]
+mod gltf;
 mod model;
 mod playback;
 mod runtime;
@@ -120,6 +123,14 @@ pub enum EcsError {
     /// A bad runtime setting.
     #[error("runtime: {0}")]
     Config(String),
+    /// A glTF model that cannot become a character model.
+    #[cfg(feature = "gltf")]
+    #[error("model `{model}`: {what}: {error}")]
+    Gltf {
+        model: String,
+        what: String,
+        error: String,
+    },
 }
 
 /// The stages, in the order they run. Systems of each set run after every system of the

@@ -56,8 +56,11 @@ pub struct MeshAsset {
     pub indices: Vec<u32>,
     /// Index of the skin (in [`CharacterModel::skins`]) and the binding of its vertices.
     pub skin: Option<(usize, SkinBinding)>,
-    /// Morph targets (driven by the character's morph weights, from index 0).
+    /// Morph targets, driven by the character's morph weights from [`Self::morph_offset`].
     pub morph: Option<MorphTargets>,
+    /// Index of the character morph weight that drives the first target (several morphed
+    /// meshes of one model read different runs of the weights).
+    pub morph_offset: usize,
     /// Bounds of the bind pose.
     pub rest_bounds: Aabb,
 }
@@ -120,6 +123,7 @@ impl MeshAsset {
             indices,
             skin,
             morph: None,
+            morph_offset: 0,
             rest_bounds,
         })
     }
@@ -128,7 +132,15 @@ impl MeshAsset {
     ///
     /// # Errors
     /// [`EcsError::MeshStream`] when the targets are not for this mesh's vertex count.
-    pub fn with_morph(mut self, targets: MorphTargets) -> Result<Self, EcsError> {
+    pub fn with_morph(self, targets: MorphTargets) -> Result<Self, EcsError> {
+        self.with_morph_at(targets, 0)
+    }
+
+    /// Adds morph targets driven by the character's morph weights `first..first + len`.
+    ///
+    /// # Errors
+    /// As [`Self::with_morph`].
+    pub fn with_morph_at(mut self, targets: MorphTargets, first: usize) -> Result<Self, EcsError> {
         if targets.vertex_count() != self.vertex_count() {
             return Err(EcsError::MeshStream {
                 mesh: self.name,
@@ -138,6 +150,7 @@ impl MeshAsset {
             });
         }
         self.morph = Some(targets);
+        self.morph_offset = first;
         Ok(self)
     }
 
@@ -222,7 +235,7 @@ impl CharacterModel {
             .chain(
                 meshes
                     .iter()
-                    .map(|m| m.morph.as_ref().map_or(0, |t| t.len())),
+                    .map(|m| m.morph.as_ref().map_or(0, |t| m.morph_offset + t.len())),
             )
             .max()
             .unwrap_or(0);
