@@ -5,82 +5,24 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use glam::{Vec2, Vec3};
+use sinew_assets::shapes::{closed_cylinder, uv_sphere};
 use sinew_deform::cage::{CageBinding, deform_par};
 use sinew_weights::cage::{CageCoordinates, bind_cage};
 use sinew_weights::domain2d::Domain2;
 use sinew_weights::{BbwOptions, Bone, Handle2, HeatOptions, bbw, bone_heat};
 
-/// Closed tube along +Y, `rings × segments` vertices plus two cap centres.
+/// Closed tube along +Y with a wobbling radius, `rings × segments` vertices plus two cap centres.
 fn tube(rings: usize, segments: usize, length: f32, radius: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    let mut p = Vec::with_capacity(rings * segments + 2);
-    for r in 0..rings {
-        let y = length * r as f32 / (rings - 1) as f32;
-        let wobble = 1.0 + 0.15 * (y * 3.0).sin();
-        for s in 0..segments {
-            let a = std::f32::consts::TAU * s as f32 / segments as f32;
-            p.push(Vec3::new(
-                radius * wobble * a.cos(),
-                y,
-                radius * wobble * a.sin(),
-            ));
-        }
-    }
-    let mut t = Vec::new();
-    for r in 0..rings - 1 {
-        for s in 0..segments {
-            let a = (r * segments + s) as u32;
-            let b = (r * segments + (s + 1) % segments) as u32;
-            let (c, d) = (a + segments as u32, b + segments as u32);
-            t.push([a, c, b]);
-            t.push([b, c, d]);
-        }
-    }
-    let (bottom, top) = (p.len() as u32, p.len() as u32 + 1);
-    p.push(Vec3::ZERO);
-    p.push(Vec3::new(0.0, length, 0.0));
-    let off = ((rings - 1) * segments) as u32;
-    for s in 0..segments {
-        let (a, b) = (s as u32, ((s + 1) % segments) as u32);
-        t.push([bottom, a, b]);
-        t.push([top, off + b, off + a]);
+    let (mut p, t) = closed_cylinder(radius, length, rings, segments, 0.0);
+    for v in &mut p {
+        let wobble = 1.0 + 0.15 * (v.y * 3.0).sin();
+        (v.x, v.z) = (v.x * wobble, v.z * wobble);
     }
     (p, t)
 }
 
 fn sphere(stacks: usize, slices: usize) -> (Vec<Vec3>, Vec<[u32; 3]>) {
-    let mut p = vec![Vec3::Y];
-    for i in 1..stacks {
-        let phi = std::f32::consts::PI * i as f32 / stacks as f32;
-        for j in 0..slices {
-            let th = std::f32::consts::TAU * j as f32 / slices as f32;
-            p.push(Vec3::new(
-                phi.sin() * th.cos(),
-                phi.cos(),
-                phi.sin() * th.sin(),
-            ));
-        }
-    }
-    p.push(-Vec3::Y);
-    let south = (p.len() - 1) as u32;
-    let ring = |i: usize, j: usize| (1 + (i - 1) * slices + j % slices) as u32;
-    let mut t = Vec::new();
-    for j in 0..slices {
-        t.push([0, ring(1, j + 1), ring(1, j)]);
-        t.push([south, ring(stacks - 1, j), ring(stacks - 1, j + 1)]);
-    }
-    for i in 1..stacks - 1 {
-        for j in 0..slices {
-            let (a, b, c, d) = (
-                ring(i, j),
-                ring(i, j + 1),
-                ring(i + 1, j),
-                ring(i + 1, j + 1),
-            );
-            t.push([a, b, c]);
-            t.push([b, d, c]);
-        }
-    }
-    (p, t)
+    uv_sphere(1.0, stacks, slices)
 }
 
 fn bench_heat(c: &mut Criterion) {

@@ -4,7 +4,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the reference formulas
 
-mod common;
+use sinew_assets::shapes as common;
 
 use glam::{Affine3A, Mat3, Vec3};
 use sinew_deform::cage::deform;

@@ -2,7 +2,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the reference formulas
 
-mod common;
+use sinew_assets::shapes as common;
 
 use glam::{DVec2, DVec3, Vec2, Vec3};
 use sinew_weights::harmonic::{HarmonicCoords2, HarmonicCoords3};

@@ -3,7 +3,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the reference formulas
 
-mod common;
+use sinew_assets::shapes as common;
 
 use glam::Vec3;
 use sinew_weights::{Bone, HeatOptions, OpenMeshPolicy, bone_heat, bones_from_skeleton};

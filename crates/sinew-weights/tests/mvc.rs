@@ -2,7 +2,7 @@
 
 #![allow(clippy::needless_range_loop)] // index loops mirror the reference formulas
 
-mod common;
+use sinew_assets::shapes as common;
 
 use glam::{DVec2, DVec3, Vec3};
 use proptest::prelude::*;
