@@ -9,7 +9,7 @@ use crate::skeleton::Skin;
 
 /// Fills `out` for `skin` from model-space joint matrices (from [`crate::local_to_model`]):
 /// `matrices[i] = model[skin.joints[i]] · skin.inverse_bind[i] = [R_i S_i | t_i]`,
-/// `dual_quats[i]` the rigid part `(R_i, t_i)`, `stretch[i] = S_i` (identity when rigid) and
+/// `dual_quats[i]` the rigid part `(R_i, t_i)`, `stretch[i] = S_i` (identity when rigid; left as it was when no joint stretches) and
 /// `has_stretch` whether any joint carries scale or shear beyond `STRETCH_EPS` (so rigid skins
 /// skip the two-phase work). A matrix is rigid when `MᵀM = I` within `STRETCH_EPS` and
 /// `det M > 0` (the rule of `SkinPalette::set_from_matrices`); a uniformly scaled rotation is
@@ -62,9 +62,9 @@ pub fn compute_palette(
         let t = Vec3::from(a.translation);
         match classify(&a.matrix3) {
             Kind::Rigid => {
-                // As DualQuat::from_rigid_affine, inlined (this is the hot path).
+                // As DualQuat::from_rigid_affine, inlined (this is the hot path). The stretch
+                // is written only if another joint turns out to stretch (below).
                 *dq = rigid_dq(renormalize(glam::Quat::from_mat3a(&a.matrix3)), t);
-                *s = Mat3::IDENTITY;
             }
             Kind::Uniform(k) => {
                 // M = (M / k) · (k I): the polar decomposition of a uniformly scaled rotation.
@@ -78,6 +78,14 @@ pub fn compute_palette(
                 *dq = DualQuat::from_rotation_translation(r, t);
                 *s = st;
                 any = true;
+            }
+        }
+    }
+    if any {
+        // Stretches are read now: the rigid joints' must be the identity.
+        for (m, s) in out.matrices.iter().zip(&mut out.stretch) {
+            if matches!(classify(&m.matrix3), Kind::Rigid) {
+                *s = Mat3::IDENTITY;
             }
         }
     }

@@ -28,6 +28,8 @@ pub struct Character {
 pub struct CharacterTransform(pub Affine3A);
 
 /// The clip poses sampled this frame, one per active player layer (Sample writes, Blend reads).
+/// Not written when [`SinewSettings::fuse_pose_stages`](crate::SinewSettings::fuse_pose_stages)
+/// is on (the fused path samples into a per-thread scratch).
 #[derive(Component, Debug, Default)]
 pub struct SampledLayers {
     /// One pose per layer; only the first `active` are meaningful this frame.

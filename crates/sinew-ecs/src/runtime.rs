@@ -60,6 +60,10 @@ pub struct RuntimeConfig {
     /// At most this many fixed steps per [`Runtime::step`] call (the rest of the time is
     /// dropped, so a stall does not snowball).
     pub max_steps_per_call: u32,
+    /// [`SinewSettings::fuse_pose_stages`](crate::SinewSettings::fuse_pose_stages) (on by
+    /// default here: the stage times then show Sample..Palette under `sample`). Turn it off
+    /// to add systems between Sample and Palette.
+    pub fuse_pose_stages: bool,
 }
 
 impl Default for RuntimeConfig {
@@ -68,6 +72,7 @@ impl Default for RuntimeConfig {
             hz: 60.0,
             threads: 1,
             max_steps_per_call: 8,
+            fuse_pose_stages: true,
         }
     }
 }
@@ -246,6 +251,9 @@ impl Runtime {
         let mut schedule = Schedule::default();
         schedule.set_executor(SingleThreadedExecutor::default());
         install(&mut world, &mut schedule);
+        world
+            .resource_mut::<crate::SinewSettings>()
+            .fuse_pose_stages = config.fuse_pose_stages;
         world.init_resource::<StageTimes>();
         world.insert_resource(StageClock(None));
         schedule.add_systems(stamp::<0>.before(SinewSet::Advance));

@@ -9,10 +9,11 @@ use sinew_ecs::{
     MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, SpawnParams, UpdateRate,
 };
 
-fn simulate(threads: usize) -> u64 {
+fn simulate(threads: usize, fused: bool) -> u64 {
     let model = common::chain_model();
     let mut rt = Runtime::new(RuntimeConfig {
         threads,
+        fuse_pose_stages: fused,
         ..RuntimeConfig::default()
     })
     .unwrap();
@@ -58,7 +59,7 @@ fn simulate(threads: usize) -> u64 {
     rt.state_hash()
 }
 
-fn run_child(threads: usize) -> u64 {
+fn run_child(threads: usize, fused: bool) -> u64 {
     let exe = std::env::current_exe().expect("test binary path");
     let out = std::process::Command::new(exe)
         .args([
@@ -70,6 +71,7 @@ fn run_child(threads: usize) -> u64 {
             "1",
         ])
         .env("SINEW_TEST_THREADS", threads.to_string())
+        .env("SINEW_TEST_FUSED", if fused { "1" } else { "0" })
         .output()
         .expect("run child test process");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -95,17 +97,26 @@ fn child() {
         .expect("SINEW_TEST_THREADS")
         .parse()
         .expect("thread count");
-    println!("STATE_HASH={:016x}", simulate(threads));
+    let fused = std::env::var("SINEW_TEST_FUSED").is_ok_and(|v| v == "1");
+    println!("STATE_HASH={:016x}", simulate(threads, fused));
 }
 
 #[test]
 fn hash_equal_for_1_and_2_threads_and_across_runs() {
-    let one = run_child(1);
-    let two = run_child(2);
-    let two_again = run_child(2);
-    let one_again = run_child(1);
+    let one = run_child(1, true);
+    let two = run_child(2, true);
+    let two_again = run_child(2, true);
+    let one_again = run_child(1, true);
     assert_eq!(one, two, "1 vs 2 threads");
     assert_eq!(two, two_again, "two runs with 2 threads");
     assert_eq!(one, one_again, "two runs with 1 thread");
     assert_ne!(one, 0);
+}
+
+/// Fusing Sample..Palette per character changes the order of work, not the results.
+#[test]
+fn fused_stages_equal_staged_stages() {
+    let fused = run_child(2, true);
+    let staged = run_child(2, false);
+    assert_eq!(fused, staged);
 }

@@ -20,6 +20,8 @@ pub struct SkinPalette {
     /// Rigid part `(R_j, t_j)` of each matrix as a unit dual quaternion.
     pub dual_quats: Vec<DualQuat>,
     /// Symmetric stretch `S_j` of each matrix (`M_j = R_j S_j`); identity for rigid joints.
+    /// Read only when `has_stretch` is true: `sinew_anim::compute_palette` does not rewrite
+    /// it for frames where every joint is rigid (so rigid frames do not pay for the writes).
     pub stretch: Vec<Mat3>,
     /// Whether any joint has scale or shear beyond [`STRETCH_EPS`] (then DQS uses the
     /// two-phase method).
