@@ -154,6 +154,8 @@ pub enum Deformer {
     Skin(SkinMethod),
     /// A free-form lattice.
     Lattice(Box<LatticeStage>),
+    /// A 2D moving-least-squares warp of the mesh's xy (sprites; see [`crate::WarpStage`]).
+    Warp(Box<crate::sprite::WarpStage>),
     /// Any other deformer.
     Custom(Box<dyn MeshDeformer>),
 }
@@ -166,6 +168,7 @@ impl Deformer {
             Self::Skin(SkinMethod::Lbs) => "skin (LBS)",
             Self::Skin(SkinMethod::Dqs) => "skin (DQS)",
             Self::Lattice(_) => "lattice",
+            Self::Warp(_) => "warp",
             Self::Custom(d) => d.name(),
         }
     }
@@ -210,6 +213,7 @@ impl Deformer {
                 morph::morph(targets, weights, &inp, &mut out).map_err(|e| err(e.to_string()))
             }
             Self::Lattice(l) => l.run(input, output),
+            Self::Warp(w) => w.run(input, output),
             Self::Skin(method) => {
                 let err = |message: String| DeformerError {
                     stage: "skin".into(),

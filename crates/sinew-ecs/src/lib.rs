@@ -18,6 +18,9 @@
 //! - A **mesh** per mesh of the model: [`CharacterMesh`] (its character and the shared
 //!   [`MeshAsset`]), [`DeformerStack`], [`DeformedMesh`] (streams + deformed bounds).
 //! - Optional **attachments** following a joint: [`JointAttachment`] → [`AttachmentTransform`].
+//! - **Sprites** (2D images and flat meshes warped by moving least squares, no character):
+//!   [`Sprite`], [`DeformerStack`] with a [`WarpStage`], [`DeformedMesh`], [`HandleTargets`],
+//!   optionally [`HandleAnimation`] and [`SpriteImage`]; see [`spawn_sprite`].
 //!
 //! # Control
 //! [`AnimationPlayer`] methods (play, cross-fade, speed, pause, seek) from systems or from
@@ -34,6 +37,7 @@ mod gltf;
 mod model;
 mod playback;
 mod runtime;
+mod sprite;
 mod systems;
 
 use bevy_ecs::prelude::*;
@@ -59,6 +63,10 @@ pub use playback::{
 pub use runtime::{
     CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes,
     spawn_character,
+};
+pub use sprite::{
+    HandleAnimation, HandleAnimationError, HandleTargets, Sprite, SpriteImage, WarpStage,
+    spawn_sprite,
 };
 pub use systems::SinewSettings;
 
@@ -223,6 +231,11 @@ pub fn install(world: &mut World, schedule: &mut Schedule) {
     );
     schedule.add_systems(systems::compute_palettes.in_set(Palette));
     schedule.add_systems(systems::deform_meshes.in_set(Deform));
+    schedule.add_systems(
+        (sprite::animate_handles, sprite::deform_sprites)
+            .chain()
+            .in_set(Deform),
+    );
     schedule.add_systems(systems::compute_bounds.in_set(Bounds));
     schedule.add_systems(systems::extract.in_set(Extract));
 }
