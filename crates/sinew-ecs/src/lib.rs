@@ -53,7 +53,7 @@ pub use components::{
 };
 pub use deformer::{
     DeformBackend, DeformContext, Deformer, DeformerError, DeformerStack, LatticeBind,
-    LatticeStage, MeshDeformer, Streams, StreamsMut, StreamsRef,
+    LatticeShapeKeys, LatticeStage, MeshDeformer, Streams, StreamsMut, StreamsRef,
 };
 pub use model::{Aabb, CharacterModel, MeshAsset};
 pub use playback::{
