@@ -1,9 +1,15 @@
-//! `sinew warp`: moving-least-squares image warp over point handles
-//! (`sinew_deform::warp::ImageWarp`), one output image or an interpolated sequence.
+//! `sinew warp`: image warp over point handles, one output image or an interpolated sequence:
+//! moving least squares (`sinew_deform::warp::ImageWarp`), or bounded biharmonic weights on a
+//! triangulation of the image's opaque pixels (`sinew_weights::bbw`) skinned by the handles'
+//! translations (`sinew_deform::skin2d`).
 
 use anyhow::{Context, bail};
+use glam::Affine2;
 use glam::Vec2;
+use sinew_deform::skin2d::{Skin2dBinding, Skin2dMethod, skin2d, warp_image_mesh};
 use sinew_deform::warp::{ImageWarp, MlsMethod};
+use sinew_weights::domain2d::{Domain2, Handle2};
+use sinew_weights::{BbwOptions, bbw};
 use std::path::{Path, PathBuf};
 
 /// MLS method names on the command line.
@@ -15,14 +21,127 @@ pub enum Method {
     Similarity,
     /// Per-point best affine map (needs 3 handles not on one line).
     Affine,
+    /// Bounded biharmonic weights over the opaque pixels (shape-aware: parts joined only
+    /// through transparent pixels move apart), each handle translating its region.
+    Bbw,
 }
 
-impl From<Method> for MlsMethod {
-    fn from(m: Method) -> Self {
-        match m {
-            Method::Rigid => MlsMethod::Rigid,
-            Method::Similarity => MlsMethod::Similarity,
-            Method::Affine => MlsMethod::Affine,
+impl Method {
+    /// The MLS method, `None` for BBW.
+    fn mls(self) -> Option<MlsMethod> {
+        match self {
+            Method::Rigid => Some(MlsMethod::Rigid),
+            Method::Similarity => Some(MlsMethod::Similarity),
+            Method::Affine => Some(MlsMethod::Affine),
+            Method::Bbw => None,
+        }
+    }
+}
+
+/// The BBW warp of one image: a triangulated domain, its weights as 2D skinning influences.
+struct BbwWarp {
+    width: usize,
+    height: usize,
+    rest: Vec<Vec2>,
+    triangles: Vec<[u32; 3]>,
+    binding: Skin2dBinding,
+    deformed: Vec<Vec2>,
+    transforms: Vec<Affine2>,
+}
+
+impl BbwWarp {
+    /// Triangulates the pixels with alpha > 0 (grid points every `max(w, h) / cells` pixels,
+    /// handles inserted as vertices) and solves BBW for the handles (per-handle QPs, then
+    /// normalised; at most 4 influences per vertex).
+    fn new(src: &image::RgbaImage, cells: usize, rest_handles: &[Vec2]) -> anyhow::Result<Self> {
+        let (w, h) = (src.width() as usize, src.height() as usize);
+        let alpha: Vec<u8> = src.pixels().map(|p| p.0[3]).collect();
+        let spacing = w.max(h) as f64 / cells.max(1) as f64;
+        // The CLI puts pixel centres at integer coordinates, the domain at x + 0.5.
+        let handles: Vec<Handle2> = rest_handles
+            .iter()
+            .map(|&p| Handle2::Point(p + Vec2::splat(0.5)))
+            .collect();
+        let domain = Domain2::from_alpha_mask(&alpha, w, h, 0, spacing, &handles)
+            .context("cannot triangulate the image for BBW")?;
+        let weights = bbw(
+            &domain.positions3(),
+            &domain.triangles,
+            &domain.handle_vertices,
+            &BbwOptions::default(),
+        )
+        .context("bounded biharmonic weights failed")?;
+        let inf = weights.to_influences(4);
+        let binding = Skin2dBinding::new(inf.influences, inf.joints, inf.weights, handles.len())
+            .context("BBW influences")?;
+        let rest = domain.positions_f32();
+        Ok(Self {
+            width: w,
+            height: h,
+            deformed: rest.clone(),
+            rest,
+            triangles: domain.triangles,
+            binding,
+            transforms: vec![Affine2::IDENTITY; handles.len()],
+        })
+    }
+
+    /// Warps `src` for handle `targets` (each handle translates by target − rest).
+    fn warp(
+        &mut self,
+        rest_handles: &[Vec2],
+        targets: &[Vec2],
+        src: &image::RgbaImage,
+        dst: &mut image::RgbaImage,
+    ) -> anyhow::Result<()> {
+        for ((t, p), q) in self.transforms.iter_mut().zip(rest_handles).zip(targets) {
+            *t = Affine2::from_translation(*q - *p);
+        }
+        skin2d(
+            Skin2dMethod::Lbs,
+            &self.binding,
+            &self.transforms,
+            &self.rest,
+            &mut self.deformed,
+        )?;
+        dst.fill(0);
+        warp_image_mesh(
+            src.as_raw(),
+            self.width,
+            self.height,
+            &self.rest,
+            &self.deformed,
+            &self.triangles,
+            dst,
+            self.width,
+            self.height,
+        )?;
+        Ok(())
+    }
+}
+
+/// The warp `sinew warp` runs: MLS or BBW.
+enum Warper {
+    Mls(ImageWarp),
+    Bbw(Box<BbwWarp>),
+}
+
+impl Warper {
+    fn warp(
+        &mut self,
+        rest: &[Vec2],
+        targets: &[Vec2],
+        src: &image::RgbaImage,
+        dst: &mut image::RgbaImage,
+    ) -> anyhow::Result<()> {
+        match self {
+            Warper::Mls(w) => Ok(w.warp(targets, src, dst)?),
+            Warper::Bbw(w) => {
+                if targets.len() != rest.len() {
+                    bail!("{} targets for {} handles", targets.len(), rest.len());
+                }
+                w.warp(rest, targets, src, dst)
+            }
         }
     }
 }
@@ -42,13 +161,14 @@ pub struct Args {
     /// JSON file of handles: `[{"from": [x, y], "to": [x2, y2]}, ...]`.
     #[arg(long)]
     pub handles_file: Option<PathBuf>,
-    /// MLS method.
+    /// Warp method: MLS rigid, similarity or affine, or bbw.
     #[arg(long, value_enum, default_value = "rigid")]
     pub method: Method,
     /// Weight exponent α in w = 1/|p − v|^(2α).
     #[arg(long, default_value_t = 1.0)]
     pub alpha: f32,
-    /// Grid cells per axis.
+    /// Grid cells per axis (MLS: the warped grid; BBW: the triangulation's spacing is
+    /// max(width, height) / grid pixels).
     #[arg(long, default_value_t = 64)]
     pub grid: usize,
     /// Output PNG (with --frames: OUT_000.png, OUT_001.png, ...).
@@ -127,8 +247,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .to_rgba8();
     let (w, h) = src.dimensions();
     let _span = tracing::info_span!("sinew_warp", w, h, handles = rest.len()).entered();
-    let mut warp = ImageWarp::new(w, h, args.method.into(), args.alpha, args.grid, &rest)
-        .with_context(|| format!("cannot set up the warp of {}", args.input.display()))?;
+    let mut warp = match args.method.mls() {
+        Some(m) => Warper::Mls(
+            ImageWarp::new(w, h, m, args.alpha, args.grid, &rest)
+                .with_context(|| format!("cannot set up the warp of {}", args.input.display()))?,
+        ),
+        None => Warper::Bbw(Box::new(
+            BbwWarp::new(&src, args.grid, &rest).with_context(|| {
+                format!("cannot set up the BBW warp of {}", args.input.display())
+            })?,
+        )),
+    };
     let mut dst = image::RgbaImage::new(w, h);
     if let Some(parent) = args.output.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
@@ -136,7 +265,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     match args.frames {
         None => {
-            warp.warp(&targets, &src, &mut dst)
+            warp.warp(&rest, &targets, &src, &mut dst)
                 .context("cannot warp to the given targets")?;
             dst.save(&args.output)
                 .with_context(|| format!("cannot write {}", args.output.display()))?;
@@ -159,7 +288,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 for ((ft, p), q) in frame_targets.iter_mut().zip(&rest).zip(&targets) {
                     *ft = p.lerp(*q, t);
                 }
-                warp.warp(&frame_targets, &src, &mut dst)
+                warp.warp(&rest, &frame_targets, &src, &mut dst)
                     .with_context(|| format!("cannot warp frame {f}"))?;
                 let path = frame_path(&args.output, f);
                 dst.save(&path)

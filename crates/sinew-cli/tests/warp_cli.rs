@@ -56,8 +56,17 @@ fn sinew() -> Command {
 
 #[test]
 fn astronaut_pixels_at_targets_equal_source_at_handles() {
+    pixels_at_targets_equal_source_at_handles("rigid", "64");
+}
+
+#[test]
+fn bbw_astronaut_pixels_at_targets_equal_source_at_handles() {
+    pixels_at_targets_equal_source_at_handles("bbw", "20");
+}
+
+fn pixels_at_targets_equal_source_at_handles(method: &str, grid: &str) {
     let input = shared_dir().join("images/astronaut.png");
-    let out = out_dir("astronaut").join("warped.png");
+    let out = out_dir(&format!("astronaut_{method}")).join("warped.png");
     let status = sinew()
         .arg("warp")
         .arg(&input)
@@ -65,15 +74,15 @@ fn astronaut_pixels_at_targets_equal_source_at_handles() {
             "--handles",
             &handle_arg(),
             "--method",
-            "rigid",
+            method,
             "--grid",
-            "64",
+            grid,
             "-o",
         ])
         .arg(&out)
         .status()
         .expect("run sinew");
-    assert!(status.success());
+    assert!(status.success(), "sinew warp --method {method} failed");
     let src = image::open(&input).expect("source").to_rgba8();
     let dst = image::open(&out).expect("output").to_rgba8();
     assert_eq!(src.dimensions(), dst.dimensions());
@@ -90,7 +99,7 @@ fn astronaut_pixels_at_targets_equal_source_at_handles() {
             let v = o[c] as i32;
             assert!(
                 v >= lo - 2 && v <= hi + 2,
-                "handle {i} channel {c}: {v} not in [{lo}, {hi}]"
+                "{method}: handle {i} channel {c}: {v} not in [{lo}, {hi}]"
             );
         }
     }
