@@ -7,7 +7,6 @@
 
 use std::sync::Arc;
 
-use sinew_deform::morph::{MorphDeltas, MorphTargets};
 use sinew_deform::skin::SkinBinding;
 
 use crate::{CharacterModel, EcsError, MeshAsset};
@@ -61,18 +60,10 @@ impl CharacterModel {
                     p.indices.clone().unwrap_or_default(),
                     Some((si, binding)),
                 )?;
-                if let (false, Some(first)) = (p.targets.is_empty(), anim.morph_offsets[ni]) {
-                    let deltas = p
-                        .targets
-                        .iter()
-                        .map(|t| MorphDeltas {
-                            positions: t.positions.clone(),
-                            normals: t.normals.clone(),
-                            tangents: t.tangents.clone(),
-                        })
-                        .collect();
-                    let targets = MorphTargets::new(p.vertex_count(), deltas)
-                        .map_err(|e| prim_err(mi, pi, e.to_string()))?;
+                let targets = p
+                    .morph_targets()
+                    .map_err(|e| prim_err(mi, pi, e.to_string()))?;
+                if let (Some(targets), Some(first)) = (targets, anim.morph_offsets[ni]) {
                     asset = asset.with_morph_at(targets, first)?;
                 }
                 meshes.push(asset);

@@ -4,7 +4,7 @@
 //! transform. The math is `sinew-deform`'s; this module only wires a [`Model`] to it.
 
 use glam::{Affine3A, Mat3, Mat4, Vec3, Vec4};
-use sinew_deform::morph::{MorphDeltas, MorphInput, MorphOutput, MorphTargets, morph};
+use sinew_deform::morph::{MorphInput, MorphOutput, MorphTargets, morph};
 use sinew_deform::skin::{SkinBinding, SkinInput, SkinMethod, SkinOutput, skin};
 use sinew_math::SkinPalette;
 
@@ -114,23 +114,9 @@ impl<'m> Deformer<'m> {
                     ),
                     _ => None,
                 };
-                let morph = if p.targets.is_empty() {
-                    None
-                } else {
-                    let deltas = p
-                        .targets
-                        .iter()
-                        .map(|t| MorphDeltas {
-                            positions: t.positions.clone(),
-                            normals: t.normals.clone(),
-                            tangents: t.tangents.clone(),
-                        })
-                        .collect();
-                    Some(
-                        MorphTargets::new(p.vertex_count(), deltas)
-                            .map_err(|e| err(inst, pi, e.to_string()))?,
-                    )
-                };
+                let morph = p
+                    .morph_targets()
+                    .map_err(|e| err(inst, pi, e.to_string()))?;
                 v.push(PreparedPrimitive {
                     binding,
                     morph,

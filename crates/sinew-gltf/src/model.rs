@@ -137,6 +137,32 @@ impl Primitive {
         self.positions.len()
     }
 
+    /// The morph targets as `sinew-deform` takes them (`None` without targets).
+    ///
+    /// # Errors
+    /// What [`MorphTargets::new`](sinew_deform::morph::MorphTargets::new) rejects (a delta
+    /// stream of another length than the positions, a non-finite delta).
+    pub fn morph_targets(
+        &self,
+    ) -> std::result::Result<
+        Option<sinew_deform::morph::MorphTargets>,
+        sinew_deform::morph::MorphError,
+    > {
+        if self.targets.is_empty() {
+            return Ok(None);
+        }
+        let deltas = self
+            .targets
+            .iter()
+            .map(|t| sinew_deform::morph::MorphDeltas {
+                positions: t.positions.clone(),
+                normals: t.normals.clone(),
+                tangents: t.tangents.clone(),
+            })
+            .collect();
+        sinew_deform::morph::MorphTargets::new(self.vertex_count(), deltas).map(Some)
+    }
+
     /// Largest number of non-zero weights on any vertex.
     pub fn max_influences(&self) -> usize {
         if self.influences == 0 {
