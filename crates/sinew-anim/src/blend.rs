@@ -269,6 +269,35 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
     }
     let inv = (total + rest_w).recip();
     let n = skeleton.len();
+    if rest_w == 0.0
+        && let Some(pl) = pivot_layer
+    {
+        // No rest-pose fill-in (the usual case): the same sums without the zero rest terms.
+        let pivot_rot = &layers[pl].pose.rotations[..n];
+        for (j, &pivot) in pivot_rot.iter().enumerate() {
+            let (mut t, mut s, mut q) =
+                (Vec3::ZERO, Vec3::ZERO, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
+            for l in layers {
+                let w = l.weight;
+                if w == 0.0 {
+                    continue;
+                }
+                t += l.pose.translations[j] * w;
+                s += l.pose.scales[j] * w;
+                let lq = l.pose.rotations[j];
+                q += if lq.dot(pivot) < 0.0 { lq * -w } else { lq * w };
+            }
+            let len2 = q.length_squared();
+            out.translations[j] = t * inv;
+            out.scales[j] = s * inv;
+            out.rotations[j] = if len2 > 1e-24 {
+                q * len2.sqrt().recip()
+            } else {
+                pivot
+            };
+        }
+        return;
+    }
     for j in 0..n {
         let pivot = pivot_layer.map_or(rest.rotations[j], |i| layers[i].pose.rotations[j]);
         let mut t = rest.translations[j] * rest_w;

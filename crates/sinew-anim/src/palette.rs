@@ -122,15 +122,24 @@ enum Kind {
 /// polar decomposition; otherwise general.
 #[inline]
 fn classify(m: &Mat3A) -> Kind {
-    if m.determinant() <= 0.0 {
+    let (c0, c1, c2) = (m.x_axis, m.y_axis, m.z_axis);
+    if c0.dot(c1.cross(c2)) <= 0.0 {
         return Kind::General;
     }
-    let g = m.transpose() * *m;
-    if g.abs_diff_eq(Mat3A::IDENTITY, STRETCH_EPS) {
+    // The six distinct entries of MᵀM (it is symmetric).
+    let (g00, g11, g22) = (c0.dot(c0), c1.dot(c1), c2.dot(c2));
+    let off = c0.dot(c1).abs().max(c0.dot(c2).abs()).max(c1.dot(c2).abs());
+    let diag = (g00 - 1.0)
+        .abs()
+        .max((g11 - 1.0).abs())
+        .max((g22 - 1.0).abs());
+    if diag <= STRETCH_EPS && off <= STRETCH_EPS {
         return Kind::Rigid;
     }
-    let k2 = (g.x_axis.x + g.y_axis.y + g.z_axis.z) / 3.0;
-    if k2 > 0.0 && g.abs_diff_eq(Mat3A::from_diagonal(Vec3::splat(k2)), STRETCH_EPS * k2) {
+    let k2 = (g00 + g11 + g22) / 3.0;
+    let tol = STRETCH_EPS * k2;
+    let diag = (g00 - k2).abs().max((g11 - k2).abs()).max((g22 - k2).abs());
+    if k2 > 0.0 && diag <= tol && off <= tol {
         Kind::Uniform(k2.sqrt())
     } else {
         Kind::General
