@@ -17,5 +17,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     crate::demo_arms::run(&args.out)?;
     crate::demo_crowd::run(&args.out)?;
     crate::demo_lattice_warp::run(&args.out)?;
+    crate::demo_gpu::run(&args.out)?;
     Ok(())
 }

@@ -7,9 +7,11 @@ mod bake;
 mod demo;
 mod demo_arms;
 mod demo_crowd;
+mod demo_gpu;
 mod demo_lattice_warp;
 mod gen_assets;
 mod inspect;
+mod render;
 mod simulate;
 mod warp;
 mod weights;
@@ -36,6 +38,8 @@ enum Command {
     Warp(warp::Args),
     /// Compute skin weights (bone heat) for a model.
     Weights(weights::Args),
+    /// Render a model offscreen to a PNG (needs a GPU adapter).
+    Render(render::Args),
     /// Regenerate the project's own assets under assets/.
     GenAssets(gen_assets::Args),
 }
@@ -55,6 +59,7 @@ fn main() -> anyhow::Result<()> {
         Command::Inspect(a) => inspect::run(a),
         Command::Warp(a) => warp::run(a),
         Command::Weights(a) => weights::run(a),
+        Command::Render(a) => render::run(a),
         Command::GenAssets(a) => gen_assets::run(a),
     }
 }

@@ -1,0 +1,114 @@
+//! `sinew render`: deform a glTF model on the GPU at a clip time and render it offscreen to a PNG.
+
+use std::path::PathBuf;
+
+use anyhow::Context as _;
+use sinew_deform::skin::SkinMethod;
+use sinew_gpu::{Deformers, GpuContext, OffscreenTarget, OrbitCamera, Renderer, Scene};
+
+#[allow(dead_code)]
+#[path = "../../sinew-viewer/src/model.rs"]
+pub mod model;
+
+/// Skinning method flag.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Skin {
+    /// Linear blend skinning.
+    Lbs,
+    /// Dual quaternion skinning.
+    Dqs,
+}
+
+impl From<Skin> for SkinMethod {
+    fn from(s: Skin) -> Self {
+        match s {
+            Skin::Lbs => SkinMethod::Lbs,
+            Skin::Dqs => SkinMethod::Dqs,
+        }
+    }
+}
+
+/// Arguments of `sinew render`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The glTF model (.gltf or .glb).
+    pub model: PathBuf,
+    /// Clip name or index (default: the first clip; the rest pose when there is none).
+    #[arg(long)]
+    pub clip: Option<String>,
+    /// Clip time in seconds.
+    #[arg(long, default_value_t = 0.0)]
+    pub time: f32,
+    /// Skinning method.
+    #[arg(long, value_enum, default_value_t = Skin::Lbs)]
+    pub skin: Skin,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Draw the skeleton on top.
+    #[arg(long)]
+    pub skeleton: bool,
+    /// Output PNG.
+    #[arg(short, long, default_value = "frame.png")]
+    pub output: PathBuf,
+}
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("size {s:?} is not WIDTHxHEIGHT"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad width in {s:?}"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("bad height in {s:?}"))?;
+    if w == 0 || h == 0 || w > 8192 || h > 8192 {
+        return Err(format!("size {s:?} must be within 1..=8192 on each side"));
+    }
+    Ok((w, h))
+}
+
+/// Runs `sinew render`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let _span = tracing::info_span!("render", model = %args.model.display()).entered();
+    let ctx = GpuContext::new()?;
+    let deformers = Deformers::new(&ctx);
+    let mut m = model::GpuModel::load(&ctx, &deformers, &args.model)?;
+    let clip = m.clip_index(args.clip.as_deref())?;
+    m.set_method(args.skin.into());
+    m.set_pose(clip, args.time)?;
+    let (w, h) = args.size;
+    let target = OffscreenTarget::new(&ctx, w, h)?;
+    let mut renderer = Renderer::new(&ctx, sinew_gpu::OFFSCREEN_FORMAT);
+    let (lo, hi) = m.rest_bounds();
+    let camera = OrbitCamera::framing(lo, hi).camera(w as f32 / h as f32);
+    let mut lines = Vec::new();
+    if args.skeleton {
+        m.skeleton_lines([1.0, 0.8, 0.2, 1.0], &mut lines);
+    }
+    let mut encoder = ctx.device.create_command_encoder(&Default::default());
+    m.encode(&ctx, &mut encoder);
+    ctx.queue.submit([encoder.finish()]);
+    let meshes = m.draw_meshes(m.batch.output(), [0.8, 0.55, 0.35, 1.0]);
+    let mut scene = Scene::new(camera);
+    scene.meshes = &meshes;
+    scene.lines = &lines;
+    target.render(&ctx, &mut renderer, &scene, |_| {});
+    let rgba = target.read_rgba(&ctx)?;
+    image::save_buffer(&args.output, &rgba, w, h, image::ExtendedColorType::Rgba8)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    eprintln!(
+        "rendered {} (clip {:?}, t = {} s, {:?}) at {w}x{h} on {} -> {}",
+        m.model.name,
+        clip.map(|c| m.model.animations[c].name.as_str()),
+        args.time,
+        m.method(),
+        ctx.describe(),
+        args.output.display()
+    );
+    Ok(())
+}

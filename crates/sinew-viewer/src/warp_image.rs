@@ -1,0 +1,267 @@
+//! A 2D image warped by moving-least-squares handles (`sinew_deform::warp::ImageWarp`): the
+//! grid is moved on the CPU, drawn on the GPU as a textured grid (`sinew_gpu::TexturedGrid`)
+//! in pixel space, with the handles drawn as point sprites that the viewer lets the mouse drag.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use glam::Vec2;
+use sinew_deform::warp::{ImageWarp, MlsMethod};
+use sinew_gpu::{GpuContext, GridVertex, LineVertex, PointSprite, Renderer, TexturedGrid};
+
+/// Grid cells per axis of the warp.
+pub const CELLS: usize = 32;
+
+/// Space kept free at the top and bottom of the window for the text lines, in pixels.
+const MARGIN: f32 = 28.0;
+
+/// An image, its MLS warp, the handle targets being edited and the GPU grid that draws it.
+pub struct WarpImage {
+    /// Name shown in the status line (the file name).
+    pub name: String,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// RGBA8 pixels (kept to rebuild the grid on another renderer, e.g. for screenshots).
+    pub rgba: Vec<u8>,
+    /// Rest handles, in image pixels.
+    pub rest: Vec<Vec2>,
+    /// Current handle targets, in image pixels (inside the image).
+    pub targets: Vec<Vec2>,
+    warp: ImageWarp,
+    indices: Vec<u32>,
+    vertices: Vec<GridVertex>,
+    grid: TexturedGrid,
+    dirty: bool,
+}
+
+/// Triangle indices of a `cells × cells` grid of `(cells + 1)²` row-major vertices.
+pub fn grid_indices(cells: usize) -> Vec<u32> {
+    let n = cells as u32 + 1;
+    let mut out = Vec::with_capacity(cells * cells * 6);
+    for j in 0..cells as u32 {
+        for i in 0..cells as u32 {
+            let a = j * n + i;
+            out.extend([a, a + 1, a + n + 1, a, a + n + 1, a + n]);
+        }
+    }
+    out
+}
+
+/// The default handles: a 3×3 grid at 15 %, 50 % and 85 % of the image.
+pub fn default_handles(width: u32, height: u32) -> Vec<Vec2> {
+    let mut h = Vec::with_capacity(9);
+    for fy in [0.15, 0.5, 0.85] {
+        for fx in [0.15, 0.5, 0.85] {
+            h.push(Vec2::new(
+                (fx * (width - 1) as f32).round(),
+                (fy * (height - 1) as f32).round(),
+            ));
+        }
+    }
+    h
+}
+
+impl WarpImage {
+    /// Loads a PNG and builds its warp (rigid MLS over [`default_handles`]).
+    ///
+    /// # Errors
+    /// A file that cannot be read or decoded (naming it), or an image too small to warp.
+    pub fn load(ctx: &GpuContext, renderer: &Renderer, path: &Path) -> anyhow::Result<Self> {
+        let img = image::open(path)
+            .with_context(|| format!("cannot open image {}", path.display()))?
+            .to_rgba8();
+        let name = path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into(),
+        );
+        let (w, h) = img.dimensions();
+        Self::new(ctx, renderer, name, w, h, img.into_raw())
+    }
+
+    /// Builds the warp and the GPU grid of an RGBA8 image.
+    ///
+    /// # Errors
+    /// An image smaller than the grid (naming it) or GPU input errors.
+    pub fn new(
+        ctx: &GpuContext,
+        renderer: &Renderer,
+        name: String,
+        width: u32,
+        height: u32,
+        rgba: Vec<u8>,
+    ) -> anyhow::Result<Self> {
+        let _span = tracing::info_span!("warp_image", image = %name, width, height).entered();
+        let cells = CELLS.min(width.min(height) as usize);
+        let rest = default_handles(width, height);
+        let warp = ImageWarp::new(width, height, MlsMethod::Rigid, 1.0, cells, &rest)
+            .with_context(|| format!("image {name}: building the warp"))?;
+        let indices = grid_indices(cells);
+        let vertices = vec![GridVertex::default(); warp.rest_grid().len()];
+        let grid = renderer
+            .create_grid(ctx, &rgba, width, height, &vertices, &indices)
+            .with_context(|| format!("image {name}: GPU grid"))?;
+        Ok(Self {
+            name,
+            width,
+            height,
+            rgba,
+            targets: rest.clone(),
+            rest,
+            warp,
+            indices,
+            vertices,
+            grid,
+            dirty: true,
+        })
+    }
+
+    /// Scale and offset that fit the image into a `w × h` window (pixels, y down), leaving room
+    /// for the text lines.
+    pub fn layout(&self, w: u32, h: u32) -> (f32, Vec2) {
+        let avail = Vec2::new(w as f32, (h as f32 - 2.0 * MARGIN).max(1.0));
+        let s = (avail.x / self.width as f32)
+            .min(avail.y / self.height as f32)
+            .max(1e-3)
+            * 0.95;
+        let size = Vec2::new(self.width as f32, self.height as f32) * s;
+        (
+            s,
+            Vec2::new((w as f32 - size.x) * 0.5, MARGIN + (avail.y - size.y) * 0.5),
+        )
+    }
+
+    /// Window position of an image point.
+    pub fn to_window(&self, p: Vec2, (w, h): (u32, u32)) -> Vec2 {
+        let (s, o) = self.layout(w, h);
+        o + (p + Vec2::splat(0.5)) * s
+    }
+
+    /// Image point of a window position (not clamped).
+    pub fn to_image(&self, p: Vec2, (w, h): (u32, u32)) -> Vec2 {
+        let (s, o) = self.layout(w, h);
+        (p - o) / s - Vec2::splat(0.5)
+    }
+
+    /// The handle within `radius` window pixels of `cursor`, the nearest one.
+    pub fn pick(&self, cursor: Vec2, size: (u32, u32), radius: f32) -> Option<usize> {
+        self.targets
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (i, self.to_window(*t, size).distance(cursor)))
+            .filter(|&(_, d)| d < radius)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    /// Moves handle `i` by a window-pixel delta, clamped to the image.
+    pub fn drag(&mut self, i: usize, delta: Vec2, size: (u32, u32)) {
+        let (s, _) = self.layout(size.0, size.1);
+        if let Some(t) = self.targets.get_mut(i) {
+            let max = Vec2::new((self.width - 1) as f32, (self.height - 1) as f32);
+            *t = (*t + delta / s).clamp(Vec2::ZERO, max);
+            self.dirty = true;
+        }
+    }
+
+    /// Puts every handle back at rest.
+    pub fn reset(&mut self) {
+        self.targets.clone_from(&self.rest);
+        self.dirty = true;
+    }
+
+    /// Deforms the grid for the current targets and uploads it for a `w × h` window (only
+    /// when the targets or the window changed).
+    ///
+    /// # Errors
+    /// Warp errors (targets outside the image) or GPU input errors, naming the image.
+    pub fn update(
+        &mut self,
+        ctx: &GpuContext,
+        size: (u32, u32),
+        force: bool,
+    ) -> anyhow::Result<()> {
+        if !self.dirty && !force {
+            return Ok(());
+        }
+        let _span = tracing::trace_span!("warp_grid", image = %self.name).entered();
+        self.warp
+            .deform_grid(&self.targets)
+            .with_context(|| format!("image {}: warping the grid", self.name))?;
+        self.fill_vertices(size);
+        self.grid
+            .update(ctx, &self.vertices)
+            .with_context(|| format!("image {}: grid upload", self.name))?;
+        self.dirty = false;
+        Ok(())
+    }
+
+    fn fill_vertices(&mut self, (w, h): (u32, u32)) {
+        let (s, o) = self.layout(w, h);
+        let cells = self.warp.cells();
+        let n = cells + 1;
+        for (k, (v, d)) in self
+            .vertices
+            .iter_mut()
+            .zip(self.warp.deformed_grid())
+            .enumerate()
+        {
+            // Grid vertex (i, j) sits on the outer pixel edges: uv = (i, j) / cells.
+            let (i, j) = (k % n, k / n);
+            let p = o + (*d + Vec2::splat(0.5)) * s;
+            *v = GridVertex {
+                position: p.to_array(),
+                uv: [i as f32 / cells as f32, j as f32 / cells as f32],
+            };
+        }
+    }
+
+    /// The GPU grid, as last uploaded.
+    pub fn grid(&self) -> &TexturedGrid {
+        &self.grid
+    }
+
+    /// A copy of the grid on another renderer (same vertices), e.g. an offscreen one.
+    ///
+    /// # Errors
+    /// GPU input errors.
+    pub fn grid_on(&self, ctx: &GpuContext, renderer: &Renderer) -> anyhow::Result<TexturedGrid> {
+        renderer
+            .create_grid(
+                ctx,
+                &self.rgba,
+                self.width,
+                self.height,
+                &self.vertices,
+                &self.indices,
+            )
+            .with_context(|| format!("image {}: GPU grid", self.name))
+    }
+
+    /// Handle overlay: a line from every rest handle to its target, and the targets as points.
+    pub fn handles(
+        &self,
+        size: (u32, u32),
+        lines: &mut Vec<LineVertex>,
+        points: &mut Vec<PointSprite>,
+    ) {
+        for (r, t) in self.rest.iter().zip(&self.targets) {
+            let (a, b) = (self.to_window(*r, size), self.to_window(*t, size));
+            let color = [1.0, 0.9, 0.3, 1.0];
+            lines.push(LineVertex {
+                position: [a.x, a.y, 0.0],
+                color,
+            });
+            lines.push(LineVertex {
+                position: [b.x, b.y, 0.0],
+                color,
+            });
+            points.push(PointSprite {
+                position: [b.x, b.y, 0.0],
+                size: 5.0,
+                color: [1.0, 0.35, 0.2, 1.0],
+            });
+        }
+    }
+}
