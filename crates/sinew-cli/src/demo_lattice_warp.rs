@@ -17,10 +17,13 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Triangle mesh streams.
-struct Mesh {
-    positions: Vec<Vec3>,
-    normals: Vec<Vec3>,
-    indices: Vec<u32>,
+pub(crate) struct Mesh {
+    /// Vertex positions.
+    pub(crate) positions: Vec<Vec3>,
+    /// Vertex normals.
+    pub(crate) normals: Vec<Vec3>,
+    /// Triangle list.
+    pub(crate) indices: Vec<u32>,
 }
 
 impl Mesh {
@@ -60,7 +63,7 @@ impl Mesh {
 }
 
 /// The procedural figure: body, head and two arms, about 2 m tall.
-fn figure() -> Mesh {
+pub(crate) fn figure() -> Mesh {
     let mut m = Mesh {
         positions: Vec::new(),
         normals: Vec::new(),
@@ -95,7 +98,7 @@ fn write_obj(
 }
 
 /// Bends the lattice's columns sideways with height (an S-curve) and squashes the top.
-fn pose_lattice(lattice: &mut Lattice) -> anyhow::Result<()> {
+pub(crate) fn pose_lattice(lattice: &mut Lattice) -> anyhow::Result<()> {
     let [l, m, n] = lattice.resolution();
     for k in 0..n {
         for j in 0..m {
@@ -116,6 +119,28 @@ fn pose_lattice(lattice: &mut Lattice) -> anyhow::Result<()> {
     }
     Ok(())
 }
+
+/// Rest handles of the demo's image warp (512×512 image).
+pub(crate) const WARP_REST: [Vec2; 7] = [
+    Vec2::new(150.0, 150.0),
+    Vec2::new(360.0, 180.0),
+    Vec2::new(256.0, 360.0),
+    Vec2::new(60.0, 60.0),
+    Vec2::new(450.0, 60.0),
+    Vec2::new(60.0, 450.0),
+    Vec2::new(450.0, 450.0),
+];
+
+/// Targets of [`WARP_REST`]: three inner handles move, the corners stay.
+pub(crate) const WARP_TARGETS: [Vec2; 7] = [
+    Vec2::new(190.0, 130.0),
+    Vec2::new(330.0, 220.0),
+    Vec2::new(230.0, 400.0),
+    Vec2::new(60.0, 60.0),
+    Vec2::new(450.0, 60.0),
+    Vec2::new(60.0, 450.0),
+    Vec2::new(450.0, 450.0),
+];
 
 /// The generated test image: gradient, checkerboard and circles.
 pub fn test_image(w: u32, h: u32) -> RgbaImage {
@@ -201,24 +226,7 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
     let src_path = out.join("warp_source.png");
     src.save(&src_path)
         .with_context(|| format!("cannot write {}", src_path.display()))?;
-    let rest = [
-        Vec2::new(150.0, 150.0),
-        Vec2::new(360.0, 180.0),
-        Vec2::new(256.0, 360.0),
-        Vec2::new(60.0, 60.0),
-        Vec2::new(450.0, 60.0),
-        Vec2::new(60.0, 450.0),
-        Vec2::new(450.0, 450.0),
-    ];
-    let targets = [
-        Vec2::new(190.0, 130.0),
-        Vec2::new(330.0, 220.0),
-        Vec2::new(230.0, 400.0),
-        Vec2::new(60.0, 60.0),
-        Vec2::new(450.0, 60.0),
-        Vec2::new(60.0, 450.0),
-        Vec2::new(450.0, 450.0),
-    ];
+    let (rest, targets) = (WARP_REST, WARP_TARGETS);
     for (method, name) in [
         (MlsMethod::Rigid, "rigid"),
         (MlsMethod::Similarity, "similarity"),
