@@ -45,6 +45,9 @@ pub struct Args {
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, default_value = "512x512", value_parser = parse_size)]
     pub size: (u32, u32),
+    /// Camera yaw about the model's up axis, degrees (0 = front view).
+    #[arg(long, default_value_t = 35.0, allow_negative_numbers = true)]
+    pub yaw: f32,
     /// Draw the skeleton on top.
     #[arg(long)]
     pub skeleton: bool,
@@ -85,7 +88,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let target = OffscreenTarget::new(&ctx, w, h)?;
     let mut renderer = Renderer::new(&ctx, sinew_gpu::OFFSCREEN_FORMAT);
     let (lo, hi) = m.rest_bounds();
-    let camera = OrbitCamera::framing(lo, hi).camera(w as f32 / h as f32);
+    anyhow::ensure!(args.yaw.is_finite(), "--yaw {} is not a number", args.yaw);
+    let mut orbit = OrbitCamera::framing(lo, hi);
+    orbit.yaw = args.yaw.to_radians();
+    let camera = orbit.camera(w as f32 / h as f32);
     let mut lines = Vec::new();
     if args.skeleton {
         m.skeleton_lines([1.0, 0.8, 0.2, 1.0], &mut lines);
@@ -102,9 +108,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     image::save_buffer(&args.output, &rgba, w, h, image::ExtendedColorType::Rgba8)
         .with_context(|| format!("writing {}", args.output.display()))?;
     eprintln!(
-        "rendered {} (clip {:?}, t = {} s, {:?}) at {w}x{h} on {} -> {}",
+        "rendered {} ({}, t = {} s, {:?}) at {w}x{h} on {} -> {}",
         m.model.name,
-        clip.map(|c| m.model.animations[c].name.as_str()),
+        clip.map_or_else(
+            || "rest pose".to_string(),
+            |c| format!("clip {:?}", m.model.animations[c].name)
+        ),
         args.time,
         m.method(),
         ctx.describe(),

@@ -36,6 +36,53 @@ fn diag(p: &[GpuVertex]) -> f32 {
     (hi - lo).length()
 }
 
+/// Angle between two normals, accurate near zero (unlike `acos` of the dot product).
+fn angle(a: Vec3, b: Vec3) -> f32 {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
+/// A smooth, non-trivial cage displacement (up to 5 % of the cage size) so the lattice
+/// stage is exercised, not just the identity.
+fn bend_cage(m: &mut GpuModel, phase: f32) {
+    let size = m.cage.hi - m.cage.lo;
+    for (c, d) in m.cage.disp.iter_mut().enumerate() {
+        let a = c as f32 * 0.7 + phase;
+        *d = Vec3::new(a.sin(), (1.3 * a).cos(), (0.4 * a).sin()) * size * 0.05;
+    }
+}
+
+/// Deforms on both paths and checks every vertex of every part; returns the worst
+/// position error (relative to the bounding-box diagonal) and normal angle.
+fn compare(ctx: &GpuContext, m: &mut GpuModel, what: &str) -> (f32, f32) {
+    let mut cpu = Vec::new();
+    m.upload_cage().unwrap();
+    m.batch.run(ctx);
+    m.cpu_deform(&mut cpu).unwrap();
+    let d = diag(&cpu);
+    assert!(d > 0.0, "{what}: empty bounding box");
+    let tol = 1e-5 * d;
+    let (mut worst_p, mut worst_n) = (0.0f32, 0.0f32);
+    for part in &m.parts {
+        let r = m.batch.instances()[part.instance].vertices.clone();
+        let (gp, gn) = m.batch.read_back(ctx, part.instance).unwrap();
+        assert_eq!(
+            gp.len(),
+            (r.end - r.start) as usize,
+            "{what}: readback length"
+        );
+        for (i, v) in cpu[r.start as usize..r.end as usize].iter().enumerate() {
+            let dp = (gp[i] - Vec3::from_slice(&v.position[..3])).length();
+            let ang = angle(gn[i], Vec3::from_slice(&v.normal[..3]));
+            assert!(dp <= tol, "{what}: vertex {i} off by {dp:e} > {tol:e}");
+            assert!(ang <= 1e-3, "{what}: vertex {i} normal off by {ang:e} rad");
+            worst_p = worst_p.max(dp);
+            worst_n = worst_n.max(ang);
+        }
+    }
+    eprintln!("{what}: worst {worst_p:.2e} (tol {tol:.2e}), normals {worst_n:.2e} rad");
+    (worst_p / d, worst_n)
+}
+
 #[test]
 fn gpu_equals_cpu_kernels_on_fox_cesiumman_riggedfigure() {
     let dir = shared();
@@ -49,46 +96,88 @@ fn gpu_equals_cpu_kernels_on_fox_cesiumman_riggedfigure() {
         "RiggedFigure/RiggedFigure.glb",
     ] {
         let mut m = GpuModel::load(&ctx, &deformers, &dir.join("gltf").join(file)).unwrap();
+        assert!(
+            m.parts.iter().any(|p| p.skin.is_some()),
+            "{file} is skinned"
+        );
         let clip = m.clip_index(None).unwrap();
-        let duration = clip.map_or(0.0, |c| m.model.animations[c].duration());
-        let mut cpu = Vec::new();
+        let clip = clip.unwrap_or_else(|| panic!("{file} has a clip"));
+        let (start, duration) = (
+            m.model.animations[clip].start,
+            m.model.animations[clip].duration(),
+        );
         for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
             m.set_method(method);
-            for f in [0.1f32, 0.45, 0.8] {
-                let t = clip.map_or(0.0, |c| m.model.animations[c].start) + f * duration;
-                m.set_pose(clip, t).unwrap();
-                m.batch.run(&ctx);
-                m.cpu_deform(&mut cpu).unwrap();
-                let tol = 1e-5 * diag(&cpu);
-                let (mut worst_p, mut worst_n) = (0.0f32, 0.0f32);
-                for part in &m.parts {
-                    let r = m.batch.instances()[part.instance].vertices.clone();
-                    let (gp, gn) = m.batch.read_back(&ctx, part.instance).unwrap();
-                    for (i, v) in cpu[r.start as usize..r.end as usize].iter().enumerate() {
-                        let dp = (gp[i] - Vec3::from_slice(&v.position[..3])).length();
-                        let cn = Vec3::from_slice(&v.normal[..3]);
-                        let ang = gn[i]
-                            .normalize()
-                            .dot(cn.normalize())
-                            .clamp(-1.0, 1.0)
-                            .acos();
-                        assert!(
-                            dp <= tol,
-                            "{file} {method:?} t={t}: vertex {i} off by {dp:e} > {tol:e}"
-                        );
-                        assert!(
-                            ang <= 1e-3,
-                            "{file} {method:?} t={t}: vertex {i} normal off by {ang:e} rad"
-                        );
-                        worst_p = worst_p.max(dp);
-                        worst_n = worst_n.max(ang);
-                    }
-                }
-                eprintln!(
-                    "{file} {method:?} t={t:.3}: worst {worst_p:.2e} (tol {tol:.2e}), normals {worst_n:.2e} rad"
+            for (k, f) in [0.1f32, 0.45, 0.8].into_iter().enumerate() {
+                let t = start + f * duration;
+                m.set_pose(Some(clip), t).unwrap();
+                // Skin only (identity lattice), then skin followed by a bent lattice.
+                m.cage.disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
+                compare(&ctx, &mut m, &format!("{file} {method:?} t={t:.3}"));
+                bend_cage(&mut m, k as f32);
+                compare(
+                    &ctx,
+                    &mut m,
+                    &format!("{file} {method:?} t={t:.3} + lattice"),
                 );
             }
         }
+    }
+}
+
+#[test]
+fn gpu_equals_cpu_morph_on_morph_models() {
+    let dir = shared();
+    let Some(ctx) = GpuContext::for_tests("GPU/CPU morph parity on glTF models") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    for file in [
+        "AnimatedMorphSphere/AnimatedMorphSphere.gltf",
+        "MorphStressTest/MorphStressTest.gltf",
+    ] {
+        let mut m = GpuModel::load(&ctx, &deformers, &dir.join("gltf").join(file)).unwrap();
+        let targets: usize = m
+            .parts
+            .iter()
+            .map(|p| m.batch.instances()[p.instance].morph_targets)
+            .sum();
+        assert!(targets > 0, "{file} has morph targets");
+        let clip = m.clip_index(None).unwrap().unwrap();
+        let (start, duration) = (
+            m.model.animations[clip].start,
+            m.model.animations[clip].duration(),
+        );
+        let rest: Vec<Vec<Vec3>> = m
+            .parts
+            .iter()
+            .map(|p| {
+                m.model.meshes[p.mesh].primitives[p.primitive]
+                    .positions
+                    .clone()
+            })
+            .collect();
+        let mut moved = 0.0f32;
+        for f in [0.2f32, 0.5, 0.9] {
+            let t = start + f * duration;
+            m.set_pose(Some(clip), t).unwrap();
+            m.cage.disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
+            compare(&ctx, &mut m, &format!("{file} t={t:.3}"));
+            for (p, r) in m.parts.iter().zip(&rest) {
+                let (gp, _) = m.batch.read_back(&ctx, p.instance).unwrap();
+                moved = gp
+                    .iter()
+                    .zip(r)
+                    .map(|(a, b)| (*a - *b).length())
+                    .fold(moved, f32::max);
+            }
+            bend_cage(&mut m, f);
+            compare(&ctx, &mut m, &format!("{file} t={t:.3} + lattice"));
+        }
+        assert!(
+            moved > 1e-3,
+            "{file}: the morph moved vertices (max {moved})"
+        );
     }
 }
 
@@ -186,4 +275,78 @@ fn fox_render_silhouette_matches_cpu_projection() {
         "the fox covers a reasonable part of the frame ({union} px)"
     );
     assert!(iou > 0.9, "silhouette IoU {iou}");
+}
+
+/// Runs the `sinew` binary.
+fn sinew(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(args)
+        .output()
+        .expect("running sinew")
+}
+
+#[test]
+fn sinew_render_writes_a_png_of_the_requested_size() {
+    let dir = shared();
+    if GpuContext::for_tests("sinew render").is_none() {
+        return;
+    }
+    let fox = dir.join("gltf/Fox/Fox.glb");
+    let out = std::env::temp_dir().join(format!("sinew-render-{}.png", std::process::id()));
+    let o = sinew(&[
+        "render".as_ref(),
+        fox.as_os_str(),
+        "--clip".as_ref(),
+        "Walk".as_ref(),
+        "--time".as_ref(),
+        "0.3".as_ref(),
+        "--skin".as_ref(),
+        "dqs".as_ref(),
+        "--size".as_ref(),
+        "200x120".as_ref(),
+        "--skeleton".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    assert!(
+        o.status.success(),
+        "sinew render failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let img = image::open(&out).expect("rendered PNG").to_rgba8();
+    let _ = std::fs::remove_file(&out);
+    assert_eq!(img.dimensions(), (200, 120));
+    let bg = *img.get_pixel(0, 0);
+    eprintln!("sinew render: {}", String::from_utf8_lossy(&o.stderr).trim());
+    let covered = img.pixels().filter(|p| p.0 != bg.0).count();
+    assert!(covered > 800, "the fox covers {covered} of 24000 pixels");
+
+    // Bad input is an error naming the object, not a panic.
+    let o = sinew(&[
+        "render".as_ref(),
+        fox.as_os_str(),
+        "--clip".as_ref(),
+        "Nope".as_ref(),
+        "-o".as_ref(),
+        out.as_os_str(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "an unknown clip must fail");
+    assert!(err.contains("\"Nope\"") && err.contains("Survey"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let missing = dir.join("gltf/NoSuchModel.glb");
+    let o = sinew(&["render".as_ref(), missing.as_os_str()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("NoSuchModel.glb"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let o = sinew(&[
+        "render".as_ref(),
+        fox.as_os_str(),
+        "--size".as_ref(),
+        "0x10".as_ref(),
+    ]);
+    assert!(!o.status.success(), "a zero size must fail");
 }
