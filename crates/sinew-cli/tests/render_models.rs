@@ -317,7 +317,10 @@ fn sinew_render_writes_a_png_of_the_requested_size() {
     let _ = std::fs::remove_file(&out);
     assert_eq!(img.dimensions(), (200, 120));
     let bg = *img.get_pixel(0, 0);
-    eprintln!("sinew render: {}", String::from_utf8_lossy(&o.stderr).trim());
+    eprintln!(
+        "sinew render: {}",
+        String::from_utf8_lossy(&o.stderr).trim()
+    );
     let covered = img.pixels().filter(|p| p.0 != bg.0).count();
     assert!(covered > 800, "the fox covers {covered} of 24000 pixels");
 
@@ -349,4 +352,63 @@ fn sinew_render_writes_a_png_of_the_requested_size() {
         "0x10".as_ref(),
     ]);
     assert!(!o.status.success(), "a zero size must fail");
+}
+
+#[test]
+fn without_an_adapter_render_fails_by_saying_how_to_get_one_and_demo_keeps_going() {
+    let dir = shared();
+    // No DX12 on this platform: wgpu finds no adapter, as on a machine without a GPU driver.
+    let fox = dir.join("gltf/Fox/Fox.glb");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .env("WGPU_BACKEND", "dx12")
+        .args(["render".as_ref(), fox.as_os_str()])
+        .output()
+        .expect("running sinew");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "render without an adapter must fail");
+    assert!(
+        err.contains("no GPU adapter") && err.contains("mesa-vulkan-drivers"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn demo_writes_gpu_pictures_or_says_it_skipped_them() {
+    let out = std::env::temp_dir().join(format!("sinew-demo-gpu-{}", std::process::id()));
+    let run = |backend: Option<&str>| {
+        let _ = std::fs::remove_dir_all(&out);
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_sinew"));
+        cmd.args(["demo".as_ref(), "--out".as_ref(), out.as_os_str()]);
+        if let Some(b) = backend {
+            cmd.env("WGPU_BACKEND", b);
+        }
+        let o = cmd.output().expect("running sinew demo");
+        assert!(
+            o.status.success(),
+            "sinew demo failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let stdout = run(Some("dx12"));
+    assert!(stdout.contains("gpu demo: skipped"), "{stdout}");
+    assert!(out.join("warp_rigid.png").is_file(), "CPU outputs kept");
+    assert!(!out.join("gpu_arms.png").exists());
+    if GpuContext::for_tests("demo GPU pictures").is_some() {
+        let stdout = run(None);
+        for f in ["gpu_arms.png", "gpu_lattice.png", "gpu_warp.png"] {
+            let img = image::open(out.join(f))
+                .unwrap_or_else(|e| panic!("{f}: {e}\n{stdout}"))
+                .to_rgba8();
+            let first = *img.get_pixel(0, 0);
+            let differing = img.pixels().filter(|p| p.0 != first.0).count();
+            assert!(differing > 10_000, "{f} nearly blank ({differing} pixels)");
+        }
+        assert!(
+            stdout.contains("gpu lattice:") && stdout.contains("gpu warp:"),
+            "{stdout}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
 }

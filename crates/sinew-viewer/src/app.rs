@@ -269,10 +269,8 @@ impl App {
         let delta = to - self.cursor;
         self.cursor = to;
         match self.dragging {
-            Some(Drag::Orbit) => {
-                if self.image.is_none() {
-                    self.orbit.orbit(-delta.x * 0.01, delta.y * 0.01);
-                }
+            Some(Drag::Orbit) if self.image.is_none() => {
+                self.orbit.orbit(-delta.x * 0.01, delta.y * 0.01);
             }
             Some(Drag::Handle(i)) => {
                 let size = self.size();
@@ -294,7 +292,7 @@ impl App {
                     c.disp[i] += (right * delta.x - up * delta.y) * per_px;
                 }
             }
-            None => {}
+            Some(Drag::Orbit) | None => {}
         }
     }
 

@@ -7,6 +7,8 @@
 //! panel toolkit. The viewer knows nothing of the deformation math; it drives `sinew-gpu`
 //! batches and `sinew-deform` kernels.
 
+#![warn(missing_docs)]
+
 pub mod app;
 pub mod font;
 pub mod model;

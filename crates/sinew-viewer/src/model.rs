@@ -18,6 +18,9 @@ use sinew_gpu::{
 };
 use sinew_math::SkinPalette;
 
+/// Per morph target, one delta per vertex.
+type Targets = Vec<Vec<Vec3>>;
+
 /// One drawn primitive.
 pub struct Part {
     /// Node that instances the mesh.
@@ -224,7 +227,7 @@ impl GpuModel {
                 )
             })
             .collect::<Result<_, _>>()?;
-        let morph_deltas: Vec<(Vec<Vec<Vec3>>, Vec<Vec<Vec3>>)> = parts
+        let morph_deltas: Vec<(Targets, Targets)> = parts
             .iter()
             .map(|p| {
                 let prim = &model.meshes[p.mesh].primitives[p.primitive];
@@ -318,8 +321,22 @@ impl GpuModel {
     /// for the next dispatch.
     ///
     /// # Errors
-    /// GPU input errors (non-finite weights from the file).
+    /// A clip index outside the model, a non-finite time, or GPU input errors (non-finite
+    /// weights from the file).
     pub fn set_pose(&mut self, clip: Option<usize>, t: f32) -> anyhow::Result<()> {
+        if let Some(c) = clip {
+            anyhow::ensure!(
+                c < self.model.animations.len(),
+                "{}: clip {c} is outside its {} clips",
+                self.model.name,
+                self.model.animations.len()
+            );
+        }
+        anyhow::ensure!(
+            t.is_finite(),
+            "{}: clip time {t} is not finite",
+            self.model.name
+        );
         match clip {
             Some(c) => sample::sample(&self.model, c, t, &mut self.pose),
             None => self.pose.reset(&self.model),
@@ -591,13 +608,19 @@ impl GpuModel {
     /// Reads a part's deformed positions and normals back, in model space (model matrix applied).
     ///
     /// # Errors
-    /// Readback failures.
+    /// A part index outside the model, or readback failures.
     pub fn read_back(
         &self,
         ctx: &GpuContext,
         part: usize,
     ) -> anyhow::Result<(Vec<Vec3>, Vec<Vec3>)> {
-        let p = &self.parts[part];
+        let p = self.parts.get(part).with_context(|| {
+            format!(
+                "{}: part {part} is outside its {} parts",
+                self.model.name,
+                self.parts.len()
+            )
+        })?;
         let (mut pos, mut nrm) = self.batch.read_back(ctx, p.instance)?;
         let m = self.part_model_matrix(p);
         if m != Mat4::IDENTITY {
