@@ -181,6 +181,60 @@ fn gpu_equals_cpu_morph_on_morph_models() {
     }
 }
 
+#[test]
+fn gpu_equals_cpu_lattice_on_transformed_unskinned_meshes() {
+    let dir = shared();
+    let Some(ctx) = GpuContext::for_tests("GPU/CPU lattice parity on node-transformed meshes")
+    else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    for file in [
+        "InterpolationTest/InterpolationTest.glb",
+        "AnimatedMorphSphere/AnimatedMorphSphere.gltf",
+    ] {
+        let mut m = GpuModel::load(&ctx, &deformers, &dir.join("gltf").join(file)).unwrap();
+        let placed = m
+            .parts
+            .iter()
+            .filter(|p| p.bind != glam::Mat4::IDENTITY)
+            .count();
+        eprintln!(
+            "{file}: {placed} of {} parts bound through a node transform",
+            m.parts.len()
+        );
+        let clip = m.clip_index(None).unwrap();
+        for (k, t) in [0.0f32, 0.7].into_iter().enumerate() {
+            m.set_pose(clip, t).unwrap();
+            bend_cage(&mut m, k as f32 + 0.5);
+            compare(&ctx, &mut m, &format!("{file} t={t} + lattice"));
+        }
+        if file.starts_with("InterpolationTest") {
+            assert!(placed > 0, "{file} has node-transformed meshes");
+            // At the rest pose a cage displacement moves the model-space vertices by the
+            // lattice's own amount: the binding is in model space, not in the mesh's.
+            m.set_pose(None, 0.0).unwrap();
+            m.cage
+                .disp
+                .iter_mut()
+                .for_each(|d| *d = Vec3::new(0.0, 0.1, 0.0));
+            m.upload_cage().unwrap();
+            m.batch.run(&ctx);
+            for (i, p) in m.parts.iter().enumerate() {
+                let (moved, _) = m.read_back(&ctx, i).unwrap();
+                let rest = &m.model.meshes[p.mesh].primitives[p.primitive].positions;
+                for (a, r) in moved.iter().zip(rest) {
+                    let d = *a - p.bind.transform_point3(*r);
+                    assert!(
+                        (d - Vec3::new(0.0, 0.1, 0.0)).length() < 1e-4,
+                        "{file} part {i}: moved by {d}"
+                    );
+                }
+            }
+        }
+    }
+}
+
 /// Pixel-centre coverage of a triangle (any winding).
 fn raster(mask: &mut [bool], w: u32, h: u32, a: (f32, f32), b: (f32, f32), c: (f32, f32)) {
     let edge = |p: (f32, f32), q: (f32, f32), x: f32, y: f32| {

@@ -37,6 +37,11 @@ pub struct Part {
     pub normals: Vec<Vec3>,
     /// Triangle indices (the file's, or 0..n).
     pub indices: Vec<u32>,
+    /// Where the part sits in model space at the rest pose, i.e. the space the cage is
+    /// bound in: identity for skinned parts, the node's rest global otherwise. The lattice
+    /// stage works on the part's own coordinates, so its binding is evaluated at
+    /// `bind · p` and displacements are uploaded as `bind⁻¹ · d`.
+    pub bind: Mat4,
     index_buffer: sinew_gpu::wgpu::Buffer,
 }
 
@@ -181,6 +186,8 @@ impl GpuModel {
     pub fn new(ctx: &GpuContext, deformers: &Deformers, model: Model) -> anyhow::Result<Self> {
         let _span = tracing::info_span!("gpu_model", model = %model.name).entered();
         let mut parts = Vec::new();
+        let mut rest_globals = vec![Mat4::IDENTITY; model.nodes.len()];
+        sample::globals(&model, &Pose::rest(&model), &mut rest_globals);
         for (ni, node) in model.nodes.iter().enumerate() {
             let Some(mi) = node.mesh else { continue };
             for (pi, prim) in model.meshes[mi].primitives.iter().enumerate() {
@@ -203,6 +210,11 @@ impl GpuModel {
                     primitive: pi,
                     skin,
                     instance: parts.len(),
+                    bind: if skin.is_some() {
+                        Mat4::IDENTITY
+                    } else {
+                        rest_globals[ni]
+                    },
                     normals,
                     index_buffer: sinew_gpu::index_buffer(ctx, &indices),
                     indices,
@@ -219,12 +231,22 @@ impl GpuModel {
         let lattice: Vec<(Vec<[u32; 2]>, Vec<LatticeEntry>)> = parts
             .iter()
             .map(|p| {
-                bernstein_binding(
-                    cage.lo,
-                    cage.hi,
-                    cage.res,
-                    &model.meshes[p.mesh].primitives[p.primitive].positions,
-                )
+                let positions = &model.meshes[p.mesh].primitives[p.primitive].positions;
+                if p.bind == Mat4::IDENTITY {
+                    return bernstein_binding(cage.lo, cage.hi, cage.res, positions);
+                }
+                // Weights at the model-space rest position; gradients back to the part's
+                // coordinates (∇_local w = Lᵀ ∇_model w for the linear part L of `bind`).
+                let placed: Vec<Vec3> = positions
+                    .iter()
+                    .map(|v| p.bind.transform_point3(*v))
+                    .collect();
+                let (ranges, mut entries) = bernstein_binding(cage.lo, cage.hi, cage.res, &placed)?;
+                let lt = glam::Mat3::from_mat4(p.bind).transpose();
+                for e in &mut entries {
+                    e.gradient = (lt * Vec3::from(e.gradient)).to_array();
+                }
+                Ok((ranges, entries))
             })
             .collect::<Result<_, _>>()?;
         let morph_deltas: Vec<(Targets, Targets)> = parts
@@ -457,9 +479,17 @@ impl GpuModel {
     /// # Errors
     /// Non-finite displacements.
     pub fn upload_cage(&mut self) -> anyhow::Result<()> {
+        let mut local = Vec::new();
         for p in &self.parts {
-            self.batch
-                .set_lattice_displacements(p.instance, &self.cage.disp)?;
+            if p.bind == Mat4::IDENTITY {
+                self.batch
+                    .set_lattice_displacements(p.instance, &self.cage.disp)?;
+            } else {
+                let inv = glam::Mat3::from_mat4(p.bind).inverse();
+                local.clear();
+                local.extend(self.cage.disp.iter().map(|d| inv * *d));
+                self.batch.set_lattice_displacements(p.instance, &local)?;
+            }
         }
         Ok(())
     }
@@ -518,7 +548,16 @@ impl GpuModel {
                 parts.push(CpuPart {
                     skin,
                     morph,
-                    lattice: lattice::LatticeBinding::bind(&lat, &prim.positions)?,
+                    lattice: if p.bind == Mat4::IDENTITY {
+                        lattice::LatticeBinding::bind(&lat, &prim.positions)?
+                    } else {
+                        let placed: Vec<Vec3> = prim
+                            .positions
+                            .iter()
+                            .map(|v| p.bind.transform_point3(*v))
+                            .collect();
+                        lattice::LatticeBinding::bind(&lat, &placed)?
+                    },
                     a: vec![Vec3::ZERO; n],
                     an: vec![Vec3::ZERO; n],
                     b: vec![Vec3::ZERO; n],
@@ -576,6 +615,16 @@ impl GpuModel {
                 std::mem::swap(&mut c.a, &mut c.b);
                 std::mem::swap(&mut c.an, &mut c.bn);
             }
+            // The cage lives in model space: take a non-skinned part there and back
+            // (normals by the inverse transpose, then by the transpose).
+            let placed = p.bind != Mat4::IDENTITY;
+            if placed {
+                let nm = glam::Mat3::from_mat4(p.bind).inverse().transpose();
+                c.a.iter_mut()
+                    .for_each(|v| *v = p.bind.transform_point3(*v));
+                c.an.iter_mut()
+                    .for_each(|n| *n = (nm * *n).normalize_or_zero());
+            }
             let input = lattice::LatticeInput {
                 positions: &c.a,
                 normals: Some(&c.an),
@@ -591,6 +640,13 @@ impl GpuModel {
                     tangents: None,
                 },
             )?;
+            if placed {
+                let inv = p.bind.inverse();
+                let lt = glam::Mat3::from_mat4(p.bind).transpose();
+                c.b.iter_mut().for_each(|v| *v = inv.transform_point3(*v));
+                c.bn.iter_mut()
+                    .for_each(|n| *n = (lt * *n).normalize_or_zero());
+            }
             out.extend(
                 c.b.iter()
                     .zip(&c.bn)
