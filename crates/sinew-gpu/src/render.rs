@@ -168,6 +168,7 @@ pub struct GridVertex {
 /// A textured triangle grid (a warped image): texture, vertices (updatable), indices.
 pub struct TexturedGrid {
     bind_group: wgpu::BindGroup,
+    texture: wgpu::Texture,
     vertices: wgpu::Buffer,
     indices: wgpu::Buffer,
     index_count: u32,
@@ -189,6 +190,47 @@ impl TexturedGrid {
         }
         ctx.queue
             .write_buffer(&self.vertices, 0, bytemuck::cast_slice(vertices));
+        Ok(())
+    }
+
+    /// Size of the grid's image in pixels.
+    pub fn image_size(&self) -> (u32, u32) {
+        (self.texture.width(), self.texture.height())
+    }
+
+    /// Replaces the grid's image with RGBA8 (sRGB) pixels of the same size, e.g. an image
+    /// warped on the CPU and drawn on an undeformed grid.
+    ///
+    /// # Errors
+    /// [`GpuError::Invalid`] when `rgba` is not `width × height × 4` bytes of the grid's image.
+    pub fn update_image(&self, ctx: &GpuContext, rgba: &[u8]) -> Result<(), GpuError> {
+        let (width, height) = self.image_size();
+        if rgba.len() != width as usize * height as usize * 4 {
+            return Err(GpuError::Invalid(format!(
+                "grid image of {width}x{height} needs {} RGBA bytes, got {}",
+                width as usize * height as usize * 4,
+                rgba.len()
+            )));
+        }
+        ctx.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &self.texture,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            rgba,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(width * 4),
+                rows_per_image: Some(height),
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
         Ok(())
     }
 }
@@ -600,6 +642,7 @@ impl Renderer {
         let ib = index_buffer(ctx, indices);
         Ok(TexturedGrid {
             bind_group,
+            texture,
             vertices: vb,
             indices: ib,
             index_count: indices.len() as u32,

@@ -370,7 +370,8 @@ impl App {
         }
         let mut text = Vec::new();
         if let Some(img) = &mut self.image {
-            img.update(&gpu.ctx, size, true)?;
+            img.set_cpu(self.cpu);
+            img.update(&gpu.ctx, size, false)?;
             img.handles(size, &mut overlay_lines, &mut text);
         }
         let texture = match gpu.surface.get_current_texture() {
@@ -421,8 +422,9 @@ impl App {
             .unwrap_or_else(|| "-".into());
         let status = match (&self.model, &self.image) {
             (_, Some(img)) => format!(
-                "{:.2} MS  WARP {}  {}X{}  {} HANDLES  {}",
+                "{:.2} MS  {} WARP {}  {}X{}  {} HANDLES  {}",
                 self.frame_ms,
+                if self.cpu { "CPU" } else { "GPU" },
                 img.name,
                 img.width,
                 img.height,

@@ -1,11 +1,14 @@
 //! A 2D image warped by moving-least-squares handles (`sinew_deform::warp::ImageWarp`): the
-//! grid is moved on the CPU, drawn on the GPU as a textured grid (`sinew_gpu::TexturedGrid`)
-//! in pixel space, with the handles drawn as point sprites that the viewer lets the mouse drag.
+//! grid is moved by MLS on the CPU and the GPU draws the image on the deformed grid
+//! (`sinew_gpu::TexturedGrid`, pixel space); in CPU mode sinew-deform's rasteriser warps the
+//! pixels and the GPU only shows the result on the rest grid. The handles are point sprites
+//! that the viewer lets the mouse drag.
 
 use std::path::Path;
 
 use anyhow::Context as _;
 use glam::Vec2;
+use image::RgbaImage;
 use sinew_deform::warp::{ImageWarp, MlsMethod};
 use sinew_gpu::{GpuContext, GridVertex, LineVertex, PointSprite, Renderer, TexturedGrid};
 
@@ -23,8 +26,14 @@ pub struct WarpImage {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
-    /// RGBA8 pixels (kept to rebuild the grid on another renderer, e.g. for screenshots).
-    pub rgba: Vec<u8>,
+    /// The source pixels.
+    pub src: RgbaImage,
+    /// The CPU-warped pixels (CPU mode).
+    dst: RgbaImage,
+    /// Warp the pixels on the CPU instead of drawing the deformed grid.
+    cpu: bool,
+    /// The grid's texture holds `dst` rather than `src`.
+    texture_warped: bool,
     /// Rest handles, in image pixels.
     pub rest: Vec<Vec2>,
     /// Current handle targets, in image pixels (inside the image).
@@ -34,6 +43,7 @@ pub struct WarpImage {
     vertices: Vec<GridVertex>,
     grid: TexturedGrid,
     dirty: bool,
+    last_size: (u32, u32),
 }
 
 /// Triangle indices of a `cells × cells` grid of `(cells + 1)²` row-major vertices.
@@ -78,6 +88,7 @@ impl WarpImage {
         );
         let (w, h) = img.dimensions();
         Self::new(ctx, renderer, name, w, h, img.into_raw())
+            .with_context(|| format!("image {}", path.display()))
     }
 
     /// Builds the warp and the GPU grid of an RGBA8 image.
@@ -102,11 +113,16 @@ impl WarpImage {
         let grid = renderer
             .create_grid(ctx, &rgba, width, height, &vertices, &indices)
             .with_context(|| format!("image {name}: GPU grid"))?;
+        let src = RgbaImage::from_raw(width, height, rgba)
+            .with_context(|| format!("image {name}: pixel buffer"))?;
         Ok(Self {
             name,
             width,
             height,
-            rgba,
+            dst: RgbaImage::new(width, height),
+            src,
+            cpu: false,
+            texture_warped: false,
             targets: rest.clone(),
             rest,
             warp,
@@ -114,6 +130,7 @@ impl WarpImage {
             vertices,
             grid,
             dirty: true,
+            last_size: (0, 0),
         })
     }
 
@@ -165,6 +182,20 @@ impl WarpImage {
         }
     }
 
+    /// Chooses CPU warping (sinew-deform's rasteriser, shown on the rest grid) or GPU drawing
+    /// of the deformed grid.
+    pub fn set_cpu(&mut self, cpu: bool) {
+        if self.cpu != cpu {
+            self.cpu = cpu;
+            self.dirty = true;
+        }
+    }
+
+    /// True in CPU mode.
+    pub fn cpu(&self) -> bool {
+        self.cpu
+    }
+
     /// Puts every handle back at rest.
     pub fn reset(&mut self) {
         self.targets.clone_from(&self.rest);
@@ -172,7 +203,7 @@ impl WarpImage {
     }
 
     /// Deforms the grid for the current targets and uploads it for a `w × h` window (only
-    /// when the targets or the window changed).
+    /// when the targets, the mode or the window changed, or `force`).
     ///
     /// # Errors
     /// Warp errors (targets outside the image) or GPU input errors, naming the image.
@@ -182,13 +213,30 @@ impl WarpImage {
         size: (u32, u32),
         force: bool,
     ) -> anyhow::Result<()> {
-        if !self.dirty && !force {
+        if !self.dirty && !force && self.last_size == size {
             return Ok(());
         }
-        let _span = tracing::trace_span!("warp_grid", image = %self.name).entered();
-        self.warp
-            .deform_grid(&self.targets)
-            .with_context(|| format!("image {}: warping the grid", self.name))?;
+        self.last_size = size;
+        let _span = tracing::trace_span!("warp_grid", image = %self.name, cpu = self.cpu).entered();
+        if self.cpu {
+            self.warp
+                .warp(&self.targets, &self.src, &mut self.dst)
+                .with_context(|| format!("image {}: warping the pixels", self.name))?;
+            self.grid
+                .update_image(ctx, self.dst.as_raw())
+                .with_context(|| format!("image {}: texture upload", self.name))?;
+            self.texture_warped = true;
+        } else {
+            self.warp
+                .deform_grid(&self.targets)
+                .with_context(|| format!("image {}: warping the grid", self.name))?;
+            if self.texture_warped {
+                self.grid
+                    .update_image(ctx, self.src.as_raw())
+                    .with_context(|| format!("image {}: texture upload", self.name))?;
+                self.texture_warped = false;
+            }
+        }
         self.fill_vertices(size);
         self.grid
             .update(ctx, &self.vertices)
@@ -201,12 +249,12 @@ impl WarpImage {
         let (s, o) = self.layout(w, h);
         let cells = self.warp.cells();
         let n = cells + 1;
-        for (k, (v, d)) in self
-            .vertices
-            .iter_mut()
-            .zip(self.warp.deformed_grid())
-            .enumerate()
-        {
+        let grid = if self.cpu {
+            self.warp.rest_grid()
+        } else {
+            self.warp.deformed_grid()
+        };
+        for (k, (v, d)) in self.vertices.iter_mut().zip(grid).enumerate() {
             // Grid vertex (i, j) sits on the outer pixel edges: uv = (i, j) / cells.
             let (i, j) = (k % n, k / n);
             let p = o + (*d + Vec2::splat(0.5)) * s;
@@ -230,7 +278,11 @@ impl WarpImage {
         renderer
             .create_grid(
                 ctx,
-                &self.rgba,
+                if self.texture_warped {
+                    self.dst.as_raw()
+                } else {
+                    self.src.as_raw()
+                },
                 self.width,
                 self.height,
                 &self.vertices,

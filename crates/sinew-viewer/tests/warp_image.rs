@@ -49,6 +49,28 @@ fn dragging_a_warp_handle_moves_the_image() {
     assert!((img.targets[4] - from - Vec2::new(20.0 / scale, 0.0)).length() < 1e-3);
     img.update(&ctx, size, false).unwrap();
     let after = render(&ctx, &mut r, &img, size);
+    // CPU mode (sinew-deform's rasteriser on the rest grid) shows the same picture, up to
+    // resampling: the image is drawn at about twice its size either way.
+    img.set_cpu(true);
+    assert!(img.cpu());
+    img.update(&ctx, size, false).unwrap();
+    let cpu = render(&ctx, &mut r, &img, size);
+    let differ = after
+        .chunks_exact(4)
+        .zip(cpu.chunks_exact(4))
+        .filter(|(a, b)| a.iter().zip(*b).any(|(x, y)| x.abs_diff(*y) > 64))
+        .count();
+    eprintln!(
+        "GPU vs CPU warp: {differ} of {} pixels differ",
+        size.0 * size.1
+    );
+    assert!(
+        differ * 50 < (size.0 * size.1) as usize,
+        "{differ} pixels differ"
+    );
+    img.set_cpu(false);
+    img.update(&ctx, size, false).unwrap();
+    assert_eq!(render(&ctx, &mut r, &img, size), after, "back to GPU mode");
     // The red/blue boundary moved right through the centre row: more red there now.
     let red = |px: &[u8], y: u32| {
         (0..size.0)
