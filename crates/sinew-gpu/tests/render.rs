@@ -1,5 +1,6 @@
 //! Offscreen rendering: deformer outputs drawn straight from the batch; a twisted cylinder
-//! renders differently under LBS and DQS (LBS pinches the middle), overlays and grids draw.
+//! renders differently under LBS and DQS (LBS pinches the middle), overlays and grids draw,
+//! and a grid's image can be replaced.
 
 mod common;
 
@@ -183,4 +184,21 @@ fn overlays_and_textured_grids_draw_where_asked() {
         px(50, 50)
     );
     assert_eq!(&px(40, 40)[..3], &[0, 0, 0], "background stays clear");
+
+    // Replacing the image: all four texels blue now; a wrong size is an error.
+    assert_eq!(grid.image_size(), (2, 2));
+    let blue = [0u8, 0, 255, 255].repeat(4);
+    grid.update_image(&ctx, &blue).unwrap();
+    target.render(&ctx, &mut renderer, &scene, |_| {});
+    let img = target.read_rgba(&ctx).unwrap();
+    let px = |x: u32, y: u32| &img[((y * w + x) * 4) as usize..((y * w + x) * 4 + 4) as usize];
+    for (x, y) in [(4, 4), (28, 60)] {
+        assert!(
+            px(x, y)[2] > 200 && px(x, y)[0] < 60 && px(x, y)[1] < 60,
+            "texel at ({x}, {y}) blue after update_image: {:?}",
+            px(x, y)
+        );
+    }
+    let err = grid.update_image(&ctx, &blue[..8]).unwrap_err().to_string();
+    assert!(err.contains("2x2") && err.contains("16"), "{err}");
 }
