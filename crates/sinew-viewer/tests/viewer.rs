@@ -32,13 +32,27 @@ fn display_or_skip(what: &str) -> bool {
     display
 }
 
-/// Runs the viewer binary with `args`, returning its exit status and stderr.
+/// One viewer window at a time: parallel clients of one Xvfb have been seen to fail to connect.
+static DISPLAY_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Runs the viewer binary with `args`, returning its exit status and stderr. A failure to
+/// reach the X server (not the viewer's fault) is retried once.
 fn viewer(args: &[&std::ffi::OsStr]) -> (std::process::ExitStatus, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_sinew-viewer"))
-        .args(args)
-        .output()
-        .expect("running sinew-viewer");
-    (o.status, String::from_utf8_lossy(&o.stderr).into_owned())
+    let _one = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    let run = || {
+        let o = Command::new(env!("CARGO_BIN_EXE_sinew-viewer"))
+            .args(args)
+            .output()
+            .expect("running sinew-viewer");
+        (o.status, String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (status, err) = run();
+    if !status.success() && err.contains("cannot open a window") {
+        eprintln!("viewer could not reach the display, retrying once: {err}");
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        return run();
+    }
+    (status, err)
 }
 
 /// Runs a scripted viewer session that must write a `w × h` screenshot; `None` when skipped
