@@ -47,6 +47,9 @@ pub struct Options {
     pub cpu: bool,
     /// Fixed time step per frame in seconds (scripted runs are then deterministic); wall clock when `None`.
     pub fixed_dt: Option<f32>,
+    /// Key presses applied in order once the file is open (scripted runs): single characters
+    /// as on the keyboard, or `space`.
+    pub keys: Vec<String>,
 }
 
 /// The on-screen help line.
@@ -575,6 +578,20 @@ impl ApplicationHandler for App {
                 {
                     self.fail(el, e);
                     return;
+                }
+                for k in self.opts.keys.clone() {
+                    let key = if k.eq_ignore_ascii_case("space") {
+                        Key::Named(NamedKey::Space)
+                    } else if k.chars().count() == 1 {
+                        Key::Character(k.as_str().into())
+                    } else {
+                        self.fail(
+                            el,
+                            anyhow::anyhow!("--keys: {k:?} is not one character or \"space\""),
+                        );
+                        return;
+                    };
+                    self.key(&key);
                 }
                 el.set_control_flow(ControlFlow::Poll);
                 if let Some(g) = &self.gpu {

@@ -32,6 +32,9 @@ struct Cli {
     /// Advance the clip by this many seconds per frame instead of the wall clock.
     #[arg(long)]
     fixed_dt: Option<f32>,
+    /// Key presses to apply at start, comma separated (e.g. `m,g,l`; `space` for Space).
+    #[arg(long, value_delimiter = ',')]
+    keys: Vec<String>,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -58,5 +61,6 @@ fn main() -> anyhow::Result<()> {
         dqs: cli.dqs,
         cpu: cli.cpu,
         fixed_dt: cli.fixed_dt,
+        keys: cli.keys,
     })
 }

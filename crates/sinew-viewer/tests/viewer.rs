@@ -183,3 +183,50 @@ fn viewer_reports_bad_input_by_name_without_panicking() {
     ]);
     assert!(!status.success() && err.contains("--size"), "{err}");
 }
+
+#[test]
+fn viewer_keys_switch_cpu_deformation_and_the_lattice_overlay() {
+    let fox = shared().join("gltf/Fox/Fox.glb");
+    if !display_or_skip("viewer keys test") {
+        return;
+    }
+    let (w, h) = (256, 192);
+    let shot = |keys: &str| {
+        screenshot(
+            &fox,
+            &["--frames", "20", "--fixed-dt", "0.05", "--keys", keys],
+            (w, h),
+        )
+    };
+    // K hides the skeleton; G deforms on the CPU instead; L shows the lattice cage.
+    let Some(gpu) = shot("k") else {
+        return;
+    };
+    let cpu = shot("k,g").expect("CPU frame");
+    let cage = shot("k,l").expect("lattice frame");
+    // Compare the model region only (the status line names the path, and the frame time).
+    let differ = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        (30..h - 30)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let (p, q) = (a.get_pixel(x, y).0, b.get_pixel(x, y).0);
+                p.iter().zip(q).any(|(u, v)| u.abs_diff(v) > 8)
+            })
+            .count()
+    };
+    let (d_cpu, d_cage) = (differ(&gpu, &cpu), differ(&gpu, &cage));
+    eprintln!("model region: CPU vs GPU {d_cpu} px differ, cage shown {d_cage} px differ");
+    assert!(d_cpu < 50, "CPU and GPU frames differ in {d_cpu} pixels");
+    assert!(
+        d_cage > 500,
+        "the lattice cage changed only {d_cage} pixels"
+    );
+    let (status, err) = viewer(&[
+        fox.as_os_str(),
+        "--keys".as_ref(),
+        "xyz".as_ref(),
+        "--frames".as_ref(),
+        "1".as_ref(),
+    ]);
+    assert!(!status.success() && err.contains("\"xyz\""), "{err}");
+}
