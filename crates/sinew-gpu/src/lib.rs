@@ -10,11 +10,15 @@
 //!   handles) and textured 2D grids (warped images), to a window surface or offscreen
 //!   ([`OffscreenTarget`], read back to an RGBA image).
 //!
-//! This crate knows nothing of glTF files, clips or the ECS: callers hand it vertex streams,
-//! influences and palettes (`sinew_math::SkinPalette`) as plain slices.
+//! - [`ecs::GpuBackend`] is the GPU backend of `sinew-ecs`'s deformer stack: mesh entities it
+//!   adopts are skipped by the CPU Deform set and deformed in one batch from the palettes.
+//!
+//! Apart from that bridge, this crate knows nothing of glTF files, clips or the ECS: callers
+//! hand it vertex streams, influences and palettes (`sinew_math::SkinPalette`) as plain slices.
 
 mod context;
 mod deform;
+pub mod ecs;
 mod error;
 mod render;
 

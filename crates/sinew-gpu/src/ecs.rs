@@ -1,0 +1,233 @@
+//! The GPU backend of `sinew-ecs`'s deformer stack: mesh entities handed to a [`GpuBackend`]
+//! are marked [`DeformBackend::External`] (the CPU Deform set skips them) and deformed here, in
+//! one [`DeformBatch`], from the palettes and morph weights the CPU sets computed this frame.
+//!
+//! Per frame: run the schedule, then [`GpuBackend::run`]; draw from [`GpuBackend::batch`]'s
+//! output buffer with each mesh's [`GpuBackend::vertices`] range. The stack's morph and skin
+//! stages (and its LBS/DQS choice, switchable at run time) are honoured; a stack with other
+//! stages (lattice, warp, custom) is refused, naming the mesh.
+
+use std::collections::HashMap;
+use std::ops::Range;
+
+use glam::Vec3;
+use sinew_ecs::bevy_ecs::prelude::{Entity, World};
+use sinew_ecs::{
+    CharacterMesh, CharacterPose, DeformBackend, Deformer, DeformerStack, ExtractedFrame,
+    SkinPalettes,
+};
+
+use crate::{DeformBatch, Deformers, GpuContext, GpuError, MeshDesc, MorphDesc, SkinDesc};
+
+/// Mesh entities deformed on the GPU (see the module docs).
+#[derive(Default)]
+pub struct GpuBackend {
+    batch: Option<DeformBatch>,
+    members: Vec<Entity>,
+    index: HashMap<Entity, usize>,
+}
+
+/// Owned copies of one mesh's streams, in the layout [`MeshDesc`] borrows.
+struct Prepared {
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    joints: Vec<u16>,
+    weights: Vec<f32>,
+    influences: usize,
+    palette_len: usize,
+    skinned: bool,
+    position_deltas: Vec<Vec<Vec3>>,
+    normal_deltas: Option<Vec<Vec<Vec3>>>,
+}
+
+impl GpuBackend {
+    /// An empty backend.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Moves `meshes` (mesh entities of characters) to the GPU, after those already adopted:
+    /// marks their stacks external and rebuilds the batch once.
+    ///
+    /// # Errors
+    /// [`GpuError::Invalid`] naming the entity for one that is not a character mesh, a stack
+    /// with stages the GPU path does not run, or what [`DeformBatch::new`] rejects.
+    pub fn adopt(
+        &mut self,
+        ctx: &GpuContext,
+        deformers: &Deformers,
+        world: &mut World,
+        meshes: &[Entity],
+    ) -> Result<(), GpuError> {
+        let _span = tracing::info_span!("gpu_backend_adopt", meshes = meshes.len()).entered();
+        let mut members = self.members.clone();
+        for &e in meshes {
+            if !self.index.contains_key(&e) && !members.contains(&e) {
+                members.push(e);
+            }
+        }
+        let mut prepared = Vec::with_capacity(members.len());
+        for &e in &members {
+            prepared.push(prepare(world, e)?);
+        }
+        let descs: Vec<MeshDesc<'_>> = prepared
+            .iter()
+            .map(|p| MeshDesc {
+                positions: &p.positions,
+                normals: &p.normals,
+                morph: (!p.position_deltas.is_empty()).then_some(MorphDesc {
+                    position_deltas: &p.position_deltas,
+                    normal_deltas: p.normal_deltas.as_deref(),
+                }),
+                skin: p.skinned.then_some(SkinDesc {
+                    influences: p.influences,
+                    joints: &p.joints,
+                    weights: &p.weights,
+                    palette_len: p.palette_len,
+                }),
+                lattice: None,
+            })
+            .collect();
+        let batch = DeformBatch::new(ctx, deformers, &descs)?;
+        for &e in &members {
+            if let Some(mut stack) = world.get_mut::<DeformerStack>(e) {
+                stack.backend = DeformBackend::External;
+            }
+        }
+        self.index = members.iter().enumerate().map(|(i, &e)| (e, i)).collect();
+        self.members = members;
+        self.batch = Some(batch);
+        Ok(())
+    }
+
+    /// Uploads this frame's palettes, morph weights and skinning methods of the adopted meshes
+    /// the last schedule run evaluated (`ExtractedFrame::external_meshes`) and dispatches the
+    /// batch. Returns how many meshes were updated. Despawned meshes and characters are
+    /// skipped (their instances keep the last output).
+    ///
+    /// # Errors
+    /// [`GpuError::Invalid`] when a palette or morph weight count does not fit its instance.
+    pub fn run(&mut self, ctx: &GpuContext, world: &World) -> Result<usize, GpuError> {
+        let _span = tracing::trace_span!("gpu_backend_run").entered();
+        let Some(batch) = &mut self.batch else {
+            return Ok(0);
+        };
+        let Some(frame) = world.get_resource::<ExtractedFrame>() else {
+            return Ok(0);
+        };
+        let mut updated = 0;
+        for &e in &frame.external_meshes {
+            let Some(&i) = self.index.get(&e) else {
+                continue;
+            };
+            let (Some(cm), Some(stack)) =
+                (world.get::<CharacterMesh>(e), world.get::<DeformerStack>(e))
+            else {
+                continue;
+            };
+            if let Some((s, _)) = &cm.mesh.skin {
+                let Some(palette) = world
+                    .get::<SkinPalettes>(cm.character)
+                    .and_then(|p| p.0.get(*s))
+                else {
+                    continue;
+                };
+                batch.set_palette(i, palette)?;
+                if let Some(m) = stack.skin_method() {
+                    batch.set_method(i, m)?;
+                }
+            }
+            if let Some(targets) = &cm.mesh.morph {
+                let first = cm.mesh.morph_offset;
+                let Some(w) = world
+                    .get::<CharacterPose>(cm.character)
+                    .and_then(|p| p.0.morph_weights.get(first..first + targets.len()))
+                else {
+                    continue;
+                };
+                batch.set_morph_weights(i, w)?;
+            }
+            updated += 1;
+        }
+        batch.run(ctx);
+        Ok(updated)
+    }
+
+    /// The batch (its output buffer holds every adopted mesh's deformed vertices).
+    pub fn batch(&self) -> Option<&DeformBatch> {
+        self.batch.as_ref()
+    }
+
+    /// Batch instance of an adopted mesh entity.
+    pub fn instance_of(&self, mesh: Entity) -> Option<usize> {
+        self.index.get(&mesh).copied()
+    }
+
+    /// Vertex range of an adopted mesh in the batch's output (the `base_vertex` to draw with).
+    pub fn vertices(&self, mesh: Entity) -> Option<Range<u32>> {
+        let i = self.instance_of(mesh)?;
+        Some(self.batch.as_ref()?.instances().get(i)?.vertices.clone())
+    }
+
+    /// Adopted mesh entities, in instance order.
+    pub fn meshes(&self) -> &[Entity] {
+        &self.members
+    }
+}
+
+fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
+    let bad = |what: String| GpuError::Invalid(format!("mesh entity {e:?}: {what}"));
+    let cm = world
+        .get::<CharacterMesh>(e)
+        .ok_or_else(|| bad("not a character mesh".into()))?;
+    let stack = world
+        .get::<DeformerStack>(e)
+        .ok_or_else(|| bad("has no deformer stack".into()))?;
+    if let Some(s) = stack
+        .stages
+        .iter()
+        .find(|s| !matches!(s, Deformer::Morph | Deformer::Skin(_)))
+    {
+        return Err(bad(format!(
+            "stage `{}` of mesh `{}` has no GPU path here (morph and skin only)",
+            s.name(),
+            cm.mesh.name
+        )));
+    }
+    let mesh = &cm.mesh;
+    let n = mesh.vertex_count();
+    let normals = mesh.normals.clone().unwrap_or_else(|| vec![Vec3::Z; n]);
+    let (joints, weights, influences, palette_len, skinned) = match &mesh.skin {
+        Some((_, b)) if stack.skin_method().is_some() => (
+            b.joints().to_vec(),
+            b.weights().to_vec(),
+            b.influences(),
+            b.palette_len(),
+            true,
+        ),
+        _ => (Vec::new(), Vec::new(), 0, 0, false),
+    };
+    let uses_morph = stack.stages.iter().any(|s| matches!(s, Deformer::Morph));
+    let (mut position_deltas, mut normal_deltas) = (Vec::new(), Vec::new());
+    if let (true, Some(t)) = (uses_morph, &mesh.morph) {
+        for d in t.targets() {
+            position_deltas.push(d.positions.clone().unwrap_or_else(|| vec![Vec3::ZERO; n]));
+            normal_deltas.push(d.normals.clone().unwrap_or_else(|| vec![Vec3::ZERO; n]));
+        }
+    }
+    let any_normal_deltas = mesh
+        .morph
+        .as_ref()
+        .is_some_and(|t| t.targets().iter().any(|d| d.normals.is_some()));
+    Ok(Prepared {
+        positions: mesh.positions.clone(),
+        normals,
+        joints,
+        weights,
+        influences,
+        palette_len,
+        skinned,
+        position_deltas,
+        normal_deltas: (uses_morph && any_normal_deltas).then_some(normal_deltas),
+    })
+}
