@@ -122,7 +122,7 @@ impl BbwWarp {
 
 /// The warp `sinew warp` runs: MLS or BBW.
 enum Warper {
-    Mls(ImageWarp),
+    Mls(Box<ImageWarp>),
     Bbw(Box<BbwWarp>),
 }
 
@@ -248,10 +248,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (w, h) = src.dimensions();
     let _span = tracing::info_span!("sinew_warp", w, h, handles = rest.len()).entered();
     let mut warp = match args.method.mls() {
-        Some(m) => Warper::Mls(
+        Some(m) => Warper::Mls(Box::new(
             ImageWarp::new(w, h, m, args.alpha, args.grid, &rest)
                 .with_context(|| format!("cannot set up the warp of {}", args.input.display()))?,
-        ),
+        )),
         None => Warper::Bbw(Box::new(
             BbwWarp::new(&src, args.grid, &rest).with_context(|| {
                 format!("cannot set up the BBW warp of {}", args.input.display())
