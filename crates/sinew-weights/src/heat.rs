@@ -63,6 +63,10 @@ pub struct HeatOptions {
     pub visibility: bool,
     /// What to do with open meshes.
     pub open_mesh: OpenMeshPolicy,
+    /// Solve on the mesh with vertices at bit-identical positions merged (glTF splits vertices
+    /// along UV and normal seams, and some models, like Fox, are triangle soups: unwelded, heat
+    /// cannot diffuse across a seam). Every copy of a merged vertex gets the same weights.
+    pub weld: bool,
 }
 
 impl Default for HeatOptions {
@@ -72,8 +76,33 @@ impl Default for HeatOptions {
             tie_tolerance: 1e-3,
             visibility: true,
             open_mesh: OpenMeshPolicy::Error,
+            weld: true,
         }
     }
+}
+
+/// Merges vertices at bit-identical positions: the unique positions (in first-seen order),
+/// the triangles over them (those that collapse to an edge or a point are dropped), and each
+/// original vertex's unique index.
+pub fn weld(positions: &[Vec3], triangles: &[[u32; 3]]) -> (Vec<Vec3>, Vec<[u32; 3]>, Vec<u32>) {
+    let mut index: std::collections::HashMap<[u32; 3], u32> = std::collections::HashMap::new();
+    let mut unique = Vec::new();
+    let map: Vec<u32> = positions
+        .iter()
+        .map(|p| {
+            let key = [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+            *index.entry(key).or_insert_with(|| {
+                unique.push(*p);
+                (unique.len() - 1) as u32
+            })
+        })
+        .collect();
+    let tris = triangles
+        .iter()
+        .map(|t| t.map(|v| map[v as usize]))
+        .filter(|[a, b, c]| a != b && b != c && a != c)
+        .collect();
+    (unique, tris, map)
 }
 
 /// Bones from a skeleton: one segment from each joint with a parent to that joint, owned by the
@@ -135,6 +164,21 @@ pub fn bone_heat(
     let _span = info_span!("bone_heat", vertices = positions.len(), bones = bones.len()).entered();
     let p = to_f64_checked(positions, "vertex")?;
     check_triangles(triangles, p.len(), "mesh")?;
+    if options.weld {
+        let (wp, wt, map) = weld(positions, triangles);
+        if wp.len() < positions.len() {
+            let unwelded = HeatOptions {
+                weld: false,
+                ..*options
+            };
+            let ww = bone_heat(&wp, &wt, bones, joint_count, &unwelded)?;
+            let mut w = WeightMatrix::zeros(positions.len(), joint_count);
+            for (i, &u) in map.iter().enumerate() {
+                w.row_mut(i).copy_from_slice(ww.row(u as usize));
+            }
+            return Ok(w);
+        }
+    }
     if bones.is_empty() {
         return Err(WeightsError::Empty { what: "bone list" });
     }

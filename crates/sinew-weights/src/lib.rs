@@ -33,7 +33,7 @@ pub mod sparse;
 
 pub use bbw::{BbwMode, BbwOptions, bbw};
 pub use domain2d::{Domain2, Handle2};
-pub use heat::{Bone, HeatOptions, OpenMeshPolicy, bone_heat, bones_from_skeleton};
+pub use heat::{Bone, HeatOptions, OpenMeshPolicy, bone_heat, bones_from_skeleton, weld};
 
 /// Errors of the weight computations. Messages name the object and the index at fault.
 #[derive(Debug, thiserror::Error)]

@@ -120,3 +120,44 @@ fn non_manifold_and_bad_input() {
     let e = bone_heat(&p, &t, &[], 3, &opts).unwrap_err();
     assert!(e.to_string().contains("empty"), "{e}");
 }
+
+/// A triangle soup (every triangle with its own three vertices) gets, after welding, exactly
+/// the weights of the connected mesh at each copy of a vertex.
+#[test]
+fn welded_triangle_soup_matches_the_connected_mesh() {
+    let (p, t) = common::closed_cylinder(0.25, 2.0, 21, 12, 0.0);
+    let bones = two_bone_bones();
+    let connected = bone_heat(&p, &t, &bones, 3, &HeatOptions::default()).expect("connected");
+    let mut soup_p = Vec::new();
+    let mut soup_t = Vec::new();
+    let mut origin = Vec::new();
+    for tri in &t {
+        let base = soup_p.len() as u32;
+        for &v in tri {
+            soup_p.push(p[v as usize]);
+            origin.push(v as usize);
+        }
+        soup_t.push([base, base + 1, base + 2]);
+    }
+    let (wp, wt, _) = sinew_weights::weld(&soup_p, &soup_t);
+    assert_eq!((wp.len(), wt.len()), (p.len(), t.len()));
+    let soup = bone_heat(&soup_p, &soup_t, &bones, 3, &HeatOptions::default()).expect("soup");
+    for (i, &o) in origin.iter().enumerate() {
+        for j in 0..3 {
+            let (a, b) = (soup.get(i, j), connected.get(o, j));
+            assert!(
+                (a - b).abs() <= 1e-9,
+                "vertex {i} (mesh vertex {o}) joint {j}: {a} vs {b}"
+            );
+        }
+    }
+    // Without welding, each triangle is its own (open) component: the weights differ.
+    let unwelded = HeatOptions {
+        weld: false,
+        open_mesh: OpenMeshPolicy::Proceed,
+        ..HeatOptions::default()
+    };
+    let raw = bone_heat(&soup_p, &soup_t, &bones, 3, &unwelded).expect("unwelded soup");
+    let differ = (0..soup_p.len()).any(|i| (raw.get(i, 0) - soup.get(i, 0)).abs() > 1e-3);
+    assert!(differ, "welding must change the soup's weights");
+}

@@ -97,8 +97,11 @@ fn fox_walk_volume() {
         })
         .collect();
     let bones = bones_from_skeleton(&joint_pos, &parents);
-    // Fox's mesh is not watertight (open seams): proceed with the documented warning.
-    let closed = sinew_weights::mesh::boundary_edges(&tris).is_empty();
+    // Fox's mesh is a triangle soup; bone heat welds it first. Whether the welded mesh is
+    // watertight decides if the default (strict) options accept it.
+    let (_, welded, _) = sinew_weights::weld(&rest, &tris);
+    assert!(welded.len() <= tris.len());
+    let closed = sinew_weights::mesh::boundary_edges(&welded).is_empty();
     let opts = HeatOptions {
         open_mesh: OpenMeshPolicy::Proceed,
         ..Default::default()
