@@ -150,6 +150,8 @@ pub struct ExtractedFrame {
     pub cpu_meshes: Vec<Entity>,
     /// Mesh entities deformed by an external backend whose palettes changed this frame.
     pub external_meshes: Vec<Entity>,
+    /// Sprite entities whose streams were rewritten this frame (see [`crate::Sprite`]).
+    pub sprites: Vec<Entity>,
     /// Number of characters evaluated this frame.
     pub characters: usize,
     /// Joints evaluated this frame (sum over evaluated characters).

@@ -418,12 +418,17 @@ pub(crate) fn extract(
     mut frame: ResMut<ExtractedFrame>,
     characters: Query<(&Character, &FrameState)>,
     meshes: Query<(Entity, &CharacterMesh, &DeformerStack, &DeformedMesh)>,
+    sprites: Query<(Entity, &DeformedMesh), With<crate::Sprite>>,
 ) {
     let _span = tracing::trace_span!("sinew::extract").entered();
     let frame = &mut *frame;
     frame.frame = clock.frame;
     frame.cpu_meshes.clear();
     frame.external_meshes.clear();
+    frame.sprites.clear();
+    frame
+        .sprites
+        .extend(sprites.iter().filter(|(_, m)| m.updated).map(|(e, _)| e));
     frame.characters = 0;
     frame.joints = 0;
     frame.vertices = 0;

@@ -49,6 +49,7 @@ fn rigid_motion_of_the_handles_moves_the_sprite_rigidly_and_handles_interpolate(
         handles(),
     );
     rt.run_frame();
+    assert_eq!(rt.extracted().sprites, vec![e], "Extract lists the sprite");
     // Targets at rest: identity.
     let d = deformed(&rt, e);
     assert!(d.updated);
