@@ -854,18 +854,26 @@ fn bilinear_fixed(src: &[u8], w: usize, h: usize, x: i64, y: i64) -> [u8; 4] {
     let (x0, y0) = ((xi >> 8) as usize, (yi >> 8) as usize);
     let (fx, fy) = (xi & 255, yi & 255);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let tap = |px: usize, py: usize| -> [u8; 4] {
+    // The four channels of a tap in 16-bit lanes of a u64 (SWAR): the horizontal blends stay
+    // below 2¹⁶ per lane; the vertical blend needs 24 bits, so even and odd channels take
+    // 32-bit lanes. Per channel this is exactly `((a·(256−fx) + b·fx)·(256−fy) + … + 2¹⁵) >> 16`.
+    let tap = |px: usize, py: usize| -> u64 {
         let o = (py * w + px) * 4;
-        src[o..o + 4].try_into().unwrap_or([0; 4])
+        let p = u64::from(u32::from_le_bytes(
+            src[o..o + 4].try_into().unwrap_or([0; 4]),
+        ));
+        (p & 0xFF) | ((p & 0xFF00) << 8) | ((p & 0xFF_0000) << 16) | ((p & 0xFF00_0000) << 24)
     };
-    let (a, b, c, d) = (tap(x0, y0), tap(x1, y0), tap(x0, y1), tap(x1, y1));
-    let mut out = [0u8; 4];
-    for ch in 0..4 {
-        let top = a[ch] as u32 * (256 - fx) + b[ch] as u32 * fx;
-        let bot = c[ch] as u32 * (256 - fx) + d[ch] as u32 * fx;
-        out[ch] = ((top * (256 - fy) + bot * fy + (1 << 15)) >> 16) as u8;
-    }
-    out
+    let (fx, fy) = (u64::from(fx), u64::from(fy));
+    let top = tap(x0, y0) * (256 - fx) + tap(x1, y0) * fx;
+    let bot = tap(x0, y1) * (256 - fx) + tap(x1, y1) * fx;
+    const LANES: u64 = 0x0000_FFFF_0000_FFFF;
+    const ROUND: u64 = 0x0000_8000_0000_8000;
+    const BYTE: u64 = 0x0000_00FF_0000_00FF;
+    let even = (((top & LANES) * (256 - fy) + (bot & LANES) * fy + ROUND) >> 16) & BYTE;
+    let odd =
+        ((((top >> 16) & LANES) * (256 - fy) + ((bot >> 16) & LANES) * fy + ROUND) >> 16) & BYTE;
+    [even as u8, odd as u8, (even >> 32) as u8, (odd >> 32) as u8]
 }
 
 /// One-shot convenience: warps `src` with an MLS warp of `method` on a `cells × cells` grid.
@@ -895,6 +903,29 @@ mod tests {
         assert_eq!(bilinear(&src, 2, 1, 0.0, 0.0), [0, 0, 0, 255]);
         assert_eq!(bilinear(&src, 2, 1, 1.0, 0.0), [255, 255, 255, 255]);
         assert_eq!(bilinear(&src, 2, 1, 0.5, 0.0), [128, 128, 128, 255]);
+    }
+
+    /// The SWAR sampler equals the per-channel integer formula at every fraction and for
+    /// extreme channel values.
+    #[test]
+    fn swar_bilinear_equals_per_channel_formula() {
+        let src: Vec<u8> = vec![
+            0, 255, 17, 200, 255, 0, 255, 1, //
+            128, 64, 0, 255, 3, 250, 99, 0,
+        ];
+        for fx in 0..256i64 {
+            for fy in (0..256i64).step_by(5) {
+                let got = bilinear_fixed(&src, 2, 2, fx << 8, fy << 8);
+                let (fx, fy) = (fx as u32, fy as u32);
+                for ch in 0..4 {
+                    let g = |i: usize| src[i * 4 + ch] as u32;
+                    let top = g(0) * (256 - fx) + g(1) * fx;
+                    let bot = g(2) * (256 - fx) + g(3) * fx;
+                    let want = ((top * (256 - fy) + bot * fy + (1 << 15)) >> 16) as u8;
+                    assert_eq!(got[ch], want, "fx {fx} fy {fy} channel {ch}");
+                }
+            }
+        }
     }
 
     #[test]
