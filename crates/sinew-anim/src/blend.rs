@@ -269,44 +269,20 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
     }
     let inv = (total + rest_w).recip();
     let n = skeleton.len();
-    if rest_w == 0.0
-        && let Some(pl) = pivot_layer
-    {
-        // No rest-pose fill-in (the usual case): the same sums without the zero rest terms.
-        let pivot_rot = &layers[pl].pose.rotations[..n];
-        for (j, &pivot) in pivot_rot.iter().enumerate() {
-            let (mut t, mut s, mut q) =
-                (Vec3::ZERO, Vec3::ZERO, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
-            for l in layers {
-                let w = l.weight;
-                if w == 0.0 {
-                    continue;
-                }
-                t += l.pose.translations[j] * w;
-                s += l.pose.scales[j] * w;
-                let lq = l.pose.rotations[j];
-                q += if lq.dot(pivot) < 0.0 { lq * -w } else { lq * w };
-            }
-            let len2 = q.length_squared();
-            out.translations[j] = t * inv;
-            out.scales[j] = s * inv;
-            out.rotations[j] = if len2 > 1e-24 {
-                q * len2.sqrt().recip()
-            } else {
-                pivot
-            };
-        }
-        return;
-    }
+    let zero = (Vec3::ZERO, Vec3::ZERO, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
     for j in 0..n {
         let pivot = pivot_layer.map_or(rest.rotations[j], |i| layers[i].pose.rotations[j]);
-        let mut t = rest.translations[j] * rest_w;
-        let mut s = rest.scales[j] * rest_w;
-        let rq = rest.rotations[j];
-        let mut q = if rq.dot(pivot) < 0.0 {
-            -rq * rest_w
+        // Without a rest-pose fill-in (the usual case) the rest terms are zero: skip them.
+        let (mut t, mut s, mut q) = if rest_w == 0.0 {
+            zero
         } else {
-            rq * rest_w
+            let rq = rest.rotations[j];
+            let rq = if rq.dot(pivot) < 0.0 { -rq } else { rq };
+            (
+                rest.translations[j] * rest_w,
+                rest.scales[j] * rest_w,
+                rq * rest_w,
+            )
         };
         for l in layers {
             let w = l.weight;
