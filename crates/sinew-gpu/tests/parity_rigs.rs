@@ -346,19 +346,7 @@ fn lbs_collapses_and_dqs_keeps_volume_on_a_half_turn() {
     };
     let deformers = Deformers::new(&ctx);
     let rig = cylinder(21, 16, 0.2, 2.0, 2);
-    let skin = SkinDesc {
-        influences: rig.k,
-        joints: &rig.joints,
-        weights: &rig.weights,
-        palette_len: 2,
-    };
-    let m = MeshDesc {
-        positions: &rig.positions,
-        normals: &rig.normals,
-        morph: None,
-        skin: Some(skin),
-        lattice: None,
-    };
+    let m = rig.skinned_mesh(2);
     let mut batch = DeformBatch::new(&ctx, &deformers, &[m, m]).unwrap();
     let joints = vec![
         RefJoint::rigid([0.0, 0.0, 0.0, 1.0], [0.0; 3]),

@@ -8,8 +8,8 @@ use common::*;
 use glam::{Mat4, Vec3};
 use sinew_deform::skin::SkinMethod;
 use sinew_gpu::{
-    Camera, DeformBatch, Deformers, DrawMesh, GpuContext, GridVertex, LineVertex, MeshDesc,
-    OffscreenTarget, OrbitCamera, PointSprite, Renderer, Scene, SkinDesc,
+    Camera, DeformBatch, Deformers, DrawMesh, GpuContext, GridVertex, LineVertex, OffscreenTarget,
+    OrbitCamera, PointSprite, Renderer, Scene,
 };
 
 const BG: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
@@ -27,19 +27,7 @@ fn lbs_and_dqs_renders_of_a_twisted_cylinder_differ() {
     };
     let deformers = Deformers::new(&ctx);
     let rig = cylinder(33, 24, 0.25, 2.0, 2);
-    let skin = SkinDesc {
-        influences: rig.k,
-        joints: &rig.joints,
-        weights: &rig.weights,
-        palette_len: 2,
-    };
-    let m = MeshDesc {
-        positions: &rig.positions,
-        normals: &rig.normals,
-        morph: None,
-        skin: Some(skin),
-        lattice: None,
-    };
+    let m = rig.skinned_mesh(2);
     let mut batch = DeformBatch::new(&ctx, &deformers, &[m, m]).unwrap();
     let joints = vec![
         RefJoint::rigid([0.0, 0.0, 0.0, 1.0], [0.0; 3]),

@@ -224,6 +224,24 @@ pub fn ref_dqs(joints: &[RefJoint], js: &[u16], ws: &[f32], p: V3, n: V3) -> (V3
 /// A capped-free cylinder along +Y: `rings × segments` vertices with radial normals,
 /// triangle indices, and smooth weights over `joints` joints spaced along the axis
 /// (K = 4 with zero-weight padding).
+impl Rig {
+    /// The rig as a skinned mesh over `palette_len` joints (no morph, no lattice).
+    pub fn skinned_mesh(&self, palette_len: usize) -> sinew_gpu::MeshDesc<'_> {
+        sinew_gpu::MeshDesc {
+            positions: &self.positions,
+            normals: &self.normals,
+            morph: None,
+            skin: Some(sinew_gpu::SkinDesc {
+                influences: self.k,
+                joints: &self.joints,
+                weights: &self.weights,
+                palette_len,
+            }),
+            lattice: None,
+        }
+    }
+}
+
 pub struct Rig {
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
