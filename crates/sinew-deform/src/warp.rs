@@ -492,11 +492,6 @@ pub struct ImageWarp {
     deformed: Vec<Vec2>,
     mls: MlsWarp,
     tris: Vec<TriSetup>,
-    /// Triangles per row band, in triangle order: band `b` draws
-    /// `bin_tris[bin_start[b]..bin_start[b + 1]]` (rebuilt with the triangles, storage reused).
-    bin_start: Vec<u32>,
-    bin_tris: Vec<u32>,
-    bin_next: Vec<u32>,
 }
 
 /// Checks that every handle lies in the image domain.
@@ -570,9 +565,6 @@ impl ImageWarp {
             rest,
             mls,
             tris: vec![TriSetup::default(); 2 * cells * cells],
-            bin_start: Vec::new(),
-            bin_tris: Vec::new(),
-            bin_next: Vec::new(),
         })
     }
 
@@ -633,41 +625,6 @@ impl ImageWarp {
                         setup_triangle([def[a], def[d], def[c]], [rest[a], rest[d], rest[c]]);
                 }
             });
-        self.bin_triangles();
-    }
-
-    /// Sorts the triangles into the row bands they touch (a stable counting sort, so each band
-    /// keeps triangle order and later triangles still win where a fold overlaps).
-    fn bin_triangles(&mut self) {
-        let h = self.height as i32;
-        let bands = (self.height as usize).div_ceil(BAND_ROWS);
-        let range = |t: &TriSetup| -> Option<(usize, usize)> {
-            let (y0, y1) = (t.y0.max(0), t.y1.min(h - 1));
-            (y0 <= y1).then_some((y0 as usize / BAND_ROWS, y1 as usize / BAND_ROWS))
-        };
-        self.bin_start.clear();
-        self.bin_start.resize(bands + 1, 0);
-        for t in &self.tris {
-            if let Some((b0, b1)) = range(t) {
-                for b in b0..=b1 {
-                    self.bin_start[b + 1] += 1;
-                }
-            }
-        }
-        for b in 0..bands {
-            self.bin_start[b + 1] += self.bin_start[b];
-        }
-        self.bin_tris.resize(self.bin_start[bands] as usize, 0);
-        self.bin_next.clear();
-        self.bin_next.extend_from_slice(&self.bin_start[..bands]);
-        for (i, t) in self.tris.iter().enumerate() {
-            if let Some((b0, b1)) = range(t) {
-                for b in b0..=b1 {
-                    self.bin_tris[self.bin_next[b] as usize] = i as u32;
-                    self.bin_next[b] += 1;
-                }
-            }
-        }
     }
 
     /// Source position of output point `(x, y)` through the deformed grid (the last triangle
@@ -711,7 +668,7 @@ impl ImageWarp {
         }
         let _span = tracing::debug_span!("image_warp", w = self.width, h = self.height).entered();
         self.deform_grid(targets)?;
-        rasterise(&self.tris, &self.bin_start, &self.bin_tris, src, dst);
+        rasterise(&self.tris, src, dst);
         Ok(())
     }
 }
@@ -775,13 +732,7 @@ fn edge_x(a: Vec2, b: Vec2, y: f32) -> f32 {
 }
 
 /// Rasterises prepared triangles into `dst` (same size as `src`), in fixed row bands.
-fn rasterise(
-    tris: &[TriSetup],
-    bin_start: &[u32],
-    bin_tris: &[u32],
-    src: &RgbaImage,
-    dst: &mut RgbaImage,
-) {
+fn rasterise(tris: &[TriSetup], src: &RgbaImage, dst: &mut RgbaImage) {
     let (w, h) = src.dimensions();
     let (w, h) = (w as usize, h as usize);
     let src_raw: &[u8] = src.as_raw();
@@ -793,8 +744,7 @@ fn rasterise(
             rows.fill(0);
             let by0 = (band * BAND_ROWS) as i32;
             let by1 = by0 + (rows.len() / (w * 4)) as i32 - 1;
-            let bin = &bin_tris[bin_start[band] as usize..bin_start[band + 1] as usize];
-            for t in bin.iter().map(|&i| &tris[i as usize]) {
+            for t in tris {
                 let (y0, y1) = (t.y0.max(by0).max(0), t.y1.min(by1).min(h as i32 - 1));
                 for y in y0..=y1 {
                     let yf = y as f32;
@@ -816,64 +766,37 @@ fn rasterise(
                     }
                     let (xs, xe) = (xs as usize, xe as usize);
                     let row = &mut rows[(y - by0) as usize * w * 4..][..w * 4];
-                    // The source position steps by (m0, m3) per pixel: in 16.16 fixed point
-                    // from the row's first pixel (exact in f32), so the inner loop has no
-                    // float conversions; the drift over a row stays below 2⁻⁶ px.
                     let m = &t.m;
-                    let xf = xs as f32;
-                    let fixed = |v: f32| (v as f64 * 65536.0) as i64;
-                    let (mut sx, mut sy) = (
-                        fixed(m[0] * xf + m[1] * yf + m[2]),
-                        fixed(m[3] * xf + m[4] * yf + m[5]),
-                    );
-                    let (dx, dy) = (fixed(m[0]), fixed(m[3]));
-                    for px in row[xs * 4..(xe + 1) * 4].chunks_exact_mut(4) {
-                        px.copy_from_slice(&bilinear_fixed(src_raw, w, h, sx, sy));
-                        sx += dx;
-                        sy += dy;
+                    for x in xs..=xe {
+                        let xf = x as f32;
+                        let sx = m[0] * xf + m[1] * yf + m[2];
+                        let sy = m[3] * xf + m[4] * yf + m[5];
+                        let px = bilinear(src_raw, w, h, sx, sy);
+                        row[x * 4..x * 4 + 4].copy_from_slice(&px);
                     }
                 }
             }
         });
 }
 
-/// Bilinear RGBA8 sample at pixel-centre coordinates `(x, y)`, clamped to the image (8-bit
-/// fractional weights, one rounding at the end); [`bilinear_fixed`] with exact conversion.
-#[cfg(test)]
-fn bilinear(src: &[u8], w: usize, h: usize, x: f32, y: f32) -> [u8; 4] {
-    let fixed = |v: f32| (v as f64 * 65536.0) as i64;
-    bilinear_fixed(src, w, h, fixed(x), fixed(y))
-}
-
-/// Bilinear RGBA8 sample at 16.16 fixed-point pixel-centre coordinates, clamped to the image
-/// (8-bit fractional weights, one rounding at the end).
+/// Bilinear RGBA8 sample at pixel-centre coordinates `(x, y)`, clamped to the image.
 #[inline(always)]
-fn bilinear_fixed(src: &[u8], w: usize, h: usize, x: i64, y: i64) -> [u8; 4] {
-    let xi = (x.clamp(0, ((w - 1) as i64) << 16) >> 8) as u32;
-    let yi = (y.clamp(0, ((h - 1) as i64) << 16) >> 8) as u32;
-    let (x0, y0) = ((xi >> 8) as usize, (yi >> 8) as usize);
-    let (fx, fy) = (xi & 255, yi & 255);
+fn bilinear(src: &[u8], w: usize, h: usize, x: f32, y: f32) -> [u8; 4] {
+    let x = x.clamp(0.0, (w - 1) as f32);
+    let y = y.clamp(0.0, (h - 1) as f32);
+    let (x0, y0) = (x as usize, y as usize);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    // The four channels of a tap in 16-bit lanes of a u64 (SWAR): the horizontal blends stay
-    // below 2¹⁶ per lane; the vertical blend needs 24 bits, so even and odd channels take
-    // 32-bit lanes. Per channel this is exactly `((a·(256−fx) + b·fx)·(256−fy) + … + 2¹⁵) >> 16`.
-    let tap = |px: usize, py: usize| -> u64 {
-        let o = (py * w + px) * 4;
-        let p = u64::from(u32::from_le_bytes(
-            src[o..o + 4].try_into().unwrap_or([0; 4]),
-        ));
-        (p & 0xFF) | ((p & 0xFF00) << 8) | ((p & 0xFF_0000) << 16) | ((p & 0xFF00_0000) << 24)
-    };
-    let (fx, fy) = (u64::from(fx), u64::from(fy));
-    let top = tap(x0, y0) * (256 - fx) + tap(x1, y0) * fx;
-    let bot = tap(x0, y1) * (256 - fx) + tap(x1, y1) * fx;
-    const LANES: u64 = 0x0000_FFFF_0000_FFFF;
-    const ROUND: u64 = 0x0000_8000_0000_8000;
-    const BYTE: u64 = 0x0000_00FF_0000_00FF;
-    let even = (((top & LANES) * (256 - fy) + (bot & LANES) * fy + ROUND) >> 16) & BYTE;
-    let odd =
-        ((((top >> 16) & LANES) * (256 - fy) + ((bot >> 16) & LANES) * fy + ROUND) >> 16) & BYTE;
-    [even as u8, odd as u8, (even >> 32) as u8, (odd >> 32) as u8]
+    let fx = ((x - x0 as f32) * 256.0) as u32;
+    let fy = ((y - y0 as f32) * 256.0) as u32;
+    let (p00, p10) = ((y0 * w + x0) * 4, (y0 * w + x1) * 4);
+    let (p01, p11) = ((y1 * w + x0) * 4, (y1 * w + x1) * 4);
+    let mut out = [0u8; 4];
+    for (c, o) in out.iter_mut().enumerate() {
+        let top = src[p00 + c] as u32 * (256 - fx) + src[p10 + c] as u32 * fx;
+        let bot = src[p01 + c] as u32 * (256 - fx) + src[p11 + c] as u32 * fx;
+        *o = ((top * (256 - fy) + bot * fy + (1 << 15)) >> 16) as u8;
+    }
+    out
 }
 
 /// One-shot convenience: warps `src` with an MLS warp of `method` on a `cells × cells` grid.
@@ -903,29 +826,6 @@ mod tests {
         assert_eq!(bilinear(&src, 2, 1, 0.0, 0.0), [0, 0, 0, 255]);
         assert_eq!(bilinear(&src, 2, 1, 1.0, 0.0), [255, 255, 255, 255]);
         assert_eq!(bilinear(&src, 2, 1, 0.5, 0.0), [128, 128, 128, 255]);
-    }
-
-    /// The SWAR sampler equals the per-channel integer formula at every fraction and for
-    /// extreme channel values.
-    #[test]
-    fn swar_bilinear_equals_per_channel_formula() {
-        let src: Vec<u8> = vec![
-            0, 255, 17, 200, 255, 0, 255, 1, //
-            128, 64, 0, 255, 3, 250, 99, 0,
-        ];
-        for fx in 0..256i64 {
-            for fy in (0..256i64).step_by(5) {
-                let got = bilinear_fixed(&src, 2, 2, fx << 8, fy << 8);
-                let (fx, fy) = (fx as u32, fy as u32);
-                for ch in 0..4 {
-                    let g = |i: usize| src[i * 4 + ch] as u32;
-                    let top = g(0) * (256 - fx) + g(1) * fx;
-                    let bot = g(2) * (256 - fx) + g(3) * fx;
-                    let want = ((top * (256 - fy) + bot * fy + (1 << 15)) >> 16) as u8;
-                    assert_eq!(got[ch], want, "fx {fx} fy {fy} channel {ch}");
-                }
-            }
-        }
     }
 
     #[test]
