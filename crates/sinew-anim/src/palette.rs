@@ -50,6 +50,10 @@ pub fn compute_palette(
         out.stretch.resize(n, Mat3::IDENTITY);
     }
     let mut any = false;
+    // Whether stretches will probably be read: then rigid joints write their identity in the
+    // main pass. Predicted from the last frame, so a steady animation (always rigid, or always
+    // scaled) never classifies a joint twice; a wrong guess costs one fix-up pass below.
+    let expect_stretch = out.has_stretch;
     let iter = skin.joints.iter().zip(&skin.inverse_bind).zip(
         out.matrices
             .iter_mut()
@@ -63,8 +67,11 @@ pub fn compute_palette(
         match classify(&a.matrix3) {
             Kind::Rigid => {
                 // As DualQuat::from_rigid_affine, inlined (this is the hot path). The stretch
-                // is written only if another joint turns out to stretch (below).
+                // is written only when stretches are going to be read (see `expect_stretch`).
                 *dq = rigid_dq(renormalize(glam::Quat::from_mat3a(&a.matrix3)), t);
+                if expect_stretch {
+                    *s = Mat3::IDENTITY;
+                }
             }
             Kind::Uniform(k) => {
                 // M = (M / k) · (k I): the polar decomposition of a uniformly scaled rotation.
@@ -81,8 +88,8 @@ pub fn compute_palette(
             }
         }
     }
-    if any {
-        // Stretches are read now: the rigid joints' must be the identity.
+    if any && !expect_stretch {
+        // Stretches are read now but rigid joints skipped theirs: they must be the identity.
         for (m, s) in out.matrices.iter().zip(&mut out.stretch) {
             if matches!(classify(&m.matrix3), Kind::Rigid) {
                 *s = Mat3::IDENTITY;
