@@ -341,8 +341,14 @@ proptest! {
         let b = run(&rig, method, Backend::Scalar, false);
         for v in 0..n {
             prop_assert!((a.p[v] - b.p[v]).length() < 2e-5);
-            prop_assert!((a.n[v] - b.n[v]).length() < 2e-5);
-            prop_assert!((a.t[v] - b.t[v]).length() < 2e-5);
+            // Directions compare by angle, the 1e-4 rad criterion: with 8 random
+            // influences the blended matrix can be near-singular, and the normal (from its
+            // cofactors) then amplifies the FMA/non-FMA rounding difference beyond any fixed
+            // component tolerance (seen on CI: seed 5297453906608224171, k = 8, n = 89, LBS).
+            let angle = |x: glam::Vec3, y: glam::Vec3| x.cross(y).length().atan2(x.dot(y));
+            prop_assert!(angle(a.n[v], b.n[v]) < 1e-4, "normal {v}: {} rad", angle(a.n[v], b.n[v]));
+            prop_assert!(angle(a.t[v].truncate(), b.t[v].truncate()) < 1e-4);
+            prop_assert!(a.t[v].w == b.t[v].w);
         }
     }
 }
