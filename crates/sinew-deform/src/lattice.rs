@@ -16,9 +16,13 @@
 //! `1e-5` (and are then clamped into the box).
 //!
 //! Workflow: [`LatticeBinding::bind`] once per mesh (a lattice may deform any number of meshes,
-//! each with its own binding) computes per vertex its box coordinates and its sparse, separable
-//! basis weights and their derivatives. Each frame [`deform`] (or [`deform_par`]) is then a
-//! sparse weighted sum over the current displacements, without allocation. Normals are
+//! each with its own binding) computes per vertex its box coordinates (and, for Bernstein
+//! lattices other than 4×4×4, the full basis rows). Each frame [`deform`] (or [`deform_par`])
+//! evaluates the separable basis and its derivatives from those coordinates and sums over the
+//! current displacements, without allocation. Blocks of 8 consecutive vertices that share one
+//! 4×4×4 window of control points (all of them on a 4×4×4 lattice; most of a mesh's on finer
+//! ones) run on an AVX2+FMA kernel, one vertex per lane, when the CPU has it (chosen at run
+//! time; [`deform_with`] can force the scalar path). Normals are
 //! transformed by the inverse-transpose of the Jacobian (from the analytic basis derivatives),
 //! tangents by the Jacobian; both are renormalised.
 //!
@@ -29,6 +33,18 @@
 
 use glam::{Affine3A, Mat3A, Vec3, Vec3A, Vec4};
 use rayon::prelude::*;
+
+use crate::Backend;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
+/// Vertices per SIMD block. Blocks start at vertex indices that are multiples of 8, whatever
+/// the chunking, so the path a vertex takes never depends on the thread count.
+const BLOCK: usize = 8;
+
+/// Window marker of a block that takes the scalar path.
+const SCALAR_BLOCK: [u16; 3] = [u16::MAX; 3];
 
 /// Vertices per parallel work item in the `_par` functions. Fixed, so the split never depends
 /// on the thread count (the per-vertex math is independent anyway: results are bit-identical).
@@ -342,8 +358,12 @@ struct Stencil4 {
 
 #[derive(Debug, Clone, PartialEq)]
 enum Stencils {
-    /// B-spline, or Bernstein with 4 control points on every axis.
-    Four(Vec<Stencil4>),
+    /// B-spline, or Bernstein with 4 control points on every axis. The basis weights are
+    /// recomputed from the box coordinates each frame (cheaper than streaming a 144-byte stencil
+    /// per vertex). Per block of [`BLOCK`] vertices: the start (per axis) of the 4×4×4 window of
+    /// control points all of the block's vertices use, or [`SCALAR_BLOCK`] when they do not
+    /// share one (or one is outside the box, or the block is the short tail).
+    Four { windows: Vec<[u16; 3]> },
     /// Bernstein with another resolution: per vertex `[w_x(l), w_y(m), w_z(n), dw_x, dw_y, dw_z]`.
     General { stride: usize, data: Vec<f32> },
 }
@@ -387,7 +407,9 @@ impl LatticeBinding {
             key: lattice.layout_key(),
             local: Vec::new(),
             inside: Vec::new(),
-            stencils: Stencils::Four(Vec::new()),
+            stencils: Stencils::Four {
+                windows: Vec::new(),
+            },
         };
         b.rebind(lattice, positions)?;
         Ok(b)
@@ -399,7 +421,9 @@ impl LatticeBinding {
             key: lattice.layout_key(),
             local: Vec::new(),
             inside: Vec::new(),
-            stencils: Stencils::Four(Vec::new()),
+            stencils: Stencils::Four {
+                windows: Vec::new(),
+            },
         };
         b.rebind_par(lattice, positions)?;
         Ok(b)
@@ -411,13 +435,19 @@ impl LatticeBinding {
         let _span = tracing::trace_span!("lattice_bind", vertices = positions.len()).entered();
         self.prepare(lattice, positions)?;
         match &mut self.stencils {
-            Stencils::Four(st) => {
-                for ((p, (loc, ins)), st) in positions
+            Stencils::Four { windows } => {
+                for (p, (loc, ins)) in positions
                     .iter()
                     .zip(self.local.iter_mut().zip(self.inside.iter_mut()))
-                    .zip(st.iter_mut())
                 {
-                    bind_four(lattice, *p, loc, ins, st);
+                    bind_four(lattice, *p, loc, ins);
+                }
+                for ((w, loc), ins) in windows
+                    .iter_mut()
+                    .zip(self.local.chunks(BLOCK))
+                    .zip(self.inside.chunks(BLOCK))
+                {
+                    *w = block_window(lattice, loc, ins);
                 }
             }
             Stencils::General { stride, data } => {
@@ -442,15 +472,22 @@ impl LatticeBinding {
         let _span = tracing::trace_span!("lattice_bind_par", vertices = positions.len()).entered();
         self.prepare(lattice, positions)?;
         match &mut self.stencils {
-            Stencils::Four(st) => {
+            Stencils::Four { windows } => {
                 positions
                     .par_chunks(PAR_CHUNK)
                     .zip(self.local.par_chunks_mut(PAR_CHUNK))
                     .zip(self.inside.par_chunks_mut(PAR_CHUNK))
-                    .zip(st.par_chunks_mut(PAR_CHUNK))
-                    .for_each(|(((p, loc), ins), st)| {
-                        for (((p, loc), ins), st) in p.iter().zip(loc).zip(ins).zip(st) {
-                            bind_four(lattice, *p, loc, ins, st);
+                    .zip(windows.par_chunks_mut(PAR_CHUNK / BLOCK))
+                    .for_each(|(((p, loc), ins), windows)| {
+                        for ((p, loc), ins) in p.iter().zip(loc.iter_mut()).zip(ins.iter_mut()) {
+                            bind_four(lattice, *p, loc, ins);
+                        }
+                        for ((w, loc), ins) in windows
+                            .iter_mut()
+                            .zip(loc.chunks(BLOCK))
+                            .zip(ins.chunks(BLOCK))
+                        {
+                            *w = block_window(lattice, loc, ins);
                         }
                     });
             }
@@ -484,11 +521,13 @@ impl LatticeBinding {
         self.inside.resize(n, false);
         let four = lattice.basis == LatticeBasis::BSpline || lattice.resolution == [4, 4, 4];
         if four {
-            if !matches!(self.stencils, Stencils::Four(_)) {
-                self.stencils = Stencils::Four(Vec::new());
+            if !matches!(self.stencils, Stencils::Four { .. }) {
+                self.stencils = Stencils::Four {
+                    windows: Vec::new(),
+                };
             }
-            if let Stencils::Four(st) = &mut self.stencils {
-                st.resize(n, Stencil4::default());
+            if let Stencils::Four { windows } = &mut self.stencils {
+                windows.resize(n.div_ceil(BLOCK), SCALAR_BLOCK);
             }
         } else {
             let stride = 2 * lattice.resolution.iter().sum::<usize>();
@@ -497,7 +536,7 @@ impl LatticeBinding {
                     *s = stride;
                     data.resize(n * stride, 0.0);
                 }
-                Stencils::Four(_) => {
+                Stencils::Four { .. } => {
                     self.stencils = Stencils::General {
                         stride,
                         data: vec![0.0; n * stride],
@@ -516,6 +555,16 @@ impl LatticeBinding {
     /// Box coordinates of each bound vertex (clamped into `[0, 1]³` for inside vertices).
     pub fn local_coords(&self) -> &[Vec3] {
         &self.local
+    }
+
+    /// Number of 8-vertex blocks whose vertices share one 4×4×4 window of control points, so
+    /// [`deform`] runs them on the SIMD kernel where the CPU has AVX2+FMA. Vertices that are
+    /// close in index and in space (as in most meshes) make most blocks qualify.
+    pub fn simd_blocks(&self) -> usize {
+        match &self.stencils {
+            Stencils::Four { windows } => windows.iter().filter(|w| **w != SCALAR_BLOCK).count(),
+            Stencils::General { .. } => 0,
+        }
     }
 
     /// Whether each bound vertex lies inside the box (outside vertices are left unchanged).
@@ -582,6 +631,15 @@ fn bspline_weights(t: f32) -> ([f32; 4], [f32; 4]) {
     (w, dw)
 }
 
+/// Cubic Bernstein weights `(1−s)³, 3s(1−s)², 3s²(1−s), s³` and their derivatives.
+fn bernstein3_weights(s: f32) -> ([f32; 4], [f32; 4]) {
+    let r = 1.0 - s;
+    let (r2, s2) = (r * r, s * s);
+    let w = [r2 * r, 3.0 * s * r2, 3.0 * s2 * r, s2 * s];
+    let (sr6, r23, s23) = (6.0 * (s * r), 3.0 * r2, 3.0 * s2);
+    (w, [-r23, r23 - sr6, sr6 - s23, s23])
+}
+
 /// The 4-wide stencil of box coordinates `s`, or `None` when outside the box.
 fn stencil4(lattice: &Lattice, s: Vec3) -> Option<Stencil4> {
     let s = inside(s)?;
@@ -593,8 +651,7 @@ fn stencil4(lattice: &Lattice, s: Vec3) -> Option<Stencil4> {
         let sa = s[axis];
         match lattice.basis {
             LatticeBasis::BSpline => {
-                let u = sa * (n - 1) as f32;
-                let cell = (u.floor() as usize).min(n - 2);
+                let (cell, u) = bspline_cell(sa, n);
                 let t = u - cell as f32;
                 let (w, dw) = bspline_weights(t);
                 let scale = (n - 1) as f32;
@@ -606,10 +663,11 @@ fn stencil4(lattice: &Lattice, s: Vec3) -> Option<Stencil4> {
                 }
             }
             LatticeBasis::Bernstein => {
+                let (w, dw) = bernstein3_weights(sa);
                 for c in 0..4 {
                     st.idx[axis][c] = (c * strides[axis]) as u32;
-                    st.w[axis][c] = bernstein(3, c, sa as f64) as f32;
-                    st.dw[axis][c] = bernstein_deriv(3, c, sa as f64) as f32;
+                    st.w[axis][c] = w[c];
+                    st.dw[axis][c] = dw[c];
                 }
             }
         }
@@ -617,19 +675,57 @@ fn stencil4(lattice: &Lattice, s: Vec3) -> Option<Stencil4> {
     Some(st)
 }
 
-fn bind_four(lattice: &Lattice, p: Vec3, loc: &mut Vec3, ins: &mut bool, st: &mut Stencil4) {
+fn bind_four(lattice: &Lattice, p: Vec3, loc: &mut Vec3, ins: &mut bool) {
     let s = lattice.local_coords(p);
-    match stencil4(lattice, s) {
-        Some(found) => {
-            *loc = s.clamp(Vec3::ZERO, Vec3::ONE);
+    match inside(s) {
+        Some(c) => {
+            *loc = c;
             *ins = true;
-            *st = found;
         }
         None => {
             *loc = s;
             *ins = false;
-            *st = Stencil4::default();
         }
+    }
+}
+
+/// Whether the SIMD block kernel handles this lattice: every axis's stencil is a 4-wide window
+/// of control points (B-spline with ≥ 4 points per axis, or cubic Bernstein).
+fn simd_layout(lattice: &Lattice) -> bool {
+    match lattice.basis {
+        LatticeBasis::BSpline => lattice.resolution.iter().all(|&n| n >= 4),
+        LatticeBasis::Bernstein => lattice.resolution == [4, 4, 4],
+    }
+}
+
+/// B-spline cell along an axis with `n` control points, and the box coordinate scaled to it.
+#[inline(always)]
+fn bspline_cell(sa: f32, n: usize) -> (usize, f32) {
+    let u = sa * (n - 1) as f32;
+    let cell = (u.floor() as usize).min(n - 2);
+    (cell, u)
+}
+
+/// The shared window start of a block (see [`Stencils::Four`]), or [`SCALAR_BLOCK`].
+fn block_window(lattice: &Lattice, local: &[Vec3], inside: &[bool]) -> [u16; 3] {
+    if local.len() != BLOCK || !simd_layout(lattice) || inside.iter().any(|&i| !i) {
+        return SCALAR_BLOCK;
+    }
+    let res = lattice.resolution;
+    let window = |s: Vec3| -> [u16; 3] {
+        [0, 1, 2].map(|a| match lattice.basis {
+            LatticeBasis::BSpline => {
+                let (cell, _) = bspline_cell(s[a], res[a]);
+                cell.saturating_sub(1).min(res[a] - 4) as u16
+            }
+            LatticeBasis::Bernstein => 0,
+        })
+    };
+    let first = window(local[0]);
+    if local[1..].iter().all(|&s| window(s) == first) {
+        first
+    } else {
+        SCALAR_BLOCK
     }
 }
 
@@ -808,14 +904,16 @@ fn validate(
     Ok(())
 }
 
-/// Deforms vertices `start..start + out.positions.len()`.
+/// Deforms vertices `start..start + out.positions.len()` (`start` a multiple of [`BLOCK`]).
 fn deform_range(
     lattice: &Lattice,
     binding: &LatticeBinding,
     input: &LatticeInput,
     start: usize,
     out: LatticeOutput,
+    simd: bool,
 ) {
+    debug_assert_eq!(start % BLOCK, 0);
     let inv_lin = lattice.inverse.matrix3;
     let d = &lattice.displacements;
     let LatticeOutput {
@@ -823,31 +921,93 @@ fn deform_range(
         mut normals,
         mut tangents,
     } = out;
-    for (o, out_p) in positions.iter_mut().enumerate() {
-        let v = start + o;
-        let p = input.positions[v];
-        let n = input.normals.map(|n| n[v]);
-        let t = input.tangents.map(|t| t[v]);
-        let out_n = normals.as_deref_mut().map(|s| &mut s[o]);
-        let out_t = tangents.as_deref_mut().map(|s| &mut s[o]);
-        if !binding.inside[v] {
-            *out_p = p;
-            if let (Some(on), Some(n)) = (out_n, n) {
-                *on = n;
+    let len = positions.len();
+    let scalar =
+        |o: usize, out_p: &mut Vec3, out_n: Option<&mut Vec3>, out_t: Option<&mut Vec4>| {
+            let v = start + o;
+            let p = input.positions[v];
+            let n = input.normals.map(|n| n[v]);
+            let t = input.tangents.map(|t| t[v]);
+            if !binding.inside[v] {
+                *out_p = p;
+                if let (Some(on), Some(n)) = (out_n, n) {
+                    *on = n;
+                }
+                if let (Some(ot), Some(t)) = (out_t, t) {
+                    *ot = t;
+                }
+                return;
             }
-            if let (Some(ot), Some(t)) = (out_t, t) {
-                *ot = t;
-            }
+            let disp = match &binding.stencils {
+                Stencils::Four { .. } => match stencil4(lattice, binding.local[v]) {
+                    Some(st) => eval4(d, &st),
+                    None => (Vec3A::ZERO, Vec3A::ZERO, Vec3A::ZERO, Vec3A::ZERO),
+                },
+                Stencils::General { stride, data } => {
+                    eval_general(d, lattice.resolution, &data[v * stride..(v + 1) * stride])
+                }
+            };
+            write_vertex(&inv_lin, disp, p, n, t, out_p, out_n, out_t);
+        };
+    #[cfg(target_arch = "x86_64")]
+    let setup = avx2::Setup {
+        d,
+        res: lattice.resolution,
+        bspline: lattice.basis == LatticeBasis::BSpline,
+        inv_lin,
+    };
+    let mut o = 0;
+    while o < len {
+        let end = (o + BLOCK).min(len);
+        #[cfg(target_arch = "x86_64")]
+        if simd
+            && end - o == BLOCK
+            && let Stencils::Four { windows } = &binding.stencils
+            && windows[(start + o) / BLOCK] != SCALAR_BLOCK
+        {
+            let window = windows[(start + o) / BLOCK];
+            let v = start + o;
+            let blk = avx2::Block {
+                local: binding.local[v..v + BLOCK].as_ptr(),
+                pos_in: input.positions[v..v + BLOCK].as_ptr(),
+                nrm_in: input
+                    .normals
+                    .map_or(std::ptr::null(), |n| n[v..v + BLOCK].as_ptr()),
+                tan_in: input
+                    .tangents
+                    .map_or(std::ptr::null(), |t| t[v..v + BLOCK].as_ptr()),
+                pos_out: positions[o..end].as_mut_ptr(),
+                nrm_out: normals
+                    .as_deref_mut()
+                    .map_or(std::ptr::null_mut(), |n| n[o..end].as_mut_ptr()),
+                tan_out: tangents
+                    .as_deref_mut()
+                    .map_or(std::ptr::null_mut(), |t| t[o..end].as_mut_ptr()),
+            };
+            // SAFETY: `simd` is only set when the CPU has AVX2+FMA; the slices above
+            // are 8 long (validated stream lengths); the window was computed at bind
+            // time for this layout (`validate` checked the key) and fits the lattice.
+            unsafe { avx2::block(&setup, window, blk) };
+            o = end;
             continue;
         }
-        let disp = match &binding.stencils {
-            Stencils::Four(st) => eval4(d, &st[v]),
-            Stencils::General { stride, data } => {
-                eval_general(d, lattice.resolution, &data[v * stride..(v + 1) * stride])
-            }
-        };
-        write_vertex(&inv_lin, disp, p, n, t, out_p, out_n, out_t);
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = simd;
+        for i in o..end {
+            scalar(
+                i,
+                &mut positions[i],
+                normals.as_deref_mut().map(|s| &mut s[i]),
+                tangents.as_deref_mut().map(|s| &mut s[i]),
+            );
+        }
+        o = end;
     }
+}
+
+/// Whether to run the SIMD block kernel for `backend` on this CPU.
+fn use_simd(backend: Backend) -> bool {
+    backend == Backend::Auto && crate::simd_available()
 }
 
 /// Deforms one mesh's streams by `lattice` through its `binding` (single thread).
@@ -861,6 +1021,20 @@ pub fn deform(
     input: &LatticeInput,
     output: &mut LatticeOutput,
 ) -> Result<(), LatticeError> {
+    deform_with(lattice, binding, input, output, Backend::Auto)
+}
+
+/// [`deform`] on a chosen implementation: [`Backend::Auto`] runs blocks of 8 vertices that
+/// share a 4×4×4 window of control points with AVX2+FMA when the CPU has them (the rest, and
+/// every vertex on other CPUs, by the scalar path); [`Backend::Scalar`] forces the scalar path.
+/// The two agree to float rounding (the SIMD path fuses multiply-adds).
+pub fn deform_with(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    output: &mut LatticeOutput,
+    backend: Backend,
+) -> Result<(), LatticeError> {
     validate(lattice, binding, input, output)?;
     let _span = tracing::trace_span!("lattice_deform", vertices = binding.vertex_count()).entered();
     deform_range(
@@ -873,6 +1047,7 @@ pub fn deform(
             normals: output.normals.as_deref_mut(),
             tangents: output.tangents.as_deref_mut(),
         },
+        use_simd(backend),
     );
     Ok(())
 }
@@ -884,6 +1059,17 @@ pub fn deform_par(
     binding: &LatticeBinding,
     input: &LatticeInput,
     output: &mut LatticeOutput,
+) -> Result<(), LatticeError> {
+    deform_par_with(lattice, binding, input, output, Backend::Auto)
+}
+
+/// Parallel [`deform_with`] (bit-identical to it for the same backend, any thread count).
+pub fn deform_par_with(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    output: &mut LatticeOutput,
+    backend: Backend,
 ) -> Result<(), LatticeError> {
     validate(lattice, binding, input, output)?;
     let _span =
@@ -898,6 +1084,7 @@ pub fn deform_par(
             normals: output.normals.as_deref_mut(),
             tangents: output.tangents.as_deref_mut(),
         },
+        use_simd(backend),
     );
     Ok(())
 }
@@ -909,10 +1096,11 @@ fn split_par(
     input: &LatticeInput,
     start: usize,
     out: LatticeOutput,
+    simd: bool,
 ) {
     let len = out.positions.len();
     if len <= PAR_CHUNK {
-        deform_range(lattice, binding, input, start, out);
+        deform_range(lattice, binding, input, start, out, simd);
         return;
     }
     let chunks = len.div_ceil(PAR_CHUNK);
@@ -949,6 +1137,7 @@ fn split_par(
                     normals: na,
                     tangents: ta,
                 },
+                simd,
             )
         },
         || {
@@ -962,6 +1151,7 @@ fn split_par(
                     normals: nb,
                     tangents: tb,
                 },
+                simd,
             )
         },
     );

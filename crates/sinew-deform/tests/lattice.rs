@@ -585,3 +585,95 @@ proptest! {
         prop_assert!((out[0] - (p + d)).length() < 2e-6);
     }
 }
+
+/// Angle between two directions, in radians (atan2 form: exact near 0, unlike acos).
+fn angle(a: Vec3, b: Vec3) -> f32 {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
+#[test]
+fn simd_blocks_agree_with_the_scalar_path() {
+    use sinew_deform::Backend;
+    use sinew_deform::lattice::deform_with;
+    let mut rng = Rng(7);
+    for (basis, res) in [
+        (LatticeBasis::BSpline, [4, 4, 4]),
+        (LatticeBasis::BSpline, [5, 6, 7]),
+        (LatticeBasis::BSpline, [4, 9, 4]),
+        (LatticeBasis::Bernstein, [4, 4, 4]),
+    ] {
+        let pl = placement(&mut rng);
+        let mut lattice = Lattice::new(pl, res, basis).unwrap();
+        let disp: Vec<Vec3> = (0..lattice.len()).map(|_| rng.vec(-0.3, 0.3)).collect();
+        lattice.set_displacements(&disp).unwrap();
+        // A coherent grid of points (most blocks share a window), then random ones, some
+        // outside the box, and a tail that is not a multiple of 8.
+        let mut pts: Vec<Vec3> = Vec::new();
+        for k in 0..12 {
+            for j in 0..12 {
+                for i in 0..16 {
+                    let s = Vec3::new(i as f32 / 15.0, j as f32 / 11.0, k as f32 / 11.0);
+                    pts.push(pl.transform_point3(s));
+                }
+            }
+        }
+        pts.extend((0..1003).map(|_| pl.transform_point3(rng.vec(-0.1, 1.1))));
+        let n = pts.len();
+        let nrm: Vec<Vec3> = (0..n).map(|_| rng.vec(-1.0, 1.0).normalize()).collect();
+        let tan: Vec<Vec4> = (0..n)
+            .map(|i| {
+                let w = if i % 3 == 0 { -1.0 } else { 1.0 };
+                rng.vec(-1.0, 1.0).normalize().extend(w)
+            })
+            .collect();
+        let binding = LatticeBinding::bind(&lattice, &pts).unwrap();
+        assert!(
+            binding.simd_blocks() >= 12 * 12 * 16 / 8 / 2,
+            "{basis:?} {res:?}: only {} SIMD blocks",
+            binding.simd_blocks()
+        );
+        let input = LatticeInput {
+            positions: &pts,
+            normals: Some(&nrm),
+            tangents: Some(&tan),
+        };
+        let run = |backend: Backend| {
+            let mut r = (
+                vec![Vec3::ZERO; n],
+                vec![Vec3::ZERO; n],
+                vec![Vec4::ZERO; n],
+            );
+            deform_with(
+                &lattice,
+                &binding,
+                &input,
+                &mut LatticeOutput {
+                    positions: &mut r.0,
+                    normals: Some(&mut r.1),
+                    tangents: Some(&mut r.2),
+                },
+                backend,
+            )
+            .unwrap();
+            r
+        };
+        let (sp, sn, st) = run(Backend::Scalar);
+        let (ap, an, at) = run(Backend::Auto);
+        let size = box_size(&pl) as f32;
+        for v in 0..n {
+            assert!(
+                (sp[v] - ap[v]).length() <= 1e-5 * size,
+                "{basis:?} {res:?} vertex {v}: {} vs {}",
+                sp[v],
+                ap[v]
+            );
+            assert!(angle(sn[v], an[v]) <= 1e-4, "{basis:?} {res:?} normal {v}");
+            assert!(
+                angle(st[v].truncate(), at[v].truncate()) <= 1e-4,
+                "{basis:?} {res:?} tangent {v}"
+            );
+            assert_eq!(st[v].w, at[v].w, "{basis:?} {res:?} handedness {v}");
+            assert!((an[v].length() - 1.0).abs() < 1e-5);
+        }
+    }
+}

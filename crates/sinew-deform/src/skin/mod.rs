@@ -243,26 +243,7 @@ pub enum SkinMethod {
     Dqs,
 }
 
-/// Which implementation to run (for tests and comparisons; [`skin`] uses `Auto`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Backend {
-    /// AVX2+FMA when the CPU has them, else scalar.
-    Auto,
-    /// The portable scalar path.
-    Scalar,
-}
-
-/// Whether the 8-wide AVX2+FMA path is available on this CPU.
-pub fn simd_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
+pub use crate::{Backend, simd_available};
 
 /// Rest-pose vertex streams.
 #[derive(Clone, Copy, Debug)]
