@@ -28,6 +28,9 @@ use glam::{DVec2, Vec2};
 use image::RgbaImage;
 use rayon::prelude::*;
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 /// Output rows per parallel work item of the image rasteriser (fixed: results never depend on
 /// the thread count).
 pub const BAND_ROWS: usize = 16;
@@ -476,6 +479,8 @@ fn eval_point(method: MlsMethod, c: &[[f32; 3]], info: PointInfo, q: &[Vec2]) ->
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 struct TriSetup {
     v: [Vec2; 3],
+    /// dx/dy of the edges v0→v2, v0→v1 and v1→v2 (see [`edge_x`]).
+    slope: [f32; 3],
     y0: i32,
     y1: i32,
     /// src = (m[0]·x + m[1]·y + m[2], m[3]·x + m[4]·y + m[5]).
@@ -679,8 +684,14 @@ fn setup_triangle(d: [Vec2; 3], r: [Vec2; 3]) -> TriSetup {
     let mut idx = [0usize, 1, 2];
     idx.sort_by(|&a, &b| d[a].y.total_cmp(&d[b].y).then(d[a].x.total_cmp(&d[b].x)));
     let v = [d[idx[0]], d[idx[1]], d[idx[2]]];
+    let slope = [
+        edge_slope(v[0], v[2]),
+        edge_slope(v[0], v[1]),
+        edge_slope(v[1], v[2]),
+    ];
     let empty = TriSetup {
         v,
+        slope,
         y0: 1,
         y1: 0,
         m: [0.0; 6],
@@ -711,6 +722,7 @@ fn setup_triangle(d: [Vec2; 3], r: [Vec2; 3]) -> TriSetup {
     }
     TriSetup {
         v,
+        slope,
         y0: y0.clamp(i32::MIN as f32, i32::MAX as f32) as i32,
         y1: y1.clamp(i32::MIN as f32, i32::MAX as f32) as i32,
         m: [
@@ -724,11 +736,51 @@ fn setup_triangle(d: [Vec2; 3], r: [Vec2; 3]) -> TriSetup {
     }
 }
 
-/// x of edge `a → b` (a above b in (y, x) order) at scanline `y`; written once so that a shared
-/// edge gives the same float in both of its triangles.
+impl TriSetup {
+    /// Pixel columns `xs..=xe` (inside `0..w`) whose centres on scanline `y` the triangle
+    /// covers, by the half-open rule (ceil of the left edge to ceil of the right edge − 1), or
+    /// `None` when it covers none there.
+    #[inline(always)]
+    fn span(&self, y: f32, w: usize) -> Option<(usize, usize)> {
+        let [v0, v1, _] = self.v;
+        let xl = edge_x(v0, self.slope[0], y);
+        let xr = if y < v1.y {
+            edge_x(v0, self.slope[1], y)
+        } else {
+            edge_x(v1, self.slope[2], y)
+        };
+        let (xa, xb) = if xl <= xr { (xl, xr) } else { (xr, xl) };
+        let xs = ceil(xa).max(0.0);
+        let xe = (ceil(xb) - 1.0).min((w - 1) as f32);
+        // Also rejects NaN (no ordering).
+        (xs <= xe).then_some((xs as usize, xe as usize))
+    }
+}
+
+/// dx/dy of edge `a → b` (a above b in (y, x) order). Both triangles of a shared edge see it
+/// with the same `a` and `b`, so they get the same float.
 #[inline(always)]
-fn edge_x(a: Vec2, b: Vec2, y: f32) -> f32 {
-    a.x + (y - a.y) * ((b.x - a.x) / (b.y - a.y))
+fn edge_slope(a: Vec2, b: Vec2) -> f32 {
+    (b.x - a.x) / (b.y - a.y)
+}
+
+/// x at scanline `y` of the edge from `a` with `slope` ([`edge_slope`]); written once so that
+/// a shared edge gives the same float in both of its triangles.
+#[inline(always)]
+fn edge_x(a: Vec2, slope: f32, y: f32) -> f32 {
+    a.x + (y - a.y) * slope
+}
+
+/// `x.ceil()` without a libm call (baseline x86-64 has no rounding instruction): identical
+/// for every input, NaN and infinities included, up to the sign of a zero result.
+#[inline(always)]
+fn ceil(x: f32) -> f32 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32 as f32;
+        if t < x { t + 1.0 } else { t }
+    } else {
+        x
+    }
 }
 
 /// Rasterises prepared triangles into `dst` (same size as `src`), in fixed row bands.
@@ -737,46 +789,80 @@ fn rasterise(tris: &[TriSetup], src: &RgbaImage, dst: &mut RgbaImage) {
     let (w, h) = (w as usize, h as usize);
     let src_raw: &[u8] = src.as_raw();
     let dst_raw: &mut [u8] = dst;
+    // Eight pixels per step with AVX2 where the CPU has it (same pixels as the scalar loop).
+    #[cfg(target_arch = "x86_64")]
+    let simd = crate::simd_available() && w >= 1 && h >= 1 && w * h <= i32::MAX as usize;
     dst_raw
         .par_chunks_mut(BAND_ROWS * w * 4)
         .enumerate()
         .for_each(|(band, rows)| {
-            rows.fill(0);
             let by0 = (band * BAND_ROWS) as i32;
-            let by1 = by0 + (rows.len() / (w * 4)) as i32 - 1;
-            for t in tris {
-                let (y0, y1) = (t.y0.max(by0).max(0), t.y1.min(by1).min(h as i32 - 1));
-                for y in y0..=y1 {
-                    let yf = y as f32;
-                    let [v0, v1, v2] = t.v;
-                    let xl = edge_x(v0, v2, yf);
-                    let xr = if yf < v1.y {
-                        edge_x(v0, v1, yf)
-                    } else {
-                        edge_x(v1, v2, yf)
-                    };
-                    let (xa, xb) = if xl <= xr { (xl, xr) } else { (xr, xl) };
-                    let xs = xa.ceil().max(0.0);
-                    let xe = (xb.ceil() - 1.0).min((w - 1) as f32);
-                    if xs
-                        .partial_cmp(&xe)
-                        .is_none_or(|o| o == std::cmp::Ordering::Greater)
-                    {
-                        continue;
-                    }
-                    let (xs, xe) = (xs as usize, xe as usize);
-                    let row = &mut rows[(y - by0) as usize * w * 4..][..w * 4];
-                    let m = &t.m;
-                    for x in xs..=xe {
-                        let xf = x as f32;
-                        let sx = m[0] * xf + m[1] * yf + m[2];
-                        let sy = m[3] * xf + m[4] * yf + m[5];
-                        let px = bilinear(src_raw, w, h, sx, sy);
-                        row[x * 4..x * 4 + 4].copy_from_slice(&px);
-                    }
-                }
+            #[cfg(target_arch = "x86_64")]
+            if simd {
+                // SAFETY: `simd` checked AVX2+FMA and the image size.
+                unsafe { raster_band_avx2(tris, src_raw, w, h, by0, rows) };
+                return;
             }
+            raster_band::<false>(tris, src_raw, w, h, by0, rows);
         });
+}
+
+/// [`raster_band`] compiled for AVX2+FMA, so the span kernel inlines and its constants are
+/// hoisted out of the triangle loop.
+///
+/// # Safety
+/// The CPU has AVX2 and FMA, and `w·h ≤ i32::MAX`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn raster_band_avx2(
+    tris: &[TriSetup],
+    src: &[u8],
+    w: usize,
+    h: usize,
+    by0: i32,
+    rows: &mut [u8],
+) {
+    raster_band::<true>(tris, src, w, h, by0, rows);
+}
+
+/// Clears and fills the output rows `by0..` of one band (`rows`, whole RGBA8 rows) with every
+/// triangle's spans. `SIMD` runs the AVX2 span kernel (only through [`raster_band_avx2`]).
+#[inline(always)]
+fn raster_band<const SIMD: bool>(
+    tris: &[TriSetup],
+    src: &[u8],
+    w: usize,
+    h: usize,
+    by0: i32,
+    rows: &mut [u8],
+) {
+    rows.fill(0);
+    let by1 = by0 + (rows.len() / (w * 4)) as i32 - 1;
+    for t in tris {
+        let (y0, y1) = (t.y0.max(by0).max(0), t.y1.min(by1).min(h as i32 - 1));
+        for y in y0..=y1 {
+            let yf = y as f32;
+            let Some((xs, xe)) = t.span(yf, w) else {
+                continue;
+            };
+            let row = &mut rows[(y - by0) as usize * w * 4..][..w * 4];
+            let m = &t.m;
+            #[cfg(target_arch = "x86_64")]
+            if SIMD {
+                // SAFETY: SIMD is only set by `raster_band_avx2` (AVX2+FMA, w·h ≤ i32::MAX);
+                // xe < w.
+                unsafe { avx2::span(row, xs, xe, yf, m, src, w, h) };
+                continue;
+            }
+            for x in xs..=xe {
+                let xf = x as f32;
+                let sx = m[0] * xf + m[1] * yf + m[2];
+                let sy = m[3] * xf + m[4] * yf + m[5];
+                let px = bilinear(src, w, h, sx, sy);
+                row[x * 4..x * 4 + 4].copy_from_slice(&px);
+            }
+        }
+    }
 }
 
 /// Bilinear RGBA8 sample at pixel-centre coordinates `(x, y)`, clamped to the image.
@@ -842,24 +928,57 @@ mod tests {
         let mut count = vec![0u32; 81];
         for t in &iw.tris {
             for y in t.y0.max(0)..=t.y1.min(8) {
-                let yf = y as f32;
-                let [v0, v1, v2] = t.v;
-                let xl = edge_x(v0, v2, yf);
-                let xr = if yf < v1.y {
-                    edge_x(v0, v1, yf)
-                } else {
-                    edge_x(v1, v2, yf)
+                let Some((xs, xe)) = t.span(y as f32, 9) else {
+                    continue;
                 };
-                let (xa, xb) = (xl.min(xr), xl.max(xr));
-                let (xs, xe) = (xa.ceil().max(0.0) as i32, (xb.ceil() - 1.0).min(8.0) as i32);
                 for x in xs..=xe {
-                    count[(y * 9 + x) as usize] += 1;
+                    count[y as usize * 9 + x] += 1;
                 }
             }
         }
         for y in 0..9 {
             for x in 0..9 {
                 assert_eq!(count[y * 9 + x], 1, "pixel ({x}, {y})");
+            }
+        }
+    }
+
+    /// The AVX2 span resampler gives the scalar loop's pixels bit for bit (and writes nothing
+    /// outside the span), for maps that magnify, minify, rotate, leave the image (clamping)
+    /// and produce NaN.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn simd_span_equals_scalar_pixels() {
+        if !crate::simd_available() {
+            return;
+        }
+        let (w, h) = (37usize, 23usize);
+        let src: Vec<u8> = (0..w * h * 4)
+            .map(|i| (i.wrapping_mul(2654435761) >> 7) as u8)
+            .collect();
+        let maps: [[f32; 6]; 6] = [
+            [1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+            [0.37, 0.11, 3.3, -0.2, 0.9, 1.7],
+            [2.7, -1.3, -5.0, 0.8, 1.9, -3.0],
+            [0.999, 0.013, 0.4999, -0.013, 0.999, 0.5001],
+            [-1.0, 0.0, 36.0, 0.0, -1.0, 22.0],
+            [f32::NAN, 0.0, 0.0, 0.0, 1.0, 0.0],
+        ];
+        for m in &maps {
+            for y in 0..h {
+                let yf = y as f32;
+                for (xs, xe) in [(0, w - 1), (3, 20), (5, 12), (9, 9)] {
+                    let mut simd_row = vec![0u8; w * 4];
+                    unsafe { avx2::span(&mut simd_row, xs, xe, yf, m, &src, w, h) };
+                    let mut scalar_row = vec![0u8; w * 4];
+                    for x in xs..=xe {
+                        let xf = x as f32;
+                        let sx = m[0] * xf + m[1] * yf + m[2];
+                        let sy = m[3] * xf + m[4] * yf + m[5];
+                        scalar_row[x * 4..x * 4 + 4].copy_from_slice(&bilinear(&src, w, h, sx, sy));
+                    }
+                    assert_eq!(simd_row, scalar_row, "map {m:?} row {y} pixels {xs}..={xe}");
+                }
             }
         }
     }
