@@ -7,6 +7,12 @@ use sinew_math::{DualQuat, SkinPalette, palette::STRETCH_EPS, polar::polar_decom
 use crate::error::AnimError;
 use crate::skeleton::Skin;
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
+/// Joints per SIMD block of [`compute_palette`].
+const BLOCK: usize = 8;
+
 /// Fills `out` for `skin` from model-space joint matrices (from [`crate::local_to_model`]):
 /// `matrices[i] = model[skin.joints[i]] · skin.inverse_bind[i] = [R_i S_i | t_i]`,
 /// `dual_quats[i]` the rigid part `(R_i, t_i)`, `stretch[i] = S_i` (identity when rigid; left as it was when no joint stretches) and
@@ -54,12 +60,65 @@ pub fn compute_palette(
     // main pass. Predicted from the last frame, so a steady animation (always rigid, or always
     // scaled) never classifies a joint twice; a wrong guess costs one fix-up pass below.
     let expect_stretch = out.has_stretch;
-    let iter = skin.joints.iter().zip(&skin.inverse_bind).zip(
-        out.matrices
-            .iter_mut()
-            .zip(out.dual_quats.iter_mut())
-            .zip(&mut out.stretch),
-    );
+    #[cfg(target_arch = "x86_64")]
+    let simd = sinew_math::simd_available();
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2+FMA checked; joints validated against `model` above; every palette
+        // array has n ≥ end entries.
+        if simd
+            && end - start == BLOCK
+            && unsafe {
+                avx2::block(
+                    start,
+                    &skin.joints,
+                    model,
+                    &skin.inverse_bind,
+                    &mut out.matrices,
+                    &mut out.dual_quats,
+                    &mut out.stretch,
+                    expect_stretch,
+                )
+            }
+        {
+            start = end;
+            continue;
+        }
+        any |= scalar_range(skin, model, out, start..end, expect_stretch);
+        start = end;
+    }
+    if any && !expect_stretch {
+        // Stretches are read now but rigid joints skipped theirs: they must be the identity.
+        for (m, s) in out.matrices.iter().zip(&mut out.stretch) {
+            if matches!(classify(&m.matrix3), Kind::Rigid) {
+                *s = Mat3::IDENTITY;
+            }
+        }
+    }
+    out.has_stretch = any;
+    Ok(())
+}
+
+/// The scalar palette for skin joints `range`; returns whether any of them stretches.
+fn scalar_range(
+    skin: &Skin,
+    model: &[Affine3A],
+    out: &mut SkinPalette,
+    range: std::ops::Range<usize>,
+    expect_stretch: bool,
+) -> bool {
+    let mut any = false;
+    let iter = skin.joints[range.clone()]
+        .iter()
+        .zip(&skin.inverse_bind[range.clone()])
+        .zip(
+            out.matrices[range.clone()]
+                .iter_mut()
+                .zip(out.dual_quats[range.clone()].iter_mut())
+                .zip(&mut out.stretch[range]),
+        );
     for ((&j, ib), ((m, dq), s)) in iter {
         let a = model[j as usize] * *ib;
         *m = a;
@@ -88,16 +147,7 @@ pub fn compute_palette(
             }
         }
     }
-    if any && !expect_stretch {
-        // Stretches are read now but rigid joints skipped theirs: they must be the identity.
-        for (m, s) in out.matrices.iter().zip(&mut out.stretch) {
-            if matches!(classify(&m.matrix3), Kind::Rigid) {
-                *s = Mat3::IDENTITY;
-            }
-        }
-    }
-    out.has_stretch = any;
-    Ok(())
+    any
 }
 
 /// Unit length for a quaternion already within ~1e-5 of it (from a matrix that is rigid within

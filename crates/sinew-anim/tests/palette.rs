@@ -175,3 +175,66 @@ fn palette_errors() {
         Err(AnimError::InverseBindCount { .. })
     ));
 }
+
+/// A 27-joint chain-and-branch skeleton with varied rotations: three full 8-joint blocks (the
+/// SIMD path where the CPU has it) and a 3-joint tail (scalar), every entry checked against
+/// the f64 product and the dual quaternion of `DualQuat::from_rigid_affine`; then one scaled
+/// joint, whose block falls back to the scalar path while the others stay rigid.
+#[test]
+fn block_and_tail_palettes_match_the_per_joint_formulas() {
+    let joints: Vec<JointDef> = (0..27)
+        .map(|i| {
+            let f = i as f32;
+            JointDef::new(
+                format!("j{i}"),
+                if i == 0 { None } else { Some((i - 1) / 3) },
+                Transform::new(
+                    Vec3::new(0.3 * f.sin(), 0.2, -0.1 * f.cos()),
+                    Quat::from_euler(glam::EulerRot::YXZ, 1.9 * f, 0.7 * f.cos(), 2.3 * f.sin()),
+                    Vec3::ONE,
+                ),
+            )
+        })
+        .collect();
+    let sk = Skeleton::new(joints).unwrap().0;
+    let skin = Skin::from_rest(&sk, (0..27u16).rev().collect()).unwrap();
+    for scaled in [None, Some(12usize)] {
+        let mut p = posed(&sk);
+        for j in 0..sk.len() {
+            p.rotations[j] = (Quat::from_rotation_x(2.9 * j as f32) * p.rotations[j]).normalize();
+        }
+        if let Some(j) = scaled {
+            p.scales[j] = Vec3::splat(1.5);
+        }
+        let mut model = vec![Affine3A::IDENTITY; sk.len()];
+        local_to_model(&sk, &p, None, &mut model).unwrap();
+        let mut pal = SkinPalette::with_len(0);
+        compute_palette(&skin, &model, &mut pal).unwrap();
+        assert_eq!(pal.has_stretch, scaled.is_some());
+        for i in 0..skin.len() {
+            let j = skin.joints[i] as usize;
+            let m = glam::Mat4::from(model[j]).as_dmat4()
+                * glam::Mat4::from(skin.inverse_bind[i]).as_dmat4();
+            assert!(
+                glam::Mat4::from(pal.matrices[i])
+                    .as_dmat4()
+                    .abs_diff_eq(m, 1e-5),
+                "entry {i}"
+            );
+            let dq = pal.dual_quats[i];
+            assert!(dq.is_unit(1e-5), "entry {i}");
+            let rigid = pal.stretch[i].abs_diff_eq(glam::Mat3::IDENTITY, 1e-6);
+            if rigid {
+                let r = sinew_math::DualQuat::from_rigid_affine(&pal.matrices[i]);
+                let sign = if r.real.dot(dq.real) < 0.0 { -1.0 } else { 1.0 };
+                assert!(dq.real.abs_diff_eq(r.real * sign, 1e-5), "entry {i}");
+                assert!(dq.dual.abs_diff_eq(r.dual * sign, 1e-5), "entry {i}");
+            }
+            for v in [Vec3::new(0.2, 0.5, -0.4), Vec3::new(-1.0, 0.1, 0.3)] {
+                let a = pal.matrices[i].transform_point3(v);
+                let b = dq.transform_point(pal.stretch[i] * v);
+                assert!(a.abs_diff_eq(b, 1e-4), "entry {i}: {a} vs {b}");
+            }
+        }
+    }
+}

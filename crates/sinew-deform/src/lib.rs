@@ -28,14 +28,4 @@ pub enum Backend {
     Scalar,
 }
 
-/// Whether the 8-wide AVX2+FMA path is available on this CPU.
-pub fn simd_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
-    }
-}
+pub use sinew_math::simd_available;

@@ -20,3 +20,17 @@ pub mod quat;
 pub use dual_quat::DualQuat;
 pub use palette::SkinPalette;
 pub use polar::polar_decompose;
+
+/// Whether this CPU has AVX2 and FMA, which Sinew's 8-wide kernels (skinning, palettes,
+/// lattices, image warps) need; they are chosen at run time from this, never at compile time,
+/// so one binary runs everywhere. Cached by the standard library after the first call.
+pub fn simd_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}

@@ -1,0 +1,267 @@
+//! AVX2+FMA palette kernel: eight skin joints per block, one lane per joint.
+//!
+//! Per block: gather the eight model matrices (through the skin's joint indices) and inverse
+//! bind matrices into structure-of-arrays lanes, multiply, test every product for rigidity with
+//! the scalar rule, and when all eight are rigid extract the rotation quaternion branch-free
+//! (the four cases of glam's `Quat::from_mat3a`, chosen per lane by selects, same arithmetic),
+//! renormalise it, form the dual quaternion, and transpose the results back into the
+//! array-of-structures palette. A block with any non-rigid joint is left to the scalar path.
+//! Helpers are `#[target_feature]` functions and no closure is used: a closure would not
+//! inherit the features and its intrinsics would become calls.
+
+use core::arch::x86_64::*;
+
+use glam::{Affine3A, Mat3};
+use sinew_math::{DualQuat, palette::STRETCH_EPS};
+
+const _: () = assert!(size_of::<Affine3A>() == 64);
+const _: () = assert!(size_of::<DualQuat>() == 32);
+
+/// Component offsets of an `Affine3A` (x, y, z axes and translation, each padded to 4 floats).
+const OFFSETS: [i32; 12] = [0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14];
+
+/// Eight lanes of the 12 floats of an affine map: `m[c][r]` = row `r` of column `c`
+/// (column 3 is the translation).
+type Lanes = [[__m256; 3]; 4];
+
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn gather_affine(base: *const f32, records: __m256i) -> Lanes {
+    let mut out = [[_mm256_setzero_ps(); 3]; 4];
+    for c in 0..4 {
+        for r in 0..3 {
+            let idx = _mm256_add_epi32(records, _mm256_set1_epi32(OFFSETS[c * 3 + r]));
+            // SAFETY: the caller guarantees every record index addresses a whole Affine3A.
+            out[c][r] = unsafe { _mm256_i32gather_ps::<4>(base, idx) };
+        }
+    }
+    out
+}
+
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn dot3(a: &[__m256; 3], b: &[__m256; 3]) -> __m256 {
+    _mm256_fmadd_ps(
+        a[2],
+        b[2],
+        _mm256_fmadd_ps(a[1], b[1], _mm256_mul_ps(a[0], b[0])),
+    )
+}
+
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn cross3(a: &[__m256; 3], b: &[__m256; 3]) -> [__m256; 3] {
+    [
+        _mm256_fmsub_ps(a[1], b[2], _mm256_mul_ps(a[2], b[1])),
+        _mm256_fmsub_ps(a[2], b[0], _mm256_mul_ps(a[0], b[2])),
+        _mm256_fmsub_ps(a[0], b[1], _mm256_mul_ps(a[1], b[0])),
+    ]
+}
+
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn abs(v: __m256) -> __m256 {
+    _mm256_andnot_ps(_mm256_set1_ps(-0.0), v)
+}
+
+/// 8×8 transpose: `out[j][i] = rows[i][j]`.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn transpose8(r: [__m256; 8]) -> [__m256; 8] {
+    let t0 = _mm256_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm256_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm256_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm256_unpackhi_ps(r[2], r[3]);
+    let t4 = _mm256_unpacklo_ps(r[4], r[5]);
+    let t5 = _mm256_unpackhi_ps(r[4], r[5]);
+    let t6 = _mm256_unpacklo_ps(r[6], r[7]);
+    let t7 = _mm256_unpackhi_ps(r[6], r[7]);
+    let s0 = _mm256_shuffle_ps::<0x44>(t0, t2);
+    let s1 = _mm256_shuffle_ps::<0xEE>(t0, t2);
+    let s2 = _mm256_shuffle_ps::<0x44>(t1, t3);
+    let s3 = _mm256_shuffle_ps::<0xEE>(t1, t3);
+    let s4 = _mm256_shuffle_ps::<0x44>(t4, t6);
+    let s5 = _mm256_shuffle_ps::<0xEE>(t4, t6);
+    let s6 = _mm256_shuffle_ps::<0x44>(t5, t7);
+    let s7 = _mm256_shuffle_ps::<0xEE>(t5, t7);
+    [
+        _mm256_permute2f128_ps::<0x20>(s0, s4),
+        _mm256_permute2f128_ps::<0x20>(s1, s5),
+        _mm256_permute2f128_ps::<0x20>(s2, s6),
+        _mm256_permute2f128_ps::<0x20>(s3, s7),
+        _mm256_permute2f128_ps::<0x31>(s0, s4),
+        _mm256_permute2f128_ps::<0x31>(s1, s5),
+        _mm256_permute2f128_ps::<0x31>(s2, s6),
+        _mm256_permute2f128_ps::<0x31>(s3, s7),
+    ]
+}
+
+/// Palette entries `first..first + 8` when all eight are rigid; returns false (writing
+/// nothing) when any is not, for the scalar path to handle the block.
+///
+/// # Safety
+/// The CPU has AVX2 and FMA; `joints[first..first + 8]` are valid indices into `model`;
+/// `inverse_bind`, `matrices`, `dual_quats` (and `stretch` when `write_stretch`) have at least
+/// `first + 8` entries.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn block(
+    first: usize,
+    joints: &[u16],
+    model: &[Affine3A],
+    inverse_bind: &[Affine3A],
+    matrices: &mut [Affine3A],
+    dual_quats: &mut [DualQuat],
+    stretch: &mut [Mat3],
+    write_stretch: bool,
+) -> bool {
+    // SAFETY: 8 joint indices at `first` (caller); 16 floats per record.
+    let j = unsafe { _mm_loadu_si128(joints.as_ptr().add(first) as *const __m128i) };
+    let model_rec = _mm256_slli_epi32::<4>(_mm256_cvtepu16_epi32(j));
+    let ib_rec = _mm256_slli_epi32::<4>(_mm256_add_epi32(
+        _mm256_set1_epi32(first as i32),
+        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+    ));
+    // SAFETY: indices valid (caller).
+    let (m, ib) = unsafe {
+        (
+            gather_affine(model.as_ptr() as *const f32, model_rec),
+            gather_affine(inverse_bind.as_ptr() as *const f32, ib_rec),
+        )
+    };
+    // a = m · ib: column c = M·ib_c (+ m_t for the translation).
+    let mut a: Lanes = [[_mm256_setzero_ps(); 3]; 4];
+    for c in 0..4 {
+        for r in 0..3 {
+            let mut acc = if c == 3 { m[3][r] } else { _mm256_setzero_ps() };
+            for k in 0..3 {
+                acc = _mm256_fmadd_ps(m[k][r], ib[c][k], acc);
+            }
+            a[c][r] = acc;
+        }
+    }
+    // Rigid: det > 0, |MᵀM − I| ≤ STRETCH_EPS entry-wise (the scalar `classify`).
+    let (c0, c1, c2) = (&a[0], &a[1], &a[2]);
+    let one = _mm256_set1_ps(1.0);
+    let eps = _mm256_set1_ps(STRETCH_EPS);
+    let det = dot3(c0, &cross3(c1, c2));
+    let mut dev = abs(_mm256_sub_ps(dot3(c0, c0), one));
+    dev = _mm256_max_ps(dev, abs(_mm256_sub_ps(dot3(c1, c1), one)));
+    dev = _mm256_max_ps(dev, abs(_mm256_sub_ps(dot3(c2, c2), one)));
+    dev = _mm256_max_ps(dev, abs(dot3(c0, c1)));
+    dev = _mm256_max_ps(dev, abs(dot3(c0, c2)));
+    dev = _mm256_max_ps(dev, abs(dot3(c1, c2)));
+    let rigid = _mm256_and_ps(
+        _mm256_cmp_ps::<_CMP_GT_OQ>(det, _mm256_setzero_ps()),
+        _mm256_cmp_ps::<_CMP_LE_OQ>(dev, eps),
+    );
+    if _mm256_movemask_ps(rigid) != 0xFF {
+        return false;
+    }
+
+    // Quaternion of the rotation, as glam's from_rotation_axes (mRC = row C of column R).
+    let (m00, m01, m02) = (c0[0], c0[1], c0[2]);
+    let (m10, m11, m12) = (c1[0], c1[1], c1[2]);
+    let (m20, m21, m22) = (c2[0], c2[1], c2[2]);
+    let zero = _mm256_setzero_ps();
+    let upper = _mm256_cmp_ps::<_CMP_LE_OQ>(m22, zero); // x or y case
+    let dif10 = _mm256_sub_ps(m11, m00);
+    let sum10 = _mm256_add_ps(m11, m00);
+    let omm22 = _mm256_sub_ps(one, m22);
+    let opm22 = _mm256_add_ps(one, m22);
+    let xcase = _mm256_and_ps(upper, _mm256_cmp_ps::<_CMP_LE_OQ>(dif10, zero));
+    let ycase = _mm256_andnot_ps(xcase, upper);
+    let zcase = _mm256_andnot_ps(upper, _mm256_cmp_ps::<_CMP_LE_OQ>(sum10, zero));
+    let four = _mm256_blendv_ps(
+        _mm256_blendv_ps(
+            _mm256_add_ps(opm22, sum10),
+            _mm256_sub_ps(opm22, sum10),
+            zcase,
+        ),
+        _mm256_blendv_ps(
+            _mm256_add_ps(omm22, dif10),
+            _mm256_sub_ps(omm22, dif10),
+            xcase,
+        ),
+        upper,
+    );
+    let inv = _mm256_div_ps(_mm256_set1_ps(0.5), _mm256_sqrt_ps(four));
+    let diag = _mm256_mul_ps(four, inv);
+    let p01 = _mm256_mul_ps(_mm256_add_ps(m01, m10), inv);
+    let p02 = _mm256_mul_ps(_mm256_add_ps(m02, m20), inv);
+    let p12 = _mm256_mul_ps(_mm256_add_ps(m12, m21), inv);
+    let d12 = _mm256_mul_ps(_mm256_sub_ps(m12, m21), inv);
+    let d20 = _mm256_mul_ps(_mm256_sub_ps(m20, m02), inv);
+    let d01 = _mm256_mul_ps(_mm256_sub_ps(m01, m10), inv);
+    // x: (diag, p01, p02, d12)  y: (p01, diag, p12, d20)  z: (p02, p12, diag, d01)
+    // w: (d12, d20, d01, diag)
+    let qx = sel4(xcase, ycase, zcase, diag, p01, p02, d12);
+    let qy = sel4(xcase, ycase, zcase, p01, diag, p12, d20);
+    let qz = sel4(xcase, ycase, zcase, p02, p12, diag, d01);
+    let qw = sel4(xcase, ycase, zcase, d12, d20, d01, diag);
+    // Renormalise: q · (3 − |q|²)/2, as the scalar path.
+    let n2 = _mm256_fmadd_ps(
+        qw,
+        qw,
+        _mm256_fmadd_ps(qz, qz, _mm256_fmadd_ps(qy, qy, _mm256_mul_ps(qx, qx))),
+    );
+    let s = _mm256_fnmadd_ps(_mm256_set1_ps(0.5), n2, _mm256_set1_ps(1.5));
+    let (qx, qy, qz, qw) = (
+        _mm256_mul_ps(qx, s),
+        _mm256_mul_ps(qy, s),
+        _mm256_mul_ps(qz, s),
+        _mm256_mul_ps(qw, s),
+    );
+    // dual = ½ (t, 0) · q.
+    let [tx, ty, tz] = a[3];
+    let h = _mm256_set1_ps(0.5);
+    let dx = _mm256_mul_ps(
+        h,
+        _mm256_fmsub_ps(tx, qw, _mm256_fmsub_ps(tz, qy, _mm256_mul_ps(ty, qz))),
+    );
+    let dy = _mm256_mul_ps(
+        h,
+        _mm256_fmsub_ps(ty, qw, _mm256_fmsub_ps(tx, qz, _mm256_mul_ps(tz, qx))),
+    );
+    let dz = _mm256_mul_ps(
+        h,
+        _mm256_fmsub_ps(tz, qw, _mm256_fmsub_ps(ty, qx, _mm256_mul_ps(tx, qy))),
+    );
+    let dw = _mm256_mul_ps(
+        h,
+        _mm256_sub_ps(
+            zero,
+            _mm256_fmadd_ps(tz, qz, _mm256_fmadd_ps(ty, qy, _mm256_mul_ps(tx, qx))),
+        ),
+    );
+
+    let lo = transpose8([
+        a[0][0], a[0][1], a[0][2], zero, a[1][0], a[1][1], a[1][2], zero,
+    ]);
+    let hi = transpose8([
+        a[2][0], a[2][1], a[2][2], zero, a[3][0], a[3][1], a[3][2], zero,
+    ]);
+    let dq = transpose8([qx, qy, qz, qw, dx, dy, dz, dw]);
+    let mp = matrices.as_mut_ptr() as *mut f32;
+    let dp = dual_quats.as_mut_ptr() as *mut f32;
+    for l in 0..8 {
+        // SAFETY: entries first..first + 8 exist (caller); 16 floats per Affine3A, 8 per DualQuat.
+        unsafe {
+            _mm256_storeu_ps(mp.add((first + l) * 16), lo[l]);
+            _mm256_storeu_ps(mp.add((first + l) * 16 + 8), hi[l]);
+            _mm256_storeu_ps(dp.add((first + l) * 8), dq[l]);
+        }
+    }
+    if write_stretch {
+        stretch[first..first + 8].fill(Mat3::IDENTITY);
+    }
+    true
+}
+
+/// Per lane: `x` where `xm`, else `y` where `ym`, else `z` where `zm`, else `w`.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn sel4(xm: __m256, ym: __m256, zm: __m256, x: __m256, y: __m256, z: __m256, w: __m256) -> __m256 {
+    _mm256_blendv_ps(_mm256_blendv_ps(_mm256_blendv_ps(w, z, zm), y, ym), x, xm)
+}
