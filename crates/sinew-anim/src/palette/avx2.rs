@@ -1,7 +1,7 @@
 //! AVX2+FMA palette kernel: eight skin joints per block, one lane per joint.
 //!
-//! Per block: gather the eight model matrices (through the skin's joint indices) and inverse
-//! bind matrices into structure-of-arrays lanes, multiply, test every product for rigidity with
+//! Per block: load the eight model matrices (through the skin's joint indices) and inverse
+//! bind matrices and transpose them into structure-of-arrays lanes, multiply, test every product for rigidity with
 //! the scalar rule, and when all eight are rigid extract the rotation quaternion branch-free
 //! (the four cases of glam's `Quat::from_mat3a`, chosen per lane by selects, same arithmetic),
 //! renormalise it, form the dual quaternion, and transpose the results back into the
@@ -17,25 +17,47 @@ use sinew_math::{DualQuat, palette::STRETCH_EPS};
 const _: () = assert!(size_of::<Affine3A>() == 64);
 const _: () = assert!(size_of::<DualQuat>() == 32);
 
-/// Component offsets of an `Affine3A` (x, y, z axes and translation, each padded to 4 floats).
-const OFFSETS: [i32; 12] = [0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14];
-
 /// Eight lanes of the 12 floats of an affine map: `m[c][r]` = row `r` of column `c`
 /// (column 3 is the translation).
 type Lanes = [[__m256; 3]; 4];
 
+/// Loads eight `Affine3A`s (16 floats each, `rec[l]` the first float of lane `l`'s) into
+/// lanes: two 256-bit loads per record and two 8×8 transposes (cheaper than 12 gathers).
 #[inline]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn gather_affine(base: *const f32, records: __m256i) -> Lanes {
-    let mut out = [[_mm256_setzero_ps(); 3]; 4];
-    for c in 0..4 {
-        for r in 0..3 {
-            let idx = _mm256_add_epi32(records, _mm256_set1_epi32(OFFSETS[c * 3 + r]));
-            // SAFETY: the caller guarantees every record index addresses a whole Affine3A.
-            out[c][r] = unsafe { _mm256_i32gather_ps::<4>(base, idx) };
-        }
-    }
-    out
+unsafe fn load_affine(rec: [*const f32; 8]) -> Lanes {
+    // SAFETY: the caller guarantees each pointer addresses a whole Affine3A.
+    let (lo, hi) = unsafe {
+        (
+            [
+                _mm256_loadu_ps(rec[0]),
+                _mm256_loadu_ps(rec[1]),
+                _mm256_loadu_ps(rec[2]),
+                _mm256_loadu_ps(rec[3]),
+                _mm256_loadu_ps(rec[4]),
+                _mm256_loadu_ps(rec[5]),
+                _mm256_loadu_ps(rec[6]),
+                _mm256_loadu_ps(rec[7]),
+            ],
+            [
+                _mm256_loadu_ps(rec[0].add(8)),
+                _mm256_loadu_ps(rec[1].add(8)),
+                _mm256_loadu_ps(rec[2].add(8)),
+                _mm256_loadu_ps(rec[3].add(8)),
+                _mm256_loadu_ps(rec[4].add(8)),
+                _mm256_loadu_ps(rec[5].add(8)),
+                _mm256_loadu_ps(rec[6].add(8)),
+                _mm256_loadu_ps(rec[7].add(8)),
+            ],
+        )
+    };
+    let (a, b) = (transpose8(lo), transpose8(hi));
+    [
+        [a[0], a[1], a[2]],
+        [a[4], a[5], a[6]],
+        [b[0], b[1], b[2]],
+        [b[4], b[5], b[6]],
+    ]
 }
 
 #[inline]
@@ -115,19 +137,19 @@ pub(super) unsafe fn block(
     stretch: &mut [Mat3],
     write_stretch: bool,
 ) -> bool {
-    // SAFETY: 8 joint indices at `first` (caller); 16 floats per record.
-    let j = unsafe { _mm_loadu_si128(joints.as_ptr().add(first) as *const __m128i) };
-    let model_rec = _mm256_slli_epi32::<4>(_mm256_cvtepu16_epi32(j));
-    let ib_rec = _mm256_slli_epi32::<4>(_mm256_add_epi32(
-        _mm256_set1_epi32(first as i32),
-        _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
-    ));
-    // SAFETY: indices valid (caller).
+    let js = &joints[first..first + 8];
+    let mp = model.as_ptr() as *const f32;
+    let ip = inverse_bind[first..first + 8].as_ptr() as *const f32;
+    // SAFETY: joint indices are valid for `model` and 8 inverse binds exist at `first`
+    // (caller); 16 floats per record.
     let (m, ib) = unsafe {
-        (
-            gather_affine(model.as_ptr() as *const f32, model_rec),
-            gather_affine(inverse_bind.as_ptr() as *const f32, ib_rec),
-        )
+        let mut mrec = [mp; 8];
+        let mut irec = [ip; 8];
+        for l in 0..8 {
+            mrec[l] = mp.add(16 * js[l] as usize);
+            irec[l] = ip.add(16 * l);
+        }
+        (load_affine(mrec), load_affine(irec))
     };
     // a = m · ib: column c = M·ib_c (+ m_t for the translation).
     let mut a: Lanes = [[_mm256_setzero_ps(); 3]; 4];
