@@ -417,6 +417,7 @@ fn check(clip: &Clip, skeleton: &Skeleton, time: f32, out: &LocalPose) -> Result
     Ok(())
 }
 
+#[inline(always)]
 fn sample_into(
     clip: &Clip,
     skeleton: &Skeleton,
@@ -542,8 +543,46 @@ pub fn sample(
     if ctx.clip_id != clip.id() || ctx.cursors.len() != clip.tracks().len() {
         ctx.bind(clip);
     }
-    sample_into(clip, skeleton, &mut ctx.cursors, time, mode, out);
+    sample_dispatch(clip, skeleton, &mut ctx.cursors, time, mode, out);
     Ok(())
+}
+
+/// [`sample_into`] compiled for AVX2 where the CPU has it (chosen at run time), else for the
+/// baseline. The code is the same and the compiler may not fuse or reorder float operations,
+/// so both give the same bits; the AVX2 build runs the 8-lane slerp batches in one register.
+#[inline]
+fn sample_dispatch(
+    clip: &Clip,
+    skeleton: &Skeleton,
+    cursors: &mut [u32],
+    time: f32,
+    mode: RotationMode,
+    out: &mut LocalPose,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if sinew_math::simd_available() {
+        // SAFETY: the CPU has AVX2 (and FMA), checked just above.
+        unsafe { sample_into_avx2(clip, skeleton, cursors, time, mode, out) };
+        return;
+    }
+    sample_into(clip, skeleton, cursors, time, mode, out);
+}
+
+/// [`sample_into`] compiled with AVX2 enabled.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn sample_into_avx2(
+    clip: &Clip,
+    skeleton: &Skeleton,
+    cursors: &mut [u32],
+    time: f32,
+    mode: RotationMode,
+    out: &mut LocalPose,
+) {
+    sample_into(clip, skeleton, cursors, time, mode, out);
 }
 
 /// Samples without a context: every track is located by binary search. Gives bit-identical
