@@ -31,7 +31,7 @@ pub mod mvc;
 pub mod operators;
 pub mod sparse;
 
-pub use bbw::{BbwMode, BbwOptions, bbw};
+pub use bbw::{BbwMode, BbwOptions, BbwSolver, bbw};
 pub use domain2d::{Domain2, Handle2};
 pub use heat::{Bone, HeatOptions, OpenMeshPolicy, bone_heat, bones_from_skeleton, weld};
 
