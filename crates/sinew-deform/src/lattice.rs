@@ -436,6 +436,7 @@ impl LatticeBinding {
         self.prepare(lattice, positions)?;
         match &mut self.stencils {
             Stencils::Four { windows } => {
+                let layout = simd_layout(lattice);
                 for (p, (loc, ins)) in positions
                     .iter()
                     .zip(self.local.iter_mut().zip(self.inside.iter_mut()))
@@ -447,7 +448,7 @@ impl LatticeBinding {
                     .zip(self.local.chunks(BLOCK))
                     .zip(self.inside.chunks(BLOCK))
                 {
-                    *w = block_window(lattice, loc, ins);
+                    *w = block_window(lattice, layout, loc, ins);
                 }
             }
             Stencils::General { stride, data } => {
@@ -473,6 +474,7 @@ impl LatticeBinding {
         self.prepare(lattice, positions)?;
         match &mut self.stencils {
             Stencils::Four { windows } => {
+                let layout = simd_layout(lattice);
                 positions
                     .par_chunks(PAR_CHUNK)
                     .zip(self.local.par_chunks_mut(PAR_CHUNK))
@@ -487,7 +489,7 @@ impl LatticeBinding {
                             .zip(loc.chunks(BLOCK))
                             .zip(ins.chunks(BLOCK))
                         {
-                            *w = block_window(lattice, loc, ins);
+                            *w = block_window(lattice, layout, loc, ins);
                         }
                     });
             }
@@ -707,8 +709,9 @@ fn bspline_cell(sa: f32, n: usize) -> (usize, f32) {
 }
 
 /// The shared window start of a block (see [`Stencils::Four`]), or [`SCALAR_BLOCK`].
-fn block_window(lattice: &Lattice, local: &[Vec3], inside: &[bool]) -> [u16; 3] {
-    if local.len() != BLOCK || !simd_layout(lattice) || inside.iter().any(|&i| !i) {
+/// `layout` is [`simd_layout`] of the lattice (computed once per bind, not per block).
+fn block_window(lattice: &Lattice, layout: bool, local: &[Vec3], inside: &[bool]) -> [u16; 3] {
+    if !layout || local.len() != BLOCK || inside.iter().any(|&i| !i) {
         return SCALAR_BLOCK;
     }
     let res = lattice.resolution;
@@ -1035,21 +1038,7 @@ pub fn deform_with(
     output: &mut LatticeOutput,
     backend: Backend,
 ) -> Result<(), LatticeError> {
-    validate(lattice, binding, input, output)?;
-    let _span = tracing::trace_span!("lattice_deform", vertices = binding.vertex_count()).entered();
-    deform_range(
-        lattice,
-        binding,
-        input,
-        0,
-        LatticeOutput {
-            positions: output.positions,
-            normals: output.normals.as_deref_mut(),
-            tangents: output.tangents.as_deref_mut(),
-        },
-        use_simd(backend),
-    );
-    Ok(())
+    run(lattice, binding, input, output, backend, false)
 }
 
 /// Parallel [`deform`]: fixed chunks of [`PAR_CHUNK`] vertices on the rayon pool; the result
@@ -1071,21 +1060,36 @@ pub fn deform_par_with(
     output: &mut LatticeOutput,
     backend: Backend,
 ) -> Result<(), LatticeError> {
+    run(lattice, binding, input, output, backend, true)
+}
+
+/// Validates, then deforms on this thread or over fixed chunks on the rayon pool.
+fn run(
+    lattice: &Lattice,
+    binding: &LatticeBinding,
+    input: &LatticeInput,
+    output: &mut LatticeOutput,
+    backend: Backend,
+    parallel: bool,
+) -> Result<(), LatticeError> {
     validate(lattice, binding, input, output)?;
-    let _span =
-        tracing::trace_span!("lattice_deform_par", vertices = binding.vertex_count()).entered();
-    split_par(
-        lattice,
-        binding,
-        input,
-        0,
-        LatticeOutput {
-            positions: output.positions,
-            normals: output.normals.as_deref_mut(),
-            tangents: output.tangents.as_deref_mut(),
-        },
-        use_simd(backend),
-    );
+    let _span = tracing::trace_span!(
+        "lattice_deform",
+        vertices = binding.vertex_count(),
+        parallel
+    )
+    .entered();
+    let out = LatticeOutput {
+        positions: output.positions,
+        normals: output.normals.as_deref_mut(),
+        tangents: output.tangents.as_deref_mut(),
+    };
+    let simd = use_simd(backend);
+    if parallel {
+        split_par(lattice, binding, input, 0, out, simd);
+    } else {
+        deform_range(lattice, binding, input, 0, out, simd);
+    }
     Ok(())
 }
 

@@ -16,6 +16,8 @@ pub mod dual_quat;
 pub mod palette;
 pub mod polar;
 pub mod quat;
+#[cfg(target_arch = "x86_64")]
+pub mod simd;
 
 pub use dual_quat::DualQuat;
 pub use palette::SkinPalette;
