@@ -142,7 +142,7 @@ pub fn blend(
         .iter()
         .all(|l| l.mask.is_none() && l.mode == BlendMode::Normal)
     {
-        uniform_blend(skeleton, layers, threshold, out);
+        uniform_blend_dispatch(skeleton, layers, threshold, out);
         blend_morphs(layers, out);
         return Ok(());
     }
@@ -245,8 +245,21 @@ fn blend_morphs(layers: &[Layer], out: &mut LocalPose) {
     }
 }
 
+sinew_math::dispatch_avx2! {
+    /// [`uniform_blend`], compiled for AVX2 where the CPU has it (same bits either way).
+    fn uniform_blend_dispatch(
+        skeleton: &Skeleton,
+        layers: &[Layer],
+        threshold: f32,
+        out: &mut LocalPose,
+    ) => uniform_blend
+}
+
 /// The common case of [`blend`]: normal layers without masks, so the weights, the pivot layer
-/// and the rest-pose fill-in are the same for every joint. Same arithmetic as the general path.
+/// and the rest-pose fill-in are the same for every joint. Same arithmetic as the general path
+/// (each component is the same sum in the same order), but layer by layer over whole arrays,
+/// so translations and scales run as flat float loops the compiler vectorises.
+#[inline(always)]
 fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mut LocalPose) {
     let rest = skeleton.rest();
     let total: f32 = layers.iter().map(|l| l.weight).sum();
@@ -269,40 +282,75 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
     }
     let inv = (total + rest_w).recip();
     let n = skeleton.len();
-    let zero = (Vec3::ZERO, Vec3::ZERO, Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
-    for j in 0..n {
-        let pivot = pivot_layer.map_or(rest.rotations[j], |i| layers[i].pose.rotations[j]);
-        // Without a rest-pose fill-in (the usual case) the rest terms are zero: skip them.
-        let (mut t, mut s, mut q) = if rest_w == 0.0 {
-            zero
-        } else {
+    let pivots: &[Quat] = match pivot_layer {
+        Some(i) => &layers[i].pose.rotations[..n],
+        None => &rest.rotations[..n],
+    };
+    let (t, q, s) = (
+        &mut out.translations[..n],
+        &mut out.rotations[..n],
+        &mut out.scales[..n],
+    );
+    // Without a rest-pose fill-in (the usual case) the rest terms are zero: skip them.
+    if rest_w == 0.0 {
+        t.fill(Vec3::ZERO);
+        s.fill(Vec3::ZERO);
+        q.fill(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
+    } else {
+        for j in 0..n {
             let rq = rest.rotations[j];
-            let rq = if rq.dot(pivot) < 0.0 { -rq } else { rq };
-            (
-                rest.translations[j] * rest_w,
-                rest.scales[j] * rest_w,
-                rq * rest_w,
-            )
-        };
-        for l in layers {
-            let w = l.weight;
-            if w == 0.0 {
-                continue;
-            }
-            t += l.pose.translations[j] * w;
-            s += l.pose.scales[j] * w;
-            let lq = l.pose.rotations[j];
-            q += if lq.dot(pivot) < 0.0 { lq * -w } else { lq * w };
+            let rq = if rq.dot(pivots[j]) < 0.0 { -rq } else { rq };
+            t[j] = rest.translations[j] * rest_w;
+            s[j] = rest.scales[j] * rest_w;
+            q[j] = rq * rest_w;
         }
+    }
+    for l in layers {
+        let w = l.weight;
+        if w == 0.0 {
+            continue;
+        }
+        mul_add(flat(t), flat_ref(&l.pose.translations[..n]), w);
+        mul_add(flat(s), flat_ref(&l.pose.scales[..n]), w);
+        for ((q, lq), p) in q.iter_mut().zip(&l.pose.rotations[..n]).zip(pivots) {
+            *q += if lq.dot(*p) < 0.0 { *lq * -w } else { *lq * w };
+        }
+    }
+    // Two plain loops (a chained iterator does not vectorise).
+    for x in flat(t) {
+        *x *= inv;
+    }
+    for x in flat(s) {
+        *x *= inv;
+    }
+    for (q, p) in q.iter_mut().zip(pivots) {
         let len2 = q.length_squared();
-        out.translations[j] = t * inv;
-        out.scales[j] = s * inv;
-        out.rotations[j] = if len2 > 1e-24 {
-            q * len2.sqrt().recip()
+        *q = if len2 > 1e-24 {
+            *q * len2.sqrt().recip()
         } else {
-            pivot
+            *p
         };
     }
+}
+
+/// `acc[i] += x[i] · w` (the general path's `t += l.t · w`, component by component).
+#[inline(always)]
+fn mul_add(acc: &mut [f32], x: &[f32], w: f32) {
+    for (a, x) in acc.iter_mut().zip(x) {
+        *a += x * w;
+    }
+}
+
+/// The components of `v` as one float slice (`Vec3` is three packed `f32`s).
+#[inline]
+fn flat(v: &mut [Vec3]) -> &mut [f32] {
+    bytemuck::cast_slice_mut(v)
+}
+
+/// Read-only [`flat`].
+#[inline]
+fn flat_ref(v: &[Vec3]) -> &[f32] {
+    bytemuck::cast_slice(v)
 }
 
 /// Writes the additive delta of `pose` against `reference` into `out`: `t − t_ref`,

@@ -52,6 +52,23 @@ pub struct Track {
     /// translation and scale, [`Clip::quat_values`] for rotation, [`Clip::float_values`] for
     /// morph weights), in elements.
     pub value_offset: u32,
+    /// Distance between the track's consecutive stored elements, in elements: 1, or the number
+    /// of tracks in its interleaved group (see [`Clip`]). Element `e` of the track is at
+    /// `value_offset + e · value_stride` (for morph tracks, times the width).
+    pub value_stride: u32,
+}
+
+/// A run of consecutive tracks of one channel (T, R or S) that [`crate::sample`] evaluates
+/// together: a single track, or an interleaved group (tracks sharing one key array, LINEAR or
+/// STEP, values stored key-major).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Run {
+    /// Index of the first track in [`Clip::tracks`].
+    pub start: u32,
+    /// Number of tracks (1 for a track sampled alone).
+    pub len: u32,
+    /// Whether the tracks drive consecutive joints `target, target + 1, …`.
+    pub dense: bool,
 }
 
 /// A named marker at a clip time (e.g. a foot contact).
@@ -70,6 +87,12 @@ static NEXT_CLIP_ID: AtomicU64 = AtomicU64::new(1);
 ///
 /// Tracks are stored sorted: translation tracks by joint, then rotation tracks, then scale
 /// tracks, then morph tracks; a sampling context keeps one cursor per track in that order.
+///
+/// Consecutive tracks of one channel that share their key times (glTF exporters key every
+/// joint at the same frames) and interpolate LINEAR or STEP form a group whose values are
+/// stored interleaved, key-major: the group's values at key 0, then at key 1, and so on
+/// ([`Track::value_stride`] = group size). Sampling such a group locates the time once and
+/// reads two contiguous rows, instead of two scattered keys per track.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Clip {
     id: u64,
@@ -83,6 +106,10 @@ pub struct Clip {
     quats: Vec<Quat>,
     floats: Vec<f32>,
     events: Vec<Event>,
+    /// T, R and S tracks split into runs sampled together, in track order.
+    runs: Vec<Run>,
+    /// End (exclusive) of the translation and rotation runs in `runs`.
+    run_ends: [usize; 2],
     joint_end: usize,
     morph_end: usize,
     morph_covered: usize,
@@ -132,6 +159,37 @@ impl Clip {
     /// Range ends of the T, R, S track groups in [`Clip::tracks`].
     pub(crate) fn ends(&self) -> [usize; 3] {
         self.ends
+    }
+
+    /// The translation, rotation and scale runs (see [`Run`]).
+    pub(crate) fn runs(&self) -> [&[Run]; 3] {
+        let [a, b] = self.run_ends;
+        [&self.runs[..a], &self.runs[a..b], &self.runs[b..]]
+    }
+
+    /// The stored elements of a translation or scale track: `key_count` values, or
+    /// `3 · key_count` for cubic splines (`[in-tangent, value, out-tangent]` per key).
+    /// Empty for other channels.
+    pub fn vec3_elements<'a>(&'a self, track: &Track) -> impl Iterator<Item = Vec3> + 'a {
+        let (offset, stride) = (track.value_offset as usize, track.value_stride as usize);
+        let n = match track.channel {
+            Channel::Translation | Channel::Scale => {
+                track.key_count as usize * track.interpolation.elements_per_key()
+            }
+            _ => 0,
+        };
+        (0..n).map(move |e| self.vec3s[offset + e * stride])
+    }
+
+    /// The stored elements of a rotation track (as [`Clip::vec3_elements`]); empty for other
+    /// channels.
+    pub fn quat_elements<'a>(&'a self, track: &Track) -> impl Iterator<Item = Quat> + 'a {
+        let (offset, stride) = (track.value_offset as usize, track.value_stride as usize);
+        let n = match track.channel {
+            Channel::Rotation => track.key_count as usize * track.interpolation.elements_per_key(),
+            _ => 0,
+        };
+        (0..n).map(move |e| self.quats[offset + e * stride])
     }
 
     /// All key times (each track's are `times[key_offset..key_offset + key_count]`).
@@ -219,33 +277,36 @@ impl Clip {
         for tr in &self.tracks {
             let j = tr.target as usize;
             let cubic = tr.interpolation == Interpolation::CubicSpline;
-            let per = tr.interpolation.elements_per_key() * tr.width as usize;
-            let range =
-                tr.value_offset as usize..tr.value_offset as usize + per * tr.key_count as usize;
+            let elements = tr.interpolation.elements_per_key() * tr.key_count as usize;
+            // Stored positions of the track's elements (strided in interleaved groups).
+            let at = |e: usize| tr.value_offset as usize + e * tr.value_stride as usize;
             match tr.channel {
                 Channel::Translation => {
                     let r = reference.translations[j];
-                    for (e, v) in out.vec3s[range].iter_mut().enumerate() {
+                    for e in 0..elements {
                         // Tangents (cubic elements 0 and 2) are derivatives: unchanged.
                         if !cubic || e % 3 == 1 {
-                            *v -= r;
+                            out.vec3s[at(e)] -= r;
                         }
                     }
                 }
                 Channel::Rotation => {
                     let inv = reference.rotations[j].inverse();
-                    for q in &mut out.quats[range] {
-                        *q *= inv;
+                    for e in 0..elements {
+                        out.quats[at(e)] *= inv;
                     }
                 }
                 Channel::Scale => {
                     let s = reference.scales[j];
                     let s = Vec3::select(s.abs().cmplt(Vec3::splat(1e-8)), Vec3::ONE, s);
-                    for v in &mut out.vec3s[range] {
-                        *v /= s;
+                    for e in 0..elements {
+                        out.vec3s[at(e)] /= s;
                     }
                 }
                 Channel::MorphWeights => {
+                    let per = tr.interpolation.elements_per_key() * tr.width as usize;
+                    let range = tr.value_offset as usize
+                        ..tr.value_offset as usize + per * tr.key_count as usize;
                     let w = tr.width as usize;
                     for (e, v) in out.floats[range].iter_mut().enumerate() {
                         let elem = e / w;
@@ -258,6 +319,78 @@ impl Clip {
             }
         }
         Ok(out)
+    }
+}
+
+impl Clip {
+    /// Finds the runs of T, R and S tracks (see [`Run`]) and stores each group of two or more
+    /// tracks interleaved. Build appends every track's values in track order, so a group's
+    /// values are one contiguous region, transposed here from track-major to key-major.
+    fn interleave_groups(&mut self) {
+        let mut runs = Vec::new();
+        let mut run_ends = [0; 2];
+        let mut start = 0usize;
+        let end = self.ends[2];
+        while start < end {
+            let first = self.tracks[start];
+            let groupable = first.interpolation != Interpolation::CubicSpline;
+            let mut stop = start + 1;
+            while groupable
+                && stop < end
+                && self.tracks[stop].channel == first.channel
+                && self.tracks[stop].interpolation == first.interpolation
+                && self.tracks[stop].key_offset == first.key_offset
+                && self.tracks[stop].key_count == first.key_count
+            {
+                stop += 1;
+            }
+            let len = stop - start;
+            let dense =
+                (start..stop).all(|i| self.tracks[i].target == first.target + (i - start) as u32);
+            if len > 1 {
+                let (base, n) = (first.value_offset as usize, first.key_count as usize);
+                match first.channel {
+                    Channel::Rotation => transpose(&mut self.quats[base..base + len * n], len, n),
+                    _ => transpose(&mut self.vec3s[base..base + len * n], len, n),
+                }
+                for (g, tr) in self.tracks[start..stop].iter_mut().enumerate() {
+                    tr.value_offset = (base + g) as u32;
+                    tr.value_stride = len as u32;
+                }
+            }
+            runs.push(Run {
+                start: start as u32,
+                len: len as u32,
+                dense,
+            });
+            start = stop;
+            if start == self.ends[0] {
+                run_ends[0] = runs.len();
+            }
+            if start == self.ends[1] {
+                run_ends[1] = runs.len();
+            }
+        }
+        // Channels without tracks leave their boundary at the previous run count.
+        if self.ends[0] == 0 {
+            run_ends[0] = 0;
+        }
+        if self.ends[1] == self.ends[0] {
+            run_ends[1] = run_ends[0];
+        }
+        self.runs = runs;
+        self.run_ends = run_ends;
+    }
+}
+
+/// Rewrites `rows × cols` values stored row by row as `cols × rows` (row `r`, column `c` moves
+/// to `c · rows + r`).
+fn transpose<T: Copy>(values: &mut [T], rows: usize, cols: usize) {
+    let src = values.to_vec();
+    for r in 0..rows {
+        for c in 0..cols {
+            values[c * rows + r] = src[r * cols + c];
+        }
     }
 }
 
@@ -584,6 +717,8 @@ impl ClipBuilder {
             quats: Vec::with_capacity(self.quats.len()),
             floats: Vec::with_capacity(self.floats.len()),
             events,
+            runs: Vec::new(),
+            run_ends: [0; 2],
             joint_end: 0,
             morph_end: 0,
             morph_covered: 0,
@@ -642,6 +777,7 @@ impl ClipBuilder {
                 key_offset,
                 key_count: p.times.1 as u32,
                 value_offset,
+                value_stride: 1,
             });
         }
         if renormalised > 0 {
@@ -652,6 +788,7 @@ impl ClipBuilder {
         let r = t + count(Channel::Rotation);
         let s = r + count(Channel::Scale);
         out.ends = [t, r, s];
+        out.interleave_groups();
         Ok(out)
     }
 }

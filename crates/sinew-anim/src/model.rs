@@ -38,6 +38,19 @@ pub fn local_to_model(
     if !root.is_finite() {
         return Err(AnimError::NonFiniteRoot);
     }
+    concatenate(skeleton, local, &root, out);
+    Ok(())
+}
+
+sinew_math::dispatch_avx2! {
+    /// [`concatenate_body`], compiled for AVX2 where the CPU has it (same bits either way).
+    fn concatenate(skeleton: &Skeleton, local: &LocalPose, root: &Affine3A, out: &mut [Affine3A]) => concatenate_body
+}
+
+/// The pass of [`local_to_model`] over validated inputs.
+#[inline(always)]
+fn concatenate_body(skeleton: &Skeleton, local: &LocalPose, root: &Affine3A, out: &mut [Affine3A]) {
+    let n = skeleton.len();
     let parents = skeleton.parents();
     let (t, r, s) = (
         &local.translations[..n],
@@ -48,11 +61,10 @@ pub fn local_to_model(
         let l = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
         let p = parents[i];
         out[i] = if p == NO_PARENT {
-            root * l
+            *root * l
         } else {
             // Parents precede children (Skeleton invariant), so out[p] is already computed.
             out[p as usize] * l
         };
     }
-    Ok(())
 }

@@ -2,7 +2,7 @@
 
 use glam::{Quat, Vec3};
 
-use crate::clip::{Clip, Interpolation, Track};
+use crate::clip::{Clip, Interpolation, Run, Track};
 use crate::error::AnimError;
 use crate::pose::LocalPose;
 use crate::skeleton::Skeleton;
@@ -158,19 +158,21 @@ pub(crate) fn eval_vec3(track: &Track, clip: &Clip, cursor: &mut u32, t: f32) ->
 
 #[inline(always)]
 fn eval_vec3_at(track: &Track, clip: &Clip, key: Key) -> Vec3 {
-    let v = &clip.vec3_values()[track.value_offset as usize..];
+    let vals = &clip.vec3_values()[track.value_offset as usize..];
+    let stride = track.value_stride as usize;
+    let v = |e: usize| vals[e * stride];
     match (track.interpolation, key) {
-        (Interpolation::CubicSpline, Key::At(k)) => v[3 * k + 1],
-        (_, Key::At(k)) | (Interpolation::Step, Key::Between(k, _)) => v[k],
-        (Interpolation::Linear, Key::Between(k, u)) => v[k].lerp(v[k + 1], u),
+        (Interpolation::CubicSpline, Key::At(k)) => v(3 * k + 1),
+        (_, Key::At(k)) | (Interpolation::Step, Key::Between(k, _)) => v(k),
+        (Interpolation::Linear, Key::Between(k, u)) => v(k).lerp(v(k + 1), u),
         (Interpolation::CubicSpline, Key::Between(k, u)) => {
             let times = clip.track_times(track);
             let td = times[k + 1] - times[k];
             let (h00, h10, h01, h11) = hermite(u);
-            v[3 * k + 1] * h00
-                + v[3 * k + 2] * (td * h10)
-                + v[3 * k + 4] * h01
-                + v[3 * k + 3] * (td * h11)
+            v(3 * k + 1) * h00
+                + v(3 * k + 2) * (td * h10)
+                + v(3 * k + 4) * h01
+                + v(3 * k + 3) * (td * h11)
         }
     }
 }
@@ -304,6 +306,21 @@ fn slerp_coefficients(t: &[f32; BATCH], xm1: &[f32; BATCH]) -> [f32; BATCH] {
     c
 }
 
+/// [`slerp_coefficient`] for [`BATCH`] lanes sharing one `t`: each term's `uᵢ t² − vᵢ` is
+/// computed once (the same value every lane would compute), then Horner's rule runs per lane.
+#[inline(always)]
+fn slerp_coefficients_at(t: f32, xm1: &[f32; BATCH]) -> [f32; BATCH] {
+    let t2 = t * t;
+    let mut acc = [1.0f32; BATCH];
+    for &(u, v) in SLERP_UV.iter().rev() {
+        let c = u * t2 - v;
+        for i in 0..BATCH {
+            acc[i] = c * xm1[i] * acc[i] + 1.0;
+        }
+    }
+    acc.map(|a| t * a)
+}
+
 /// Shortest-arc normalised linear interpolation.
 #[inline(always)]
 pub(crate) fn nlerp(a: Quat, b: Quat, u: f32) -> Quat {
@@ -326,27 +343,29 @@ pub(crate) fn eval_quat(
 
 #[inline(always)]
 fn eval_quat_at(track: &Track, clip: &Clip, key: Key, mode: RotationMode) -> Quat {
-    let v = &clip.quat_values()[track.value_offset as usize..];
+    let vals = &clip.quat_values()[track.value_offset as usize..];
+    let stride = track.value_stride as usize;
+    let v = |e: usize| vals[e * stride];
     match (track.interpolation, key) {
-        (Interpolation::CubicSpline, Key::At(k)) => v[3 * k + 1],
-        (_, Key::At(k)) | (Interpolation::Step, Key::Between(k, _)) => v[k],
+        (Interpolation::CubicSpline, Key::At(k)) => v(3 * k + 1),
+        (_, Key::At(k)) | (Interpolation::Step, Key::Between(k, _)) => v(k),
         (Interpolation::Linear, Key::Between(k, u)) => match mode {
-            RotationMode::Slerp => slerp(v[k], v[k + 1], u),
-            RotationMode::Nlerp => nlerp(v[k], v[k + 1], u),
+            RotationMode::Slerp => slerp(v(k), v(k + 1), u),
+            RotationMode::Nlerp => nlerp(v(k), v(k + 1), u),
         },
         (Interpolation::CubicSpline, Key::Between(k, u)) => {
             let times = clip.track_times(track);
             let td = times[k + 1] - times[k];
             let (h00, h10, h01, h11) = hermite(u);
-            let q = v[3 * k + 1] * h00
-                + v[3 * k + 2] * (td * h10)
-                + v[3 * k + 4] * h01
-                + v[3 * k + 3] * (td * h11);
+            let q = v(3 * k + 1) * h00
+                + v(3 * k + 2) * (td * h10)
+                + v(3 * k + 4) * h01
+                + v(3 * k + 3) * (td * h11);
             let len2 = q.length_squared();
             if len2 > 1e-20 {
                 q * len2.sqrt().recip()
             } else {
-                v[3 * k + 1]
+                v(3 * k + 1)
             }
         }
     }
@@ -434,22 +453,33 @@ fn sample_into(
     }
     let [te, re, se] = clip.ends();
     let tracks = clip.tracks();
-    let (ct, rest) = cursors.split_at_mut(te);
-    let (cr, rest) = rest.split_at_mut(re - te);
-    let (cs, cm) = rest.split_at_mut(se - re);
+    let [runs_t, runs_r, runs_s] = clip.runs();
     // Tracks sharing one key array (see `ClipBuilder::build`) reuse the previous location:
     // `locate` is canonical, so this gives the same key and parameter bit for bit.
     let mut memo = Memo::default();
-    for (tr, c) in tracks[..te].iter().zip(ct) {
-        let key = memo.locate(clip, tr, c, time);
-        out.translations[tr.target as usize] = eval_vec3_at(tr, clip, key);
+    for run in runs_t {
+        sample_vec3_run(clip, run, cursors, &mut memo, time, &mut out.translations);
     }
     if mode == RotationMode::Slerp {
-        // Linear rotation tracks are slerped in batches across tracks, so the series'
-        // dependency chains of several tracks run side by side.
+        // Linear rotation tracks sampled alone are slerped in batches across tracks, so the
+        // series' dependency chains of several tracks run side by side.
         let mut batch = SlerpBatch::default();
-        for (tr, c) in tracks[te..re].iter().zip(cr) {
-            let key = memo.locate(clip, tr, c, time);
+        for run in runs_r {
+            let i = run.start as usize;
+            if run.len > 1 {
+                sample_quat_group(
+                    clip,
+                    run,
+                    cursors,
+                    &mut memo,
+                    time,
+                    mode,
+                    &mut out.rotations,
+                );
+                continue;
+            }
+            let tr = &tracks[i];
+            let key = memo.locate(clip, tr, &mut cursors[i], time);
             match (tr.interpolation, key) {
                 (Interpolation::Linear, Key::Between(k, u)) => {
                     let v = &clip.quat_values()[tr.value_offset as usize + k..][..2];
@@ -462,17 +492,31 @@ fn sample_into(
         }
         batch.flush(&mut out.rotations);
     } else {
-        for (tr, c) in tracks[te..re].iter().zip(cr) {
-            let key = memo.locate(clip, tr, c, time);
-            out.rotations[tr.target as usize] = eval_quat_at(tr, clip, key, mode);
+        for run in runs_r {
+            let i = run.start as usize;
+            if run.len > 1 {
+                sample_quat_group(
+                    clip,
+                    run,
+                    cursors,
+                    &mut memo,
+                    time,
+                    mode,
+                    &mut out.rotations,
+                );
+            } else {
+                let tr = &tracks[i];
+                let key = memo.locate(clip, tr, &mut cursors[i], time);
+                out.rotations[tr.target as usize] = eval_quat_at(tr, clip, key, mode);
+            }
         }
     }
-    for (tr, c) in tracks[re..se].iter().zip(cs) {
-        let key = memo.locate(clip, tr, c, time);
-        out.scales[tr.target as usize] = eval_vec3_at(tr, clip, key);
+    for run in runs_s {
+        sample_vec3_run(clip, run, cursors, &mut memo, time, &mut out.scales);
     }
-    for (tr, c) in tracks[se..].iter().zip(cm) {
-        let key = memo.locate(clip, tr, c, time);
+    debug_assert!(te <= re && re <= se);
+    for (i, tr) in tracks.iter().enumerate().skip(se) {
+        let key = memo.locate(clip, tr, &mut cursors[i], time);
         let first = tr.target as usize;
         eval_morph(
             tr,
@@ -481,6 +525,145 @@ fn sample_into(
             &mut out.morph_weights[first..first + tr.width as usize],
         );
     }
+}
+
+/// Samples one translation or scale run into `out` (indexed by joint). A group (see
+/// [`crate::clip::Run`]) locates the time once (its first track's cursor stands for all) and
+/// evaluates two contiguous rows of keys; the arithmetic is [`eval_vec3_at`]'s, so the result
+/// is the same bit for bit.
+#[inline(always)]
+fn sample_vec3_run(
+    clip: &Clip,
+    run: &Run,
+    cursors: &mut [u32],
+    memo: &mut Memo,
+    time: f32,
+    out: &mut [Vec3],
+) {
+    let i = run.start as usize;
+    let tr = &clip.tracks()[i];
+    let key = memo.locate(clip, tr, &mut cursors[i], time);
+    let g = run.len as usize;
+    if g == 1 {
+        out[tr.target as usize] = eval_vec3_at(tr, clip, key);
+        return;
+    }
+    let vals = &clip.vec3_values()[tr.value_offset as usize..];
+    let (k, u) = match (tr.interpolation, key) {
+        (Interpolation::Linear, Key::Between(k, u)) => (k, Some(u)),
+        (_, Key::At(k) | Key::Between(k, _)) => (k, None),
+    };
+    let a = &vals[k * g..k * g + g];
+    if run.dense {
+        let out = &mut out[tr.target as usize..tr.target as usize + g];
+        match u {
+            Some(u) => {
+                let b = &vals[(k + 1) * g..(k + 1) * g + g];
+                for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
+                    *o = a.lerp(*b, u);
+                }
+            }
+            None => out.copy_from_slice(a),
+        }
+    } else {
+        let group = &clip.tracks()[i..i + g];
+        match u {
+            Some(u) => {
+                let b = &vals[(k + 1) * g..(k + 1) * g + g];
+                for ((t, a), b) in group.iter().zip(a).zip(b) {
+                    out[t.target as usize] = a.lerp(*b, u);
+                }
+            }
+            None => {
+                for (t, a) in group.iter().zip(a) {
+                    out[t.target as usize] = *a;
+                }
+            }
+        }
+    }
+}
+
+/// Samples an interleaved group of rotation tracks into `out` (indexed by joint), as
+/// [`sample_vec3_run`] does; slerps run [`BATCH`] tracks at a time in lanes, with
+/// [`slerp`]'s arithmetic.
+#[inline(always)]
+fn sample_quat_group(
+    clip: &Clip,
+    run: &Run,
+    cursors: &mut [u32],
+    memo: &mut Memo,
+    time: f32,
+    mode: RotationMode,
+    out: &mut [Quat],
+) {
+    let i = run.start as usize;
+    let tr = &clip.tracks()[i];
+    let key = memo.locate(clip, tr, &mut cursors[i], time);
+    let g = run.len as usize;
+    let group = &clip.tracks()[i..i + g];
+    let vals = &clip.quat_values()[tr.value_offset as usize..];
+    let (k, u) = match (tr.interpolation, key) {
+        (Interpolation::Linear, Key::Between(k, u)) => (k, Some(u)),
+        (_, Key::At(k) | Key::Between(k, _)) => (k, None),
+    };
+    let a = &vals[k * g..k * g + g];
+    let Some(u) = u else {
+        for (t, a) in group.iter().zip(a) {
+            out[t.target as usize] = *a;
+        }
+        return;
+    };
+    let b = &vals[(k + 1) * g..(k + 1) * g + g];
+    if mode == RotationMode::Nlerp {
+        for ((t, a), b) in group.iter().zip(a).zip(b) {
+            out[t.target as usize] = nlerp(*a, *b, u);
+        }
+        return;
+    }
+    let mut c = 0;
+    while c < g {
+        let m = (g - c).min(BATCH);
+        let mut lanes = [[Quat::IDENTITY; BATCH]; 2];
+        if m == BATCH {
+            // Fixed-size copies (a variable-length one is a call to memmove).
+            lanes[0] = a[c..c + BATCH].try_into().expect("8 lanes");
+            lanes[1] = b[c..c + BATCH].try_into().expect("8 lanes");
+        } else {
+            lanes[0][..m].copy_from_slice(&a[c..c + m]);
+            lanes[1][..m].copy_from_slice(&b[c..c + m]);
+        }
+        let q = slerp_lanes(&lanes[0], &lanes[1], u);
+        if run.dense {
+            let t0 = tr.target as usize + c;
+            out[t0..t0 + m].copy_from_slice(&q[..m]);
+        } else {
+            for (t, q) in group[c..c + m].iter().zip(&q) {
+                out[t.target as usize] = *q;
+            }
+        }
+        c += m;
+    }
+}
+
+/// [`slerp`] of [`BATCH`] pairs at one parameter `u`, lane by lane (the same arithmetic).
+#[inline(always)]
+fn slerp_lanes(a: &[Quat; BATCH], b: &[Quat; BATCH], u: f32) -> [Quat; BATCH] {
+    let mut xm1 = [0.0f32; BATCH];
+    let mut bs = *b;
+    for i in 0..BATCH {
+        let d = a[i].dot(b[i]);
+        if d < 0.0 {
+            bs[i] = -b[i];
+        }
+        xm1[i] = d.abs().min(1.0) - 1.0;
+    }
+    let ca = slerp_coefficients_at(1.0 - u, &xm1);
+    let cb = slerp_coefficients_at(u, &xm1);
+    let mut q = [Quat::IDENTITY; BATCH];
+    for i in 0..BATCH {
+        q[i] = a[i] * ca[i] + bs[i] * cb[i];
+    }
+    q
 }
 
 /// The last located key array (by offset and count) and its result, within one sample call.
@@ -547,42 +730,17 @@ pub fn sample(
     Ok(())
 }
 
-/// [`sample_into`] compiled for AVX2 where the CPU has it (chosen at run time), else for the
-/// baseline. The code is the same and the compiler may not fuse or reorder float operations,
-/// so both give the same bits; the AVX2 build runs the 8-lane slerp batches in one register.
-#[inline]
-fn sample_dispatch(
-    clip: &Clip,
-    skeleton: &Skeleton,
-    cursors: &mut [u32],
-    time: f32,
-    mode: RotationMode,
-    out: &mut LocalPose,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if sinew_math::simd_available() {
-        // SAFETY: the CPU has AVX2 (and FMA), checked just above.
-        unsafe { sample_into_avx2(clip, skeleton, cursors, time, mode, out) };
-        return;
-    }
-    sample_into(clip, skeleton, cursors, time, mode, out);
-}
-
-/// [`sample_into`] compiled with AVX2 enabled.
-///
-/// # Safety
-/// The CPU must have AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn sample_into_avx2(
-    clip: &Clip,
-    skeleton: &Skeleton,
-    cursors: &mut [u32],
-    time: f32,
-    mode: RotationMode,
-    out: &mut LocalPose,
-) {
-    sample_into(clip, skeleton, cursors, time, mode, out);
+sinew_math::dispatch_avx2! {
+    /// [`sample_into`], compiled for AVX2 where the CPU has it (same bits either way); the
+    /// AVX2 build runs the 8-lane slerps in one register.
+    fn sample_dispatch(
+        clip: &Clip,
+        skeleton: &Skeleton,
+        cursors: &mut [u32],
+        time: f32,
+        mode: RotationMode,
+        out: &mut LocalPose,
+    ) => sample_into
 }
 
 /// Samples without a context: every track is located by binary search. Gives bit-identical

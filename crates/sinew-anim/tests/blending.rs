@@ -316,3 +316,35 @@ fn rotation_blend_matches_sinew_math() {
         }
     }
 }
+
+/// Layers without masks take a whole-array path; with masks of ones they take the per-joint
+/// path. Both compute the same sums in the same order, so they agree exactly — including
+/// weights below the threshold (rest-pose fill-in), a zero-weight layer, and opposite
+/// hemispheres.
+#[test]
+fn unmasked_path_equals_masked_path() {
+    let sk = skeleton();
+    let ones = vec![1.0f32; sk.len()];
+    let mut far = pose(5.1, sk.len());
+    for q in &mut far.rotations {
+        *q = -*q;
+    }
+    let poses = [pose(0.3, sk.len()), pose(2.0, sk.len()), far];
+    for w in [
+        [0.2f32, 0.5, 0.3],
+        [1.0, 0.0, 2.5],
+        [0.02, 0.01, 0.03],
+        [0.0, 0.0, 0.05],
+        [0.7, 0.7, 0.7],
+    ] {
+        let plain: Vec<Layer> = (0..3).map(|i| Layer::new(&poses[i], w[i])).collect();
+        let masked: Vec<Layer> = plain.iter().map(|l| l.with_mask(&ones)).collect();
+        let (mut a, mut b) = (
+            LocalPose::identity(sk.len(), 2),
+            LocalPose::identity(sk.len(), 2),
+        );
+        blend(&sk, &plain, DEFAULT_BLEND_THRESHOLD, &mut a).unwrap();
+        blend(&sk, &masked, DEFAULT_BLEND_THRESHOLD, &mut b).unwrap();
+        assert_eq!(a, b, "weights {w:?}");
+    }
+}

@@ -142,3 +142,150 @@ proptest! {
         check(&clip, &ts, RotationMode::Slerp)?;
     }
 }
+
+// Tracks sharing one key array are stored interleaved and sampled as a group (see `Clip`).
+// Groups are checked against the same tracks each built into a clip of its own (never grouped).
+
+const GROUP_JOINTS: usize = 11;
+
+/// Per joint: which of T, R, S are keyed, and each channel's interpolation.
+type GroupSpec = Vec<([bool; 3], [u8; 3])>;
+
+fn group_values(j: usize, c: usize, n: usize) -> (Vec<Vec3>, Vec<Quat>) {
+    let v = (0..n)
+        .map(|k| {
+            Vec3::new(
+                k as f32 * 0.5 + j as f32,
+                (k * c) as f32 * 0.1,
+                1.0 - j as f32,
+            )
+        })
+        .collect();
+    let q = (0..n)
+        .map(|k| {
+            Quat::from_euler(
+                glam::EulerRot::XYZ,
+                0.4 * k as f32 + j as f32,
+                0.3 * j as f32,
+                -1.1 * k as f32,
+            )
+        })
+        .collect();
+    (v, q)
+}
+
+fn add_track(b: ClipBuilder, j: usize, c: usize, ip: Interpolation, ts: &[f32]) -> ClipBuilder {
+    let (v, q) = group_values(j, c, ts.len() * ip.elements_per_key());
+    match c {
+        0 => b.translation(j, ip, ts, &v),
+        1 => b.rotation(j, ip, ts, &q),
+        _ => b.scale(j, ip, ts, &v),
+    }
+}
+
+fn group_skeleton() -> Skeleton {
+    Skeleton::new(
+        (0..GROUP_JOINTS)
+            .map(|i| JointDef::new(format!("{i}"), i.checked_sub(1), Transform::IDENTITY))
+            .collect(),
+    )
+    .unwrap()
+    .0
+}
+
+fn channel_bits(p: &LocalPose, j: usize, c: usize) -> Vec<u32> {
+    let v = match c {
+        0 => p.translations[j].to_array().to_vec(),
+        1 => p.rotations[j].to_array().to_vec(),
+        _ => p.scales[j].to_array().to_vec(),
+    };
+    v.into_iter().map(f32::to_bits).collect()
+}
+
+fn check_groups(spec: &GroupSpec, gaps: &[f32], ts: &[f32]) -> Result<(), TestCaseError> {
+    let sk = group_skeleton();
+    let keys = times(gaps);
+    let mut b = ClipBuilder::new("grouped");
+    let mut singles = Vec::new();
+    for (j, (present, kinds)) in spec.iter().enumerate() {
+        for c in 0..3 {
+            if present[c] {
+                let ip = interp(kinds[c]);
+                b = add_track(b, j, c, ip, &keys);
+                let one = add_track(ClipBuilder::new("single"), j, c, ip, &keys);
+                singles.push((j, c, one.build().unwrap()));
+            }
+        }
+    }
+    let clip = b.build().unwrap();
+    for mode in [RotationMode::Slerp, RotationMode::Nlerp] {
+        let mut ctx = SamplingContext::new();
+        let (mut a, mut u, mut s) = (
+            LocalPose::rest(&sk, 0),
+            LocalPose::rest(&sk, 0),
+            LocalPose::rest(&sk, 0),
+        );
+        for &t in ts {
+            sample(&clip, &sk, &mut ctx, t, mode, &mut a).unwrap();
+            sample_uncached(&clip, &sk, t, mode, &mut u).unwrap();
+            prop_assert_eq!(bits(&a), bits(&u), "cached vs uncached at time {}", t);
+            for (j, c, one) in &singles {
+                sample_uncached(one, &sk, t, mode, &mut s).unwrap();
+                prop_assert_eq!(
+                    channel_bits(&a, *j, *c),
+                    channel_bits(&s, *j, *c),
+                    "joint {} channel {} at time {}",
+                    j,
+                    c,
+                    t
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Forward playback over clips whose tracks all share one key array, with missing tracks
+    /// (groups over non-consecutive joints) and mixed interpolations (groups broken by cubic
+    /// splines or a change of interpolation).
+    #[test]
+    fn shared_key_groups(
+        spec in prop::collection::vec((any::<[bool; 3]>(), any::<[u8; 3]>()), GROUP_JOINTS),
+        gaps in prop::collection::vec(0.01f32..0.3, 1..20),
+        steps in prop::collection::vec(0.0f32..0.15, 1..80),
+    ) {
+        let mut t = -0.3f32;
+        let ts: Vec<f32> = steps.iter().map(|d| { t += d; t }).collect();
+        check_groups(&spec, &gaps, &ts)?;
+    }
+}
+
+/// Every joint keyed LINEAR on one key array: one group per channel, spanning a full 8-lane
+/// slerp batch and a tail, with key times hit exactly.
+#[test]
+fn full_groups_on_and_between_keys() {
+    let spec: GroupSpec = vec![([true; 3], [1; 3]); GROUP_JOINTS];
+    let gaps = [0.1, 0.25, 0.05, 0.3];
+    let keys = times(&gaps);
+    let mut ts: Vec<f32> = keys
+        .iter()
+        .flat_map(|&k| [k.next_down(), k, k.next_up()])
+        .collect();
+    ts.extend([-1.0, 0.0, 0.13, 0.41, 5.0]);
+    check_groups(&spec, &gaps, &ts).unwrap();
+    // The clip really is interleaved: each channel one group of all joints.
+    let mut b = ClipBuilder::new("grouped");
+    for j in 0..GROUP_JOINTS {
+        for c in 0..3 {
+            b = add_track(b, j, c, Interpolation::Linear, &keys);
+        }
+    }
+    let clip = b.build().unwrap();
+    for (i, tr) in clip.tracks().iter().enumerate() {
+        assert_eq!(tr.value_stride as usize, GROUP_JOINTS, "track {i}");
+        assert_eq!(tr.value_offset as usize % GROUP_JOINTS, i % GROUP_JOINTS);
+    }
+}

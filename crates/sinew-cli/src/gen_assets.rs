@@ -150,29 +150,18 @@ pub fn character_rig() -> Rig {
             let mut channels = Vec::new();
             for t in clip.tracks() {
                 let times = clip.track_times(t).to_vec();
-                let n = t.key_count as usize * t.interpolation.elements_per_key();
-                let o = t.value_offset as usize;
                 let (property, values): (Property, Vec<f32>) = match t.channel {
                     sinew_anim::Channel::Translation => (
                         Property::Translation,
-                        clip.vec3_values()[o..o + n]
-                            .iter()
-                            .flat_map(|v| v.to_array())
-                            .collect(),
+                        clip.vec3_elements(t).flat_map(|v| v.to_array()).collect(),
                     ),
                     sinew_anim::Channel::Scale => (
                         Property::Scale,
-                        clip.vec3_values()[o..o + n]
-                            .iter()
-                            .flat_map(|v| v.to_array())
-                            .collect(),
+                        clip.vec3_elements(t).flat_map(|v| v.to_array()).collect(),
                     ),
                     sinew_anim::Channel::Rotation => (
                         Property::Rotation,
-                        clip.quat_values()[o..o + n]
-                            .iter()
-                            .flat_map(|v| v.to_array())
-                            .collect(),
+                        clip.quat_elements(t).flat_map(|v| v.to_array()).collect(),
                     ),
                     _ => continue,
                 };

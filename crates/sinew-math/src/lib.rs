@@ -26,6 +26,7 @@ pub use polar::polar_decompose;
 /// Whether this CPU has AVX2 and FMA, which Sinew's 8-wide kernels (skinning, palettes,
 /// lattices, image warps) need; they are chosen at run time from this, never at compile time,
 /// so one binary runs everywhere. Cached by the standard library after the first call.
+#[inline]
 pub fn simd_available() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
@@ -35,4 +36,45 @@ pub fn simd_available() -> bool {
     {
         false
     }
+}
+
+/// Defines a function that runs an `#[inline(always)]` body compiled twice: for AVX2+FMA,
+/// chosen at run time when [`simd_available`] says the CPU has them, and for the baseline
+/// otherwise. The code is the same and Rust never fuses or reorders float operations, so both
+/// builds give the same bits; the AVX2 build gets 8-wide auto-vectorised loops and
+/// three-operand (VEX) forms of glam's SSE code.
+///
+/// ```
+/// #[inline(always)]
+/// fn sum_body(x: &[f32]) -> f32 { x.iter().sum() }
+/// sinew_math::dispatch_avx2! {
+///     /// Sum of `x`.
+///     pub fn sum(x: &[f32]) -> f32 => sum_body
+/// }
+/// assert_eq!(sum(&[1.0, 2.0]), 3.0);
+/// ```
+#[macro_export]
+macro_rules! dispatch_avx2 {
+    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:path) => {
+        $(#[$meta])*
+        #[inline]
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
+            #[cfg(target_arch = "x86_64")]
+            {
+                /// The body compiled with AVX2 and FMA enabled.
+                ///
+                /// # Safety
+                /// The CPU must have AVX2 and FMA.
+                #[target_feature(enable = "avx2,fma")]
+                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                    $body($($arg),*)
+                }
+                if $crate::simd_available() {
+                    // SAFETY: the CPU has AVX2 and FMA, checked just above.
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            $body($($arg),*)
+        }
+    };
 }
