@@ -282,6 +282,16 @@ pub(crate) fn sample_layers(
                 return;
             }
             if fused {
+                // The character's outputs are usually out of cache (a crowd's state exceeds
+                // it); ask for them now, so the misses overlap the sampling below.
+                prefetch(&pose.0.translations);
+                prefetch(&pose.0.rotations);
+                prefetch(&pose.0.scales);
+                prefetch(&model.0);
+                for p in &palettes.0 {
+                    prefetch(&p.matrices);
+                    prefetch(&p.dual_quats);
+                }
                 FUSED_LAYERS.with_borrow_mut(|scratch| {
                     sample_character(ch, &mut player, scratch, mode);
                     blend_character(ch, scratch, threshold, &mut pose);
@@ -293,6 +303,22 @@ pub(crate) fn sample_layers(
             }
         },
     );
+}
+
+/// Hints the CPU to bring `data`'s cache lines in (a no-op off x86-64). Never faults.
+#[inline]
+fn prefetch<T>(data: &[T]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let (ptr, bytes) = (data.as_ptr().cast::<i8>(), std::mem::size_of_val(data));
+        for offset in (0..bytes).step_by(64) {
+            // SAFETY: a prefetch is only a hint; the address lies inside `data`.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(ptr.add(offset)) };
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = data;
 }
 
 /// Blend: weighted layers into the character's pose (`sinew_anim::blend`).
