@@ -14,7 +14,9 @@
 //!   joint and morph-weight tracks (first weight + width), each [`Interpolation::Step`],
 //!   [`Interpolation::Linear`] (slerp for rotations) or [`Interpolation::CubicSpline`] exactly as
 //!   glTF 2.0 defines them (clamped before the first and after the last key); named [`Event`]s.
-//!   All keys live in a few contiguous buffers.
+//!   All keys live in a few contiguous buffers; tracks of one channel that share their key
+//!   times (as glTF exporters write them) are stored interleaved, key by key, so sampling
+//!   locates the time once per group and reads two contiguous rows.
 //!
 //! # Per-instance state (small, owned by each player)
 //! - [`LocalPose`]: structure-of-arrays local transforms + morph weights.
