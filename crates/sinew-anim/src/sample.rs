@@ -460,57 +460,36 @@ fn sample_into(
     for run in runs_t {
         sample_vec3_run(clip, run, cursors, &mut memo, time, &mut out.translations);
     }
-    if mode == RotationMode::Slerp {
-        // Linear rotation tracks sampled alone are slerped in batches across tracks, so the
-        // series' dependency chains of several tracks run side by side.
-        let mut batch = SlerpBatch::default();
-        for run in runs_r {
-            let i = run.start as usize;
-            if run.len > 1 {
-                sample_quat_group(
-                    clip,
-                    run,
-                    cursors,
-                    &mut memo,
-                    time,
-                    mode,
-                    &mut out.rotations,
-                );
-                continue;
-            }
-            let tr = &tracks[i];
-            let key = memo.locate(clip, tr, &mut cursors[i], time);
-            match (tr.interpolation, key) {
-                (Interpolation::Linear, Key::Between(k, u)) => {
-                    let v = &clip.quat_values()[tr.value_offset as usize + k..][..2];
-                    if batch.push(tr.target, v[0], v[1], u) {
-                        batch.flush(&mut out.rotations);
-                    }
-                }
-                _ => out.rotations[tr.target as usize] = eval_quat_at(tr, clip, key, mode),
-            }
+    // Linear rotation tracks sampled alone are slerped in batches across tracks, so the
+    // series' dependency chains of several tracks run side by side.
+    let mut batch = SlerpBatch::default();
+    for run in runs_r {
+        if run.len > 1 {
+            sample_quat_group(
+                clip,
+                run,
+                cursors,
+                &mut memo,
+                time,
+                mode,
+                &mut out.rotations,
+            );
+            continue;
         }
-        batch.flush(&mut out.rotations);
-    } else {
-        for run in runs_r {
-            let i = run.start as usize;
-            if run.len > 1 {
-                sample_quat_group(
-                    clip,
-                    run,
-                    cursors,
-                    &mut memo,
-                    time,
-                    mode,
-                    &mut out.rotations,
-                );
-            } else {
-                let tr = &tracks[i];
-                let key = memo.locate(clip, tr, &mut cursors[i], time);
-                out.rotations[tr.target as usize] = eval_quat_at(tr, clip, key, mode);
+        let i = run.start as usize;
+        let tr = &tracks[i];
+        let key = memo.locate(clip, tr, &mut cursors[i], time);
+        match (mode, tr.interpolation, key) {
+            (RotationMode::Slerp, Interpolation::Linear, Key::Between(k, u)) => {
+                let v = &clip.quat_values()[tr.value_offset as usize + k..][..2];
+                if batch.push(tr.target, v[0], v[1], u) {
+                    batch.flush(&mut out.rotations);
+                }
             }
+            _ => out.rotations[tr.target as usize] = eval_quat_at(tr, clip, key, mode),
         }
     }
+    batch.flush(&mut out.rotations);
     for run in runs_s {
         sample_vec3_run(clip, run, cursors, &mut memo, time, &mut out.scales);
     }
