@@ -1,7 +1,9 @@
 //! Skinning throughput: LBS and DQS over 100,000 vertices, 64 joints, 4 influences, positions
 //! and normals, on one thread and on all rayon threads, against a memcpy of the same bytes the
 //! kernels touch (72 B per vertex: position, normal, 4 weights and 4 u16 joints in; position and
-//! normal out — the memcpy copies a 72 B/vertex buffer).
+//! normal out — the memcpy copies a 72 B/vertex buffer). `lbs_1t`/`dqs_1t` run the automatic
+//! backend (AVX2+FMA where the CPU has them); `_sse2` and `_scalar` force the 4-wide SSE2 path
+//! (what x86-64 CPUs without AVX2 run) and the portable scalar path.
 
 use std::hint::black_box;
 
@@ -91,6 +93,8 @@ fn bench(c: &mut Criterion) {
         ("dqs_1t", SkinMethod::Dqs, Backend::Auto),
         ("lbs_1t_scalar", SkinMethod::Lbs, Backend::Scalar),
         ("dqs_1t_scalar", SkinMethod::Dqs, Backend::Scalar),
+        ("lbs_1t_sse2", SkinMethod::Lbs, Backend::Sse2),
+        ("dqs_1t_sse2", SkinMethod::Dqs, Backend::Sse2),
     ] {
         g.bench_function(name, |b| {
             b.iter(|| {

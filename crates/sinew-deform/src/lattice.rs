@@ -1029,7 +1029,8 @@ pub fn deform(
 
 /// [`deform`] on a chosen implementation: [`Backend::Auto`] runs blocks of 8 vertices that
 /// share a 4×4×4 window of control points with AVX2+FMA when the CPU has them (the rest, and
-/// every vertex on other CPUs, by the scalar path); [`Backend::Scalar`] forces the scalar path.
+/// every vertex on other CPUs, by the scalar path); [`Backend::Scalar`] forces the scalar path,
+/// and so does [`Backend::Sse2`] (the lattice has no SSE2 kernel).
 /// The two agree to float rounding (the SIMD path fuses multiply-adds).
 pub fn deform_with(
     lattice: &Lattice,

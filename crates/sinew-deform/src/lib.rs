@@ -22,10 +22,15 @@ pub mod warp;
 /// [`lattice::deform`] use `Auto`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
-    /// AVX2+FMA when the CPU has them, else scalar.
+    /// The fastest path this CPU has: AVX2+FMA when detected at run time, else (skinning on
+    /// x86-64) SSE2, else scalar.
     Auto,
     /// The portable scalar path.
     Scalar,
+    /// Skinning's 4-wide SSE2 path, forced even where AVX2 is available, so tests and
+    /// benchmarks can exercise what CPUs without AVX2 run. Falls back to scalar on
+    /// non-x86-64 targets; deformers without an SSE2 path (lattice) treat it as `Scalar`.
+    Sse2,
 }
 
 pub use sinew_math::simd_available;

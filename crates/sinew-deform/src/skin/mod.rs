@@ -19,20 +19,25 @@
 //!   method is used: the stretches `S_j` are blended linearly on the rest vertex (normals by the
 //!   blended stretch's inverse-transpose), then DQS with the rigid parts `(R_j, t_j)`.
 //! - **Backends**: on x86-64 with AVX2 and FMA (detected at run time) eight vertices are
-//!   processed at a time with 256-bit vectors; elsewhere, and for two-phase DQS, a portable
-//!   scalar path runs. The backend is chosen once per call, and every vertex is computed by the
-//!   same lane-wise operations wherever it sits, so [`skin_par`] (fixed chunks of
-//!   [`PAR_CHUNK`] vertices on rayon) is bit-identical to [`skin`].
+//!   processed at a time with 256-bit vectors; on other x86-64 CPUs four at a time with SSE2
+//!   (part of the x86-64 baseline, so it needs no detection and no `target-cpu` flag); on
+//!   other architectures, for K above 32 and for two-phase DQS, a portable scalar path runs.
+//!   [`Backend::Sse2`] and [`Backend::Scalar`] force the narrower paths (tests, benchmarks).
+//!   The backend is chosen once per call, and every vertex is computed by the same lane-wise
+//!   operations wherever it sits, so [`skin_par`] (fixed chunks of [`PAR_CHUNK`] vertices on
+//!   rayon) is bit-identical to [`skin`] for the same backend.
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
 mod scalar;
+#[cfg(target_arch = "x86_64")]
+mod sse2;
 
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use sinew_math::SkinPalette;
 
-/// Vertices per rayon task in [`skin_par`]; a multiple of the SIMD width (8).
+/// Vertices per rayon task in [`skin_par`]; a multiple of the SIMD widths (8 and 4).
 pub const PAR_CHUNK: usize = 4096;
 
 /// Errors from binding or skinning.
@@ -273,6 +278,8 @@ enum Path {
     Scalar,
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Sse2,
 }
 
 /// Borrowed view of one contiguous range of vertices, inputs and outputs aligned.
@@ -352,8 +359,10 @@ fn choose_path(backend: Backend, method: SkinMethod, palette: &SkinPalette, k: u
     }
     let _ = k;
     #[cfg(target_arch = "x86_64")]
-    if simd_available() && k <= avx2::MAX_K {
-        return Path::Avx2;
+    match backend {
+        Backend::Auto if simd_available() && k <= avx2::MAX_K => return Path::Avx2,
+        Backend::Auto | Backend::Sse2 if k <= sse2::MAX_K => return Path::Sse2,
+        _ => {}
     }
     Path::Scalar
 }
@@ -365,6 +374,11 @@ fn run_range(path: Path, method: SkinMethod, palette: &SkinPalette, r: Range) {
         // SAFETY: `Path::Avx2` is only chosen after run-time detection of AVX2 and FMA, and
         // every joint index in `r` was validated below the palette length.
         Path::Avx2 => unsafe { avx2::run(method, palette, r) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: SSE2 is part of the x86-64 baseline; `Path::Sse2` is only chosen for
+        // `k <= sse2::MAX_K`, and every joint index in `r` was validated below the palette
+        // length.
+        Path::Sse2 => unsafe { sse2::run(method, palette, r) },
     }
 }
 

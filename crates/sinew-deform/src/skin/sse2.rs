@@ -1,0 +1,565 @@
+//! SSE2 kernels: four vertices per block, structure-of-arrays inside the block, for x86-64
+//! CPUs without AVX2+FMA (SSE2 is part of the x86-64 baseline, so no run-time detection).
+//!
+//! The same algorithm and block structure as the AVX2 kernels (`avx2.rs`) at half the width:
+//! per block, each vertex's K influences are read from the palette (LBS: the four columns of
+//! the matrices blended per vertex in 128-bit registers, then 4×4 transposes; DQS: each
+//! influence slot's dual quaternions transposed to SoA, sign-aligned to the pivot and
+//! accumulated), positions, normals and tangents are transposed from interleaved to SoA,
+//! transformed four at a time and transposed back. A tail of fewer than 4 vertices is copied
+//! into padded stack buffers and run through the same block code, so every vertex sees exactly
+//! the same operations wherever it sits: results do not depend on chunking or thread count.
+//!
+//! Without FMA every product is rounded before it is added, in the same order as the scalar
+//! path (`scalar.rs`); normalisation is an exact `sqrt` and division (no `rsqrt`
+//! approximation), and sign flips are XORs of the sign bit, so no SSE4.1 blend is needed.
+//! The operations therefore match the scalar path's one for one (its results are expected to
+//! agree bit for bit; the tests hold it to the reference tolerance).
+//!
+//! Every function here is `#[target_feature(enable = "sse2")]` (which the x86-64 baseline
+//! always has; the attribute is what lets the intrinsics be called safely, and it cannot be
+//! combined with `#[inline(always)]`) and the helpers are `#[inline]`: they share the callers'
+//! feature set, so the block code compiles to straight-line SSE with no calls to intrinsic
+//! wrappers (checked with `objdump -d -C` on the bench binary).
+
+use core::arch::x86_64::*;
+
+use glam::{Affine3A, Vec3, Vec4};
+use sinew_math::{DualQuat, SkinPalette};
+
+use super::{Range, SkinMethod, scalar::TINY};
+
+const _: () = assert!(size_of::<Affine3A>() == 64);
+const _: () = assert!(size_of::<DualQuat>() == 32);
+const _: () = assert!(size_of::<Vec3>() == 12);
+const _: () = assert!(size_of::<Vec4>() == 16);
+
+/// Largest K the tail buffers hold (the same as the AVX2 path); larger K use the scalar path.
+pub(crate) const MAX_K: usize = super::avx2::MAX_K;
+
+/// Vertices per block.
+const W: usize = 4;
+
+/// Raw pointers to one block of 4 vertices (null for absent streams).
+#[derive(Clone, Copy)]
+struct Block {
+    joints: *const u16,
+    weights: *const f32,
+    pos_in: *const f32,
+    nrm_in: *const f32,
+    tan_in: *const f32,
+    pos_out: *mut f32,
+    nrm_out: *mut f32,
+    tan_out: *mut f32,
+}
+
+/// Runs `method` over the range (rigid palettes for DQS).
+///
+/// # Safety
+/// Every joint index in `r.joints` must be below the palette length (guaranteed by
+/// `SkinBinding` validation and the palette length check), and `r.k <= MAX_K`.
+pub(crate) unsafe fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
+    // SAFETY: forwarded contract.
+    unsafe {
+        match (method, r.k) {
+            (SkinMethod::Lbs, 4) => drive::<4, false>(palette, r),
+            (SkinMethod::Lbs, 8) => drive::<8, false>(palette, r),
+            (SkinMethod::Lbs, _) => drive::<0, false>(palette, r),
+            (SkinMethod::Dqs, 4) => drive::<4, true>(palette, r),
+            (SkinMethod::Dqs, 8) => drive::<8, true>(palette, r),
+            (SkinMethod::Dqs, _) => drive::<0, true>(palette, r),
+        }
+    }
+}
+
+/// Loops over full blocks, then the padded tail. `K = 0` means "read K at run time".
+///
+/// # Safety
+/// As [`run`].
+#[target_feature(enable = "sse2")]
+unsafe fn drive<const K: usize, const DQS: bool>(palette: &SkinPalette, r: Range) {
+    let k = if K == 0 { r.k } else { K };
+    let n = r.pos_in.len();
+    let mats = palette.matrices.as_ptr() as *const f32;
+    let dqs = palette.dual_quats.as_ptr() as *const f32;
+    let has_n = r.nrm_in.is_some() && r.nrm_out.is_some();
+    let has_t = r.tan_in.is_some() && r.tan_out.is_some();
+    let nrm_in = r
+        .nrm_in
+        .map_or(core::ptr::null(), |s| s.as_ptr() as *const f32);
+    let tan_in = r
+        .tan_in
+        .map_or(core::ptr::null(), |s| s.as_ptr() as *const f32);
+    let mut nrm_out = r.nrm_out;
+    let mut tan_out = r.tan_out;
+    let nrm_out_p = nrm_out
+        .as_deref_mut()
+        .map_or(core::ptr::null_mut(), |s| s.as_mut_ptr() as *mut f32);
+    let tan_out_p = tan_out
+        .as_deref_mut()
+        .map_or(core::ptr::null_mut(), |s| s.as_mut_ptr() as *mut f32);
+    let pos_in = r.pos_in.as_ptr() as *const f32;
+    let pos_out = r.pos_out.as_mut_ptr() as *mut f32;
+    let full = n / W;
+    // SAFETY: blocks b < full lie inside every stream (all have length n, checked by the
+    // caller); absent streams are null and never dereferenced (has_n / has_t).
+    unsafe {
+        for b in 0..full {
+            let v = b * W;
+            let blk = Block {
+                joints: r.joints.as_ptr().add(v * k),
+                weights: r.weights.as_ptr().add(v * k),
+                pos_in: pos_in.add(v * 3),
+                nrm_in: if has_n { nrm_in.add(v * 3) } else { nrm_in },
+                tan_in: if has_t { tan_in.add(v * 4) } else { tan_in },
+                pos_out: pos_out.add(v * 3),
+                nrm_out: if has_n {
+                    nrm_out_p.add(v * 3)
+                } else {
+                    nrm_out_p
+                },
+                tan_out: if has_t {
+                    tan_out_p.add(v * 4)
+                } else {
+                    tan_out_p
+                },
+            };
+            if DQS {
+                dqs_block::<K>(k, dqs, has_n, has_t, blk);
+            } else {
+                lbs_block::<K>(k, mats, has_n, has_t, blk);
+            }
+        }
+    }
+    let start = full * W;
+    let rem = n - start;
+    if rem == 0 {
+        return;
+    }
+    // Tail: pad to 4 by repeating the last vertex, run the same block code, copy back.
+    let mut joints = [0u16; W * MAX_K];
+    let mut weights = [0f32; W * MAX_K];
+    let mut p_in = [Vec3::ZERO; W];
+    let mut n_in = [Vec3::Z; W];
+    let mut t_in = [Vec4::X; W];
+    let mut p_out = [Vec3::ZERO; W];
+    let mut n_out = [Vec3::ZERO; W];
+    let mut t_out = [Vec4::ZERO; W];
+    for lane in 0..W {
+        let v = start + lane.min(rem - 1);
+        joints[lane * k..(lane + 1) * k].copy_from_slice(&r.joints[v * k..(v + 1) * k]);
+        weights[lane * k..(lane + 1) * k].copy_from_slice(&r.weights[v * k..(v + 1) * k]);
+        p_in[lane] = r.pos_in[v];
+        if let Some(s) = r.nrm_in {
+            n_in[lane] = s[v];
+        }
+        if let Some(s) = r.tan_in {
+            t_in[lane] = s[v];
+        }
+    }
+    let blk = Block {
+        joints: joints.as_ptr(),
+        weights: weights.as_ptr(),
+        pos_in: p_in.as_ptr() as *const f32,
+        nrm_in: n_in.as_ptr() as *const f32,
+        tan_in: t_in.as_ptr() as *const f32,
+        pos_out: p_out.as_mut_ptr() as *mut f32,
+        nrm_out: n_out.as_mut_ptr() as *mut f32,
+        tan_out: t_out.as_mut_ptr() as *mut f32,
+    };
+    // SAFETY: the stack buffers hold 4 vertices of every stream and 4*k ≤ 4*MAX_K influences.
+    unsafe {
+        if DQS {
+            dqs_block::<K>(k, dqs, has_n, has_t, blk);
+        } else {
+            lbs_block::<K>(k, mats, has_n, has_t, blk);
+        }
+    }
+    r.pos_out[start..].copy_from_slice(&p_out[..rem]);
+    if let Some(s) = nrm_out {
+        s[start..].copy_from_slice(&n_out[..rem]);
+    }
+    if let Some(s) = tan_out {
+        s[start..].copy_from_slice(&t_out[..rem]);
+    }
+}
+
+/// Four lanes of a 3-vector.
+#[derive(Clone, Copy)]
+struct V3 {
+    x: __m128,
+    y: __m128,
+    z: __m128,
+}
+
+#[inline]
+#[target_feature(enable = "sse2")]
+fn cross(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm_sub_ps(_mm_mul_ps(a.y, b.z), _mm_mul_ps(a.z, b.y)),
+        y: _mm_sub_ps(_mm_mul_ps(a.z, b.x), _mm_mul_ps(a.x, b.z)),
+        z: _mm_sub_ps(_mm_mul_ps(a.x, b.y), _mm_mul_ps(a.y, b.x)),
+    }
+}
+
+/// `(a.x b.x + a.y b.y) + a.z b.z`, the scalar path's order.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn dot(a: V3, b: V3) -> __m128 {
+    _mm_add_ps(
+        _mm_add_ps(_mm_mul_ps(a.x, b.x), _mm_mul_ps(a.y, b.y)),
+        _mm_mul_ps(a.z, b.z),
+    )
+}
+
+#[inline]
+#[target_feature(enable = "sse2")]
+fn add(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm_add_ps(a.x, b.x),
+        y: _mm_add_ps(a.y, b.y),
+        z: _mm_add_ps(a.z, b.z),
+    }
+}
+
+/// `b + a * s` per component (product rounded, then added).
+#[inline]
+#[target_feature(enable = "sse2")]
+fn madd(a: V3, s: __m128, b: V3) -> V3 {
+    V3 {
+        x: _mm_add_ps(b.x, _mm_mul_ps(a.x, s)),
+        y: _mm_add_ps(b.y, _mm_mul_ps(a.y, s)),
+        z: _mm_add_ps(b.z, _mm_mul_ps(a.z, s)),
+    }
+}
+
+#[inline]
+#[target_feature(enable = "sse2")]
+fn scale(a: V3, s: __m128) -> V3 {
+    V3 {
+        x: _mm_mul_ps(a.x, s),
+        y: _mm_mul_ps(a.y, s),
+        z: _mm_mul_ps(a.z, s),
+    }
+}
+
+/// `v / sqrt(max(|v|², TINY))`: exact square root and division, as the scalar path.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn normalize_or_zero(v: V3) -> V3 {
+    let l2 = dot(v, v);
+    let len = _mm_sqrt_ps(_mm_max_ps(l2, _mm_set1_ps(TINY)));
+    scale(v, _mm_div_ps(_mm_set1_ps(1.0), len))
+}
+
+/// Negates `v` in the lanes where `m` is negative (sign-bit XOR under a compare mask).
+#[inline]
+#[target_feature(enable = "sse2")]
+fn flip_if_negative(v: V3, m: __m128) -> V3 {
+    let neg = _mm_cmplt_ps(m, _mm_setzero_ps());
+    let s = _mm_and_ps(neg, _mm_set1_ps(-0.0));
+    V3 {
+        x: _mm_xor_ps(v.x, s),
+        y: _mm_xor_ps(v.y, s),
+        z: _mm_xor_ps(v.z, s),
+    }
+}
+
+/// `_MM_SHUFFLE(d, c, b, a)`.
+const fn sh(d: i32, c: i32, b: i32, a: i32) -> i32 {
+    (d << 6) | (c << 4) | (b << 2) | a
+}
+
+/// 4×4 transpose: row `i` of the input becomes lane `i` of every output.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn transpose4(r: [__m128; 4]) -> [__m128; 4] {
+    let t0 = _mm_unpacklo_ps(r[0], r[1]);
+    let t1 = _mm_unpackhi_ps(r[0], r[1]);
+    let t2 = _mm_unpacklo_ps(r[2], r[3]);
+    let t3 = _mm_unpackhi_ps(r[2], r[3]);
+    [
+        _mm_movelh_ps(t0, t2),
+        _mm_movehl_ps(t2, t0),
+        _mm_movelh_ps(t1, t3),
+        _mm_movehl_ps(t3, t1),
+    ]
+}
+
+/// Loads 4 interleaved xyz vectors (12 floats) as SoA.
+///
+/// # Safety
+/// `p` must be valid for reading 12 floats.
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn load3(p: *const f32) -> V3 {
+    // SAFETY: 3 loads of 4 floats within the 12 the caller guarantees.
+    let (m0, m1, m2) = unsafe {
+        (
+            _mm_loadu_ps(p),
+            _mm_loadu_ps(p.add(4)),
+            _mm_loadu_ps(p.add(8)),
+        )
+    };
+    // m0 = x0 y0 z0 x1, m1 = y1 z1 x2 y2, m2 = z2 x3 y3 z3.
+    let xy = _mm_shuffle_ps::<{ sh(2, 1, 3, 2) }>(m1, m2); // x2 y2 x3 y3
+    let yz = _mm_shuffle_ps::<{ sh(1, 0, 2, 1) }>(m0, m1); // y0 z0 y1 z1
+    V3 {
+        x: _mm_shuffle_ps::<{ sh(2, 0, 3, 0) }>(m0, xy),
+        y: _mm_shuffle_ps::<{ sh(3, 1, 2, 0) }>(yz, xy),
+        z: _mm_shuffle_ps::<{ sh(3, 0, 3, 1) }>(yz, m2),
+    }
+}
+
+/// Stores SoA as 4 interleaved xyz vectors (12 floats).
+///
+/// # Safety
+/// `p` must be valid for writing 12 floats.
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn store3(p: *mut f32, v: V3) {
+    let rxy = _mm_shuffle_ps::<{ sh(2, 0, 2, 0) }>(v.x, v.y); // x0 x2 y0 y2
+    let ryz = _mm_shuffle_ps::<{ sh(3, 1, 3, 1) }>(v.y, v.z); // y1 y3 z1 z3
+    let rzx = _mm_shuffle_ps::<{ sh(3, 1, 2, 0) }>(v.z, v.x); // z0 z2 x1 x3
+    let r0 = _mm_shuffle_ps::<{ sh(2, 0, 2, 0) }>(rxy, rzx); // x0 y0 z0 x1
+    let r1 = _mm_shuffle_ps::<{ sh(3, 1, 2, 0) }>(ryz, rxy); // y1 z1 x2 y2
+    let r2 = _mm_shuffle_ps::<{ sh(3, 1, 3, 1) }>(rzx, ryz); // z2 x3 y3 z3
+    // SAFETY: three 4-float stores covering exactly the 12 floats the caller guarantees.
+    unsafe {
+        _mm_storeu_ps(p, r0);
+        _mm_storeu_ps(p.add(4), r1);
+        _mm_storeu_ps(p.add(8), r2);
+    }
+}
+
+/// Loads 4 xyzw vectors (16 floats) as SoA `(x, y, z, w)`.
+///
+/// # Safety
+/// `p` must be valid for reading 16 floats.
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn load4(p: *const f32) -> [__m128; 4] {
+    // SAFETY: 4 loads of 4 floats within the 16 the caller guarantees.
+    let q = unsafe {
+        [
+            _mm_loadu_ps(p),
+            _mm_loadu_ps(p.add(4)),
+            _mm_loadu_ps(p.add(8)),
+            _mm_loadu_ps(p.add(12)),
+        ]
+    };
+    transpose4(q)
+}
+
+/// Stores SoA `(x, y, z, w)` as 4 xyzw vectors (16 floats).
+///
+/// # Safety
+/// `p` must be valid for writing 16 floats.
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn store4(p: *mut f32, v: [__m128; 4]) {
+    let q = transpose4(v);
+    // SAFETY: 4 stores of 4 floats within the 16 the caller guarantees.
+    unsafe {
+        _mm_storeu_ps(p, q[0]);
+        _mm_storeu_ps(p.add(4), q[1]);
+        _mm_storeu_ps(p.add(8), q[2]);
+        _mm_storeu_ps(p.add(12), q[3]);
+    }
+}
+
+/// Weights of influence slot `i` for the 4 vertices of a block, for every slot.
+///
+/// # Safety
+/// `w` must be valid for reading `4 * k` floats; `k <= MAX_K`.
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn load_weights<const K: usize>(k: usize, w: *const f32) -> [__m128; MAX_K] {
+    let mut out = [_mm_setzero_ps(); MAX_K];
+    // SAFETY: every read is below 4 * k.
+    unsafe {
+        if K == 4 {
+            let t = transpose4([0, 1, 2, 3].map(|v| _mm_loadu_ps(w.add(4 * v))));
+            out[..4].copy_from_slice(&t);
+        } else if K == 8 {
+            let lo = transpose4([0, 1, 2, 3].map(|v| _mm_loadu_ps(w.add(8 * v))));
+            let hi = transpose4([0, 1, 2, 3].map(|v| _mm_loadu_ps(w.add(8 * v + 4))));
+            out[..4].copy_from_slice(&lo);
+            out[4..8].copy_from_slice(&hi);
+        } else {
+            for (i, o) in out.iter_mut().enumerate().take(k) {
+                *o = _mm_setr_ps(
+                    *w.add(i),
+                    *w.add(k + i),
+                    *w.add(2 * k + i),
+                    *w.add(3 * k + i),
+                );
+            }
+        }
+    }
+    out
+}
+
+/// LBS of one block.
+///
+/// # Safety
+/// `blk` valid for 4 vertices; joints below the palette length (`mats` points at the
+/// palette's `Affine3A`s, 16 floats each).
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn lbs_block<const K: usize>(
+    k: usize,
+    mats: *const f32,
+    has_n: bool,
+    has_t: bool,
+    blk: Block,
+) {
+    let k = if K == 0 { k } else { K };
+    // cols[c][v]: column c (x axis, y axis, z axis, translation) of vertex v's blended matrix.
+    let mut cols = [[_mm_setzero_ps(); W]; 4];
+    // SAFETY: joints/weights hold 4*k entries; each joint indexes a 64-byte palette entry.
+    unsafe {
+        for v in 0..W {
+            let js = blk.joints.add(v * k);
+            let ws = blk.weights.add(v * k);
+            let mut acc = [_mm_setzero_ps(); 4];
+            for i in 0..k {
+                let m = mats.add(usize::from(*js.add(i)) * 16);
+                let w = _mm_load1_ps(ws.add(i));
+                for (c, a) in acc.iter_mut().enumerate() {
+                    *a = _mm_add_ps(*a, _mm_mul_ps(_mm_loadu_ps(m.add(4 * c)), w));
+                }
+            }
+            for (col, a) in cols.iter_mut().zip(acc) {
+                col[v] = a;
+            }
+        }
+    }
+    let [c0, c1, c2, c3] = cols.map(|c| {
+        // Lane v of t[e] is component e of vertex v's column; t[3] is the padding.
+        let t = transpose4(c);
+        V3 {
+            x: t[0],
+            y: t[1],
+            z: t[2],
+        }
+    });
+    // SAFETY: stream pointers are valid for 4 vertices when present.
+    unsafe {
+        let p = load3(blk.pos_in);
+        let out = madd(c2, p.z, madd(c1, p.y, madd(c0, p.x, c3)));
+        store3(blk.pos_out, out);
+        if has_n {
+            let n = load3(blk.nrm_in);
+            let k0 = cross(c1, c2);
+            let k1 = cross(c2, c0);
+            let k2 = cross(c0, c1);
+            let det = dot(c0, k0);
+            let m = madd(k2, n.z, madd(k1, n.y, scale(k0, n.x)));
+            store3(blk.nrm_out, normalize_or_zero(flip_if_negative(m, det)));
+        }
+        if has_t {
+            let t = load4(blk.tan_in);
+            let d = madd(c2, t[2], madd(c1, t[1], scale(c0, t[0])));
+            let d = normalize_or_zero(d);
+            store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
+        }
+    }
+}
+
+/// DQS of one block (rigid palette).
+///
+/// # Safety
+/// `blk` valid for 4 vertices; joints below the palette length (`dqs` points at the
+/// palette's `DualQuat`s, 8 floats each).
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn dqs_block<const K: usize>(
+    k: usize,
+    dqs: *const f32,
+    has_n: bool,
+    has_t: bool,
+    blk: Block,
+) {
+    let k = if K == 0 { k } else { K };
+    // SAFETY: weights hold 4*k floats.
+    let w = unsafe { load_weights::<K>(k, blk.weights) };
+    let zero = _mm_setzero_ps();
+    let sign = _mm_set1_ps(-0.0);
+    let mut acc = [zero; 8];
+    let mut pivot = [zero; 4];
+    for (i, &wi) in w.iter().enumerate().take(k) {
+        // SAFETY: joints hold 4*k entries; each joint indexes a 32-byte palette entry.
+        let (real, dual) = unsafe {
+            let q = [0, 1, 2, 3].map(|v| dqs.add(usize::from(*blk.joints.add(v * k + i)) * 8));
+            (
+                transpose4(q.map(|p| _mm_loadu_ps(p))),
+                transpose4(q.map(|p| _mm_loadu_ps(p.add(4)))),
+            )
+        };
+        // The pivot (slot 0) is never flipped; accumulating from +0 as the scalar path does
+        // keeps even the sign of zero components identical.
+        let ws = if i == 0 {
+            pivot = real;
+            wi
+        } else {
+            let d = _mm_add_ps(
+                _mm_add_ps(
+                    _mm_add_ps(_mm_mul_ps(real[0], pivot[0]), _mm_mul_ps(real[1], pivot[1])),
+                    _mm_mul_ps(real[2], pivot[2]),
+                ),
+                _mm_mul_ps(real[3], pivot[3]),
+            );
+            let neg = _mm_cmplt_ps(d, zero);
+            _mm_xor_ps(wi, _mm_and_ps(neg, sign))
+        };
+        for e in 0..4 {
+            acc[e] = _mm_add_ps(acc[e], _mm_mul_ps(real[e], ws));
+            acc[e + 4] = _mm_add_ps(acc[e + 4], _mm_mul_ps(dual[e], ws));
+        }
+    }
+    let b0 = V3 {
+        x: acc[0],
+        y: acc[1],
+        z: acc[2],
+    };
+    let a0 = acc[3];
+    let be = V3 {
+        x: acc[4],
+        y: acc[5],
+        z: acc[6],
+    };
+    let ae = acc[7];
+    let l2 = _mm_add_ps(dot(b0, b0), _mm_mul_ps(a0, a0));
+    let s = _mm_div_ps(_mm_set1_ps(2.0), _mm_max_ps(l2, _mm_set1_ps(TINY)));
+    // SAFETY: stream pointers are valid for 4 vertices when present.
+    unsafe {
+        let p = load3(blk.pos_in);
+        let rot = cross(b0, madd(p, a0, cross(b0, p)));
+        let tr = add(
+            V3 {
+                x: _mm_sub_ps(_mm_mul_ps(be.x, a0), _mm_mul_ps(b0.x, ae)),
+                y: _mm_sub_ps(_mm_mul_ps(be.y, a0), _mm_mul_ps(b0.y, ae)),
+                z: _mm_sub_ps(_mm_mul_ps(be.z, a0), _mm_mul_ps(b0.z, ae)),
+            },
+            cross(b0, be),
+        );
+        store3(blk.pos_out, madd(add(rot, tr), s, p));
+        if has_n {
+            let n = load3(blk.nrm_in);
+            let r = cross(b0, madd(n, a0, cross(b0, n)));
+            store3(blk.nrm_out, normalize_or_zero(madd(r, s, n)));
+        }
+        if has_t {
+            let t = load4(blk.tan_in);
+            let tv = V3 {
+                x: t[0],
+                y: t[1],
+                z: t[2],
+            };
+            let r = cross(b0, madd(tv, a0, cross(b0, tv)));
+            let d = normalize_or_zero(madd(r, s, tv));
+            store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
+        }
+    }
+}
