@@ -368,36 +368,46 @@ unsafe fn store4(p: *mut f32, v: [__m128; 4]) {
     }
 }
 
-/// Weights of influence slot `i` for the 4 vertices of a block, for every slot.
+/// Weights of the 4 vertices of a block for every slot when `K` is 4 or 8 (two 4×4
+/// transposes at most; slots past K are zero), else nothing (see [`slot_weights`]).
 ///
 /// # Safety
-/// `w` must be valid for reading `4 * k` floats; `k <= MAX_K`.
+/// `w` must be valid for reading `4 * K` floats.
 #[inline]
 #[target_feature(enable = "sse2")]
-unsafe fn load_weights<const K: usize>(k: usize, w: *const f32) -> [__m128; MAX_K] {
-    let mut out = [_mm_setzero_ps(); MAX_K];
-    // SAFETY: every read is below 4 * k.
+unsafe fn load_weights<const K: usize>(w: *const f32) -> [__m128; 8] {
+    let z = _mm_setzero_ps();
+    // SAFETY: every read is below 4 * K.
     unsafe {
         if K == 4 {
             let t = transpose4([0, 1, 2, 3].map(|v| _mm_loadu_ps(w.add(4 * v))));
-            out[..4].copy_from_slice(&t);
+            [t[0], t[1], t[2], t[3], z, z, z, z]
         } else if K == 8 {
             let lo = transpose4([0, 1, 2, 3].map(|v| _mm_loadu_ps(w.add(8 * v))));
             let hi = transpose4([0, 1, 2, 3].map(|v| _mm_loadu_ps(w.add(8 * v + 4))));
-            out[..4].copy_from_slice(&lo);
-            out[4..8].copy_from_slice(&hi);
+            [lo[0], lo[1], lo[2], lo[3], hi[0], hi[1], hi[2], hi[3]]
         } else {
-            for (i, o) in out.iter_mut().enumerate().take(k) {
-                *o = _mm_setr_ps(
-                    *w.add(i),
-                    *w.add(k + i),
-                    *w.add(2 * k + i),
-                    *w.add(3 * k + i),
-                );
-            }
+            [z; 8]
         }
     }
-    out
+}
+
+/// Weights of influence slot `i` for the 4 vertices of a block (any K).
+///
+/// # Safety
+/// `w` must be valid for reading `4 * k` floats; `i < k`.
+#[inline]
+#[target_feature(enable = "sse2")]
+unsafe fn slot_weights(k: usize, w: *const f32, i: usize) -> __m128 {
+    // SAFETY: every read is below 4 * k.
+    unsafe {
+        _mm_setr_ps(
+            *w.add(i),
+            *w.add(k + i),
+            *w.add(2 * k + i),
+            *w.add(3 * k + i),
+        )
+    }
 }
 
 /// LBS of one block.
@@ -483,12 +493,17 @@ unsafe fn dqs_block<const K: usize>(
 ) {
     let k = if K == 0 { k } else { K };
     // SAFETY: weights hold 4*k floats.
-    let w = unsafe { load_weights::<K>(k, blk.weights) };
+    let w = unsafe { load_weights::<K>(blk.weights) };
     let zero = _mm_setzero_ps();
     let sign = _mm_set1_ps(-0.0);
     let mut acc = [zero; 8];
     let mut pivot = [zero; 4];
-    for (i, &wi) in w.iter().enumerate().take(k) {
+    for i in 0..k {
+        let wi = match w.get(i) {
+            Some(&wi) if K == 4 || K == 8 => wi,
+            // SAFETY: weights hold 4*k floats and i < k.
+            _ => unsafe { slot_weights(k, blk.weights, i) },
+        };
         // SAFETY: joints hold 4*k entries; each joint indexes a 32-byte palette entry.
         let (real, dual) = unsafe {
             let q = [0, 1, 2, 3].map(|v| dqs.add(usize::from(*blk.joints.add(v * k + i)) * 8));
