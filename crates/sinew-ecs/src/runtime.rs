@@ -148,11 +148,9 @@ pub fn spawn_character(
         AnimationPlayer::new(c, p.time)
     });
     player.set_speed(p.speed);
-    let layers = SampledLayers {
-        poses: vec![rest.clone(), rest.clone()],
-        weights: vec![0.0; 2],
-        active: 0,
-    };
+    // Empty until the unfused path first samples into it (the fused path never does), so a
+    // crowd's touched arrays lie close together instead of between unused layer poses.
+    let layers = SampledLayers::default();
     let mut model_pose = vec![Affine3A::IDENTITY; skel.len()];
     if let Err(e) = sinew_anim::local_to_model(skel, &rest, None, &mut model_pose) {
         tracing::warn!(model = model.name, error = %e, "rest pose could not be evaluated; identity used");
