@@ -9,7 +9,6 @@
 //! Threads: all cores (bevy's compute pool). The Fox model is read from
 //! `$SINEW_SHARED/gltf/Fox/Fox.glb` (default `../shared`); a missing file is a failure.
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
@@ -18,12 +17,7 @@ use sinew_ecs::{
     CharacterModel, Entity, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig,
     SpawnParams,
 };
-
-fn shared() -> PathBuf {
-    std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"))
-}
+use sinew_testdata::shared_dir as shared;
 
 /// Fox.glb as a `CharacterModel` (the conversion `sinew simulate --model` uses).
 fn fox() -> Arc<CharacterModel> {

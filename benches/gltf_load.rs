@@ -4,23 +4,9 @@
 //!
 //! `cargo bench --bench gltf_load -- --warm-up-time 1 --measurement-time 3`
 
-use std::path::PathBuf;
-
 use criterion::{Criterion, criterion_group, criterion_main};
 use sinew_gltf::gltf;
-
-fn shared() -> PathBuf {
-    let shared = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
-    let dir = shared.join("gltf");
-    assert!(
-        dir.is_dir(),
-        "test models not found at {} (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
-}
+use sinew_testdata::gltf_dir as shared;
 
 fn bench(c: &mut Criterion) {
     for rel in ["Fox/Fox.glb", "CesiumMan/CesiumMan.glb"] {

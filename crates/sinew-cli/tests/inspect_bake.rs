@@ -1,20 +1,8 @@
 //! `sinew inspect` and `sinew bake` end to end, through the binary.
 
-use std::path::{Path, PathBuf};
+use sinew_testdata::gltf as model;
+use std::path::PathBuf;
 use std::process::Command;
-
-fn model(rel: &str) -> PathBuf {
-    let shared = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    let p = shared.join("gltf").join(rel);
-    assert!(
-        p.is_file(),
-        "missing test model {} (set SINEW_SHARED)",
-        p.display()
-    );
-    p
-}
 
 fn sinew(args: &[&str]) -> std::process::Output {
     let out = Command::new(env!("CARGO_BIN_EXE_sinew"))

@@ -6,24 +6,11 @@
 #[path = "../../sinew-viewer/src/model.rs"]
 mod model;
 
-use std::path::PathBuf;
-
 use glam::Vec3;
 use model::GpuModel;
 use sinew_deform::skin::SkinMethod;
 use sinew_gpu::{Deformers, GpuContext, GpuVertex, OffscreenTarget, OrbitCamera, Renderer, Scene};
-
-fn shared() -> PathBuf {
-    let dir = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    assert!(
-        dir.join("gltf").is_dir(),
-        "test data missing: {} has no gltf/ (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
-}
+use sinew_testdata::shared_dir as shared;
 
 fn diag(p: &[GpuVertex]) -> f32 {
     let mut lo = Vec3::splat(f32::MAX);

@@ -1,20 +1,8 @@
 //! `sinew simulate` end to end: the JSON report's fields, determinism across thread counts
 //! and runs, the Fox model, and clear errors.
 
-use std::path::PathBuf;
+use sinew_testdata::shared_dir as shared;
 use std::process::Command;
-
-fn shared() -> PathBuf {
-    let p = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    assert!(
-        p.is_dir(),
-        "shared test data folder {} is missing (set SINEW_SHARED)",
-        p.display()
-    );
-    p
-}
 
 fn simulate(args: &[&str]) -> serde_json::Value {
     let out = Command::new(env!("CARGO_BIN_EXE_sinew"))

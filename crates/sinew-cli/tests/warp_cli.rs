@@ -1,19 +1,8 @@
 //! `sinew warp` end to end: the astronaut photo with 8 handles, frames mode, and clear errors.
 
+use sinew_testdata::shared_dir;
 use std::path::PathBuf;
 use std::process::Command;
-
-fn shared_dir() -> PathBuf {
-    let dir = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    assert!(
-        dir.is_dir(),
-        "shared test data folder {} is missing (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
-}
 
 fn out_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("sinew_warp_cli_{}_{name}", std::process::id()));

@@ -5,7 +5,7 @@
 use glam::{DMat2, DVec2, Vec2};
 use image::{Rgba, RgbaImage};
 use sinew_deform::warp::{ImageWarp, MlsMethod, MlsWarp, WarpError, warp_image};
-use std::path::PathBuf;
+use sinew_testdata::shared_dir;
 
 const SIZE: f64 = 512.0;
 const METHODS: [MlsMethod; 3] = [MlsMethod::Affine, MlsMethod::Similarity, MlsMethod::Rigid];
@@ -367,18 +367,6 @@ fn identity_and_translation_image_warps() {
         // Uncovered pixels (left of the shifted grid) are transparent.
         assert_eq!(out.get_pixel(2, 40)[3], 0);
     }
-}
-
-fn shared_dir() -> PathBuf {
-    let dir = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    assert!(
-        dir.is_dir(),
-        "shared test data folder {} is missing (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
 }
 
 /// Eight handles on the astronaut photo and their targets (pixel centres).

@@ -2,26 +2,13 @@
 //! the CPU Deform set and come out of the GPU batch equal to their CPU-deformed twins (same
 //! clip, time and speed), frame after frame, for LBS and DQS switched at run time.
 
-use std::path::PathBuf;
-
 use sinew_deform::skin::SkinMethod;
 use sinew_ecs::{
     CharacterModel, DeformBackend, DeformerStack, MeshMode, Runtime, RuntimeConfig, SpawnParams,
 };
 use sinew_gpu::ecs::GpuBackend;
 use sinew_gpu::{Deformers, GpuContext};
-
-fn shared() -> PathBuf {
-    let dir = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    assert!(
-        dir.join("gltf").is_dir(),
-        "test data missing: {} (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
-}
+use sinew_testdata::shared_dir as shared;
 
 #[test]
 fn adopted_fox_meshes_match_their_cpu_twins() {

@@ -2,20 +2,9 @@
 //! screenshot that is not blank, exits 0; warps a PNG; reports bad input by name. Without
 //! DISPLAY these are skipped, or fail when SINEW_REQUIRE_GPU=1.
 
-use std::path::{Path, PathBuf};
+use sinew_testdata::shared_dir as shared;
+use std::path::Path;
 use std::process::Command;
-
-fn shared() -> PathBuf {
-    let dir = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    assert!(
-        dir.join("gltf").is_dir(),
-        "test data missing: {} has no gltf/ (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
-}
 
 /// True when a display is available; otherwise prints why `what` is skipped, or fails when
 /// SINEW_REQUIRE_GPU=1 (CI runs the suite under xvfb-run).

@@ -2,24 +2,11 @@
 //! the built-in character (its walk clip); LBS and DQS volumes stay within 10 % of the bind
 //! volume and no vertex is left without influence.
 
-use std::path::PathBuf;
-
 use glam::{Affine3A, Mat4, Vec3};
 use sinew_deform::skin::{SkinBinding, SkinInput, SkinMethod, SkinOutput, skin};
 use sinew_math::SkinPalette;
+use sinew_testdata::shared_dir as shared;
 use sinew_weights::{HeatOptions, Influences, OpenMeshPolicy, bone_heat, bones_from_skeleton};
-
-fn shared() -> PathBuf {
-    let dir = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    assert!(
-        dir.is_dir(),
-        "shared test data folder {} is missing (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
-}
 
 /// Signed volume by the divergence theorem (f64, written here).
 fn volume(p: &[Vec3], idx: &[u32]) -> f64 {

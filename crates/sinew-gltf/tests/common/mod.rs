@@ -3,22 +3,8 @@
 
 pub mod reference;
 
+pub use sinew_testdata::gltf_dir;
 use std::path::{Path, PathBuf};
-
-/// `$SINEW_SHARED/gltf`, default `<workspace>/../shared/gltf`. Panics if missing: the models
-/// are always there in CI, so a missing folder is a broken setup, not a reason to skip.
-pub fn gltf_dir() -> PathBuf {
-    let shared = std::env::var_os("SINEW_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    let dir = shared.join("gltf");
-    assert!(
-        dir.is_dir(),
-        "test models not found at {} (set SINEW_SHARED)",
-        dir.display()
-    );
-    dir
-}
 
 /// A model under the shared folder, e.g. `model("Fox/Fox.glb")`.
 pub fn model(rel: &str) -> PathBuf {
