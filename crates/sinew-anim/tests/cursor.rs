@@ -287,5 +287,17 @@ fn full_groups_on_and_between_keys() {
     for (i, tr) in clip.tracks().iter().enumerate() {
         assert_eq!(tr.value_stride as usize, GROUP_JOINTS, "track {i}");
         assert_eq!(tr.value_offset as usize % GROUP_JOINTS, i % GROUP_JOINTS);
+        // The element accessors undo the interleaving: each track's keys, in order.
+        let (v, q) = group_values(tr.target as usize, i / GROUP_JOINTS, keys.len());
+        match tr.channel {
+            Channel::Rotation => {
+                assert_eq!(clip.quat_elements(tr).collect::<Vec<_>>(), q, "track {i}");
+                assert_eq!(clip.vec3_elements(tr).count(), 0);
+            }
+            _ => {
+                assert_eq!(clip.vec3_elements(tr).collect::<Vec<_>>(), v, "track {i}");
+                assert_eq!(clip.quat_elements(tr).count(), 0);
+            }
+        }
     }
 }
