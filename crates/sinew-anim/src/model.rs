@@ -6,6 +6,9 @@ use crate::error::AnimError;
 use crate::pose::LocalPose;
 use crate::skeleton::{NO_PARENT, Skeleton};
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 /// Computes model-space joint matrices: `out[i] = out[parent[i]] · local[i]`, and for roots
 /// `out[i] = root · local[i]` (`root` defaults to identity). One forward pass, because the
 /// skeleton's parents precede their children. No allocation.
@@ -57,6 +60,30 @@ fn concatenate_body(skeleton: &Skeleton, local: &LocalPose, root: &Affine3A, out
         &local.rotations[..n],
         &local.scales[..n],
     );
+    let out = &mut out[..n];
+    #[cfg(target_arch = "x86_64")]
+    if sinew_math::simd_available() {
+        // Two passes: the local matrices 8 joints at a time (independent of each other), then
+        // the chain of products in place; the same bits as the single pass below.
+        let blocks = n / avx2::W * avx2::W;
+        for start in (0..blocks).step_by(avx2::W) {
+            // SAFETY: AVX2+FMA checked; start + 8 <= n for all four slices.
+            unsafe { avx2::local_block(t, r, s, out, start) };
+        }
+        for i in blocks..n {
+            out[i] = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
+        }
+        for i in 0..n {
+            let p = parents[i];
+            out[i] = if p == NO_PARENT {
+                *root * out[i]
+            } else {
+                // Parents precede children (Skeleton invariant), so out[p] is already final.
+                out[p as usize] * out[i]
+            };
+        }
+        return;
+    }
     for i in 0..n {
         let l = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
         let p = parents[i];

@@ -10,7 +10,7 @@
 
 use core::arch::x86_64::*;
 
-use sinew_math::simd::transpose8;
+use sinew_math::simd::{load4, transpose8};
 
 use glam::{Affine3A, Vec3, Vec4};
 use sinew_math::{DualQuat, SkinPalette};
@@ -241,34 +241,16 @@ const fn sh(d: i32, c: i32, b: i32, a: i32) -> i32 {
     (d << 6) | (c << 4) | (b << 2) | a
 }
 
-/// Loads 8 interleaved xyz vectors (24 floats) as SoA.
+/// Loads 8 interleaved xyz vectors (24 floats) as SoA ([`sinew_math::simd::load3`]).
 ///
 /// # Safety
 /// `p` must be valid for reading 24 floats.
+#[inline]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn load3(p: *const f32) -> V3 {
-    // SAFETY: 6 loads of 4 floats within the 24 the caller guarantees.
-    unsafe {
-        let m03 = _mm256_insertf128_ps::<1>(
-            _mm256_castps128_ps256(_mm_loadu_ps(p)),
-            _mm_loadu_ps(p.add(12)),
-        );
-        let m14 = _mm256_insertf128_ps::<1>(
-            _mm256_castps128_ps256(_mm_loadu_ps(p.add(4))),
-            _mm_loadu_ps(p.add(16)),
-        );
-        let m25 = _mm256_insertf128_ps::<1>(
-            _mm256_castps128_ps256(_mm_loadu_ps(p.add(8))),
-            _mm_loadu_ps(p.add(20)),
-        );
-        let xy = _mm256_shuffle_ps::<{ sh(2, 1, 3, 2) }>(m14, m25);
-        let yz = _mm256_shuffle_ps::<{ sh(1, 0, 2, 1) }>(m03, m14);
-        V3 {
-            x: _mm256_shuffle_ps::<{ sh(2, 0, 3, 0) }>(m03, xy),
-            y: _mm256_shuffle_ps::<{ sh(3, 1, 2, 0) }>(yz, xy),
-            z: _mm256_shuffle_ps::<{ sh(3, 0, 3, 1) }>(yz, m25),
-        }
-    }
+    // SAFETY: the caller guarantees the 24 floats.
+    let [x, y, z] = unsafe { sinew_math::simd::load3(p) };
+    V3 { x, y, z }
 }
 
 /// Stores SoA as 8 interleaved xyz vectors (24 floats).
@@ -289,33 +271,6 @@ unsafe fn store3(p: *mut f32, v: V3) {
         _mm256_storeu_ps(p.add(8), _mm256_permute2f128_ps::<0x30>(r25, r03));
         _mm256_storeu_ps(p.add(16), _mm256_permute2f128_ps::<0x31>(r14, r25));
     }
-}
-
-/// Loads 8 xyzw vectors (32 floats) as SoA `(x, y, z, w)`.
-///
-/// # Safety
-/// `p` must be valid for reading 32 floats.
-#[target_feature(enable = "avx2,fma")]
-unsafe fn load4(p: *const f32) -> [__m256; 4] {
-    // SAFETY: 8 loads of 4 floats within the 32 the caller guarantees.
-    let q = unsafe {
-        [0, 1, 2, 3].map(|i| {
-            _mm256_insertf128_ps::<1>(
-                _mm256_castps128_ps256(_mm_loadu_ps(p.add(4 * i))),
-                _mm_loadu_ps(p.add(4 * (i + 4))),
-            )
-        })
-    };
-    let u0 = _mm256_unpacklo_ps(q[0], q[1]);
-    let u1 = _mm256_unpackhi_ps(q[0], q[1]);
-    let u2 = _mm256_unpacklo_ps(q[2], q[3]);
-    let u3 = _mm256_unpackhi_ps(q[2], q[3]);
-    [
-        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(u0, u2),
-        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(u0, u2),
-        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(u1, u3),
-        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(u1, u3),
-    ]
 }
 
 /// Stores SoA `(x, y, z, w)` as 8 xyzw vectors (32 floats).

@@ -1,0 +1,125 @@
+//! The independent half of local → model in AVX2 lanes: 8 joints' local matrices
+//! `T · R · S` at once, with glam's arithmetic (`Mat3A::from_quat`, then each axis times its
+//! scale), so the 12 matrix entries have the same bits as
+//! `Affine3A::from_scale_rotation_translation`. The padding lanes of the stored `Vec3A`s are
+//! zero (glam leaves them unspecified and nothing reads them).
+
+use core::arch::x86_64::*;
+
+use glam::{Affine3A, Quat, Vec3};
+use sinew_math::simd::{load3, load4, transpose8};
+
+/// Joints per block.
+pub(super) const W: usize = 8;
+
+const _: () = assert!(size_of::<Affine3A>() == 64);
+
+/// `out[i] = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i])` for
+/// `i in start..start + 8`.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA, and every slice must hold at least `start + 8` elements.
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn local_block(
+    t: &[Vec3],
+    r: &[Quat],
+    s: &[Vec3],
+    out: &mut [Affine3A],
+    start: usize,
+) {
+    debug_assert!(start + W <= t.len().min(r.len()).min(s.len()).min(out.len()));
+    // SAFETY: the caller guarantees 8 elements from `start` in every slice; `Vec3` is 3 packed
+    // f32, `Quat` 4, `Affine3A` 16 (3 axes and the translation, each 4 lanes).
+    unsafe {
+        let [x, y, z, w] = load4(r.as_ptr().add(start).cast());
+        let [tx, ty, tz] = load3(t.as_ptr().add(start).cast());
+        let [sx, sy, sz] = load3(s.as_ptr().add(start).cast());
+        let one = _mm256_set1_ps(1.0);
+        let (x2, y2, z2) = (
+            _mm256_add_ps(x, x),
+            _mm256_add_ps(y, y),
+            _mm256_add_ps(z, z),
+        );
+        let (xx, xy, xz) = (
+            _mm256_mul_ps(x, x2),
+            _mm256_mul_ps(x, y2),
+            _mm256_mul_ps(x, z2),
+        );
+        let (yy, yz, zz) = (
+            _mm256_mul_ps(y, y2),
+            _mm256_mul_ps(y, z2),
+            _mm256_mul_ps(z, z2),
+        );
+        let (wx, wy, wz) = (
+            _mm256_mul_ps(w, x2),
+            _mm256_mul_ps(w, y2),
+            _mm256_mul_ps(w, z2),
+        );
+        let zero = _mm256_setzero_ps();
+        // Columns of the rotation, each times its scale (glam: `x_axis * scale.x`, ...).
+        let first = transpose8([
+            _mm256_mul_ps(_mm256_sub_ps(one, _mm256_add_ps(yy, zz)), sx),
+            _mm256_mul_ps(_mm256_add_ps(xy, wz), sx),
+            _mm256_mul_ps(_mm256_sub_ps(xz, wy), sx),
+            zero,
+            _mm256_mul_ps(_mm256_sub_ps(xy, wz), sy),
+            _mm256_mul_ps(_mm256_sub_ps(one, _mm256_add_ps(xx, zz)), sy),
+            _mm256_mul_ps(_mm256_add_ps(yz, wx), sy),
+            zero,
+        ]);
+        let second = transpose8([
+            _mm256_mul_ps(_mm256_add_ps(xz, wy), sz),
+            _mm256_mul_ps(_mm256_sub_ps(yz, wx), sz),
+            _mm256_mul_ps(_mm256_sub_ps(one, _mm256_add_ps(xx, yy)), sz),
+            zero,
+            tx,
+            ty,
+            tz,
+            zero,
+        ]);
+        let dst = out.as_mut_ptr().add(start).cast::<f32>();
+        for j in 0..W {
+            _mm256_storeu_ps(dst.add(16 * j), first[j]);
+            _mm256_storeu_ps(dst.add(16 * j + 8), second[j]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Same bits as glam for every matrix entry, on rotations, non-unit and negative scales.
+    #[test]
+    fn block_matches_glam() {
+        if !sinew_math::simd_available() {
+            return;
+        }
+        let n = 19;
+        let t: Vec<Vec3> = (0..n)
+            .map(|i| Vec3::new(i as f32 * 0.3 - 1.0, 0.7 * i as f32, -2.5))
+            .collect();
+        let r: Vec<Quat> = (0..n)
+            .map(|i| Quat::from_euler(glam::EulerRot::YXZ, i as f32 * 0.9, 1.3 - i as f32, 0.2))
+            .collect();
+        let s: Vec<Vec3> = (0..n)
+            .map(|i| {
+                Vec3::new(
+                    1.0 + 0.1 * i as f32,
+                    if i % 3 == 0 { -1.0 } else { 1.0 },
+                    0.5,
+                )
+            })
+            .collect();
+        let mut out = vec![Affine3A::IDENTITY; n];
+        for start in [0, 8, 11] {
+            // SAFETY: checked AVX2 above; start + 8 <= 19.
+            unsafe { local_block(&t, &r, &s, &mut out, start) };
+            for i in start..start + W {
+                let want = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
+                let bits = |m: &Affine3A| m.to_cols_array().map(f32::to_bits);
+                assert_eq!(bits(&out[i]), bits(&want), "joint {i}");
+            }
+        }
+    }
+}
