@@ -527,17 +527,11 @@ fn sample_vec3_run(
         out[tr.target as usize] = eval_vec3_at(tr, clip, key);
         return;
     }
-    let vals = &clip.vec3_values()[tr.value_offset as usize..];
-    let (k, u) = match (tr.interpolation, key) {
-        (Interpolation::Linear, Key::Between(k, u)) => (k, Some(u)),
-        (_, Key::At(k) | Key::Between(k, _)) => (k, None),
-    };
-    let a = &vals[k * g..k * g + g];
+    let (a, next) = group_rows(&clip.vec3_values()[tr.value_offset as usize..], tr, key, g);
     if run.dense {
         let out = &mut out[tr.target as usize..tr.target as usize + g];
-        match u {
-            Some(u) => {
-                let b = &vals[(k + 1) * g..(k + 1) * g + g];
+        match next {
+            Some((b, u)) => {
                 for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
                     *o = a.lerp(*b, u);
                 }
@@ -546,9 +540,8 @@ fn sample_vec3_run(
         }
     } else {
         let group = &clip.tracks()[i..i + g];
-        match u {
-            Some(u) => {
-                let b = &vals[(k + 1) * g..(k + 1) * g + g];
+        match next {
+            Some((b, u)) => {
                 for ((t, a), b) in group.iter().zip(a).zip(b) {
                     out[t.target as usize] = a.lerp(*b, u);
                 }
@@ -559,6 +552,23 @@ fn sample_vec3_run(
                 }
             }
         }
+    }
+}
+
+/// The rows of an interleaved group of `g` tracks (values from the group's first element)
+/// that `key` needs: the row of key `k`, and for LINEAR between keys the row of `k + 1` with
+/// the parameter.
+#[inline(always)]
+fn group_rows<'a, T>(
+    vals: &'a [T],
+    tr: &Track,
+    key: Key,
+    g: usize,
+) -> (&'a [T], Option<(&'a [T], f32)>) {
+    let row = |k: usize| &vals[k * g..k * g + g];
+    match (tr.interpolation, key) {
+        (Interpolation::Linear, Key::Between(k, u)) => (row(k), Some((row(k + 1), u))),
+        (_, Key::At(k) | Key::Between(k, _)) => (row(k), None),
     }
 }
 
@@ -580,19 +590,13 @@ fn sample_quat_group(
     let key = memo.locate(clip, tr, &mut cursors[i], time);
     let g = run.len as usize;
     let group = &clip.tracks()[i..i + g];
-    let vals = &clip.quat_values()[tr.value_offset as usize..];
-    let (k, u) = match (tr.interpolation, key) {
-        (Interpolation::Linear, Key::Between(k, u)) => (k, Some(u)),
-        (_, Key::At(k) | Key::Between(k, _)) => (k, None),
-    };
-    let a = &vals[k * g..k * g + g];
-    let Some(u) = u else {
+    let (a, next) = group_rows(&clip.quat_values()[tr.value_offset as usize..], tr, key, g);
+    let Some((b, u)) = next else {
         for (t, a) in group.iter().zip(a) {
             out[t.target as usize] = *a;
         }
         return;
     };
-    let b = &vals[(k + 1) * g..(k + 1) * g + g];
     if mode == RotationMode::Nlerp {
         for ((t, a), b) in group.iter().zip(a).zip(b) {
             out[t.target as usize] = nlerp(*a, *b, u);
