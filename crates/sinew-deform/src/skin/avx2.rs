@@ -15,28 +15,15 @@ use sinew_math::simd::{load4, transpose8};
 use glam::{Affine3A, Vec3, Vec4};
 use sinew_math::{DualQuat, SkinPalette};
 
-use super::{Range, SkinMethod, scalar::TINY};
+use super::{Range, SkinMethod, blocks::Block, scalar::TINY};
 
 const _: () = assert!(size_of::<Affine3A>() == 64);
 const _: () = assert!(size_of::<DualQuat>() == 32);
 const _: () = assert!(size_of::<Vec3>() == 12);
 const _: () = assert!(size_of::<Vec4>() == 16);
 
-/// Largest K the tail buffers hold; larger K use the scalar path (decided per call).
-pub(crate) const MAX_K: usize = 32;
-
-/// Raw pointers to one block of 8 vertices (null for absent streams).
-#[derive(Clone, Copy)]
-struct Block {
-    joints: *const u16,
-    weights: *const f32,
-    pos_in: *const f32,
-    nrm_in: *const f32,
-    tan_in: *const f32,
-    pos_out: *mut f32,
-    nrm_out: *mut f32,
-    tan_out: *mut f32,
-}
+/// Largest K this kernel takes (the shared block loop's tail buffers).
+pub(crate) use super::blocks::MAX_K;
 
 /// Runs `method` over the range.
 ///
@@ -58,112 +45,27 @@ pub(crate) unsafe fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
     }
 }
 
-/// Loops over full blocks, then the padded tail. `K = 0` means "read K at run time".
+/// Runs the block kernel over the range through the shared block loop
+/// ([`super::blocks::drive`]). `K = 0` means "read K at run time".
+///
+/// # Safety
+/// As [`run`].
 #[target_feature(enable = "avx2,fma")]
 unsafe fn drive<const K: usize, const DQS: bool>(palette: &SkinPalette, r: Range) {
     let k = if K == 0 { r.k } else { K };
-    let n = r.pos_in.len();
-    let mats = palette.matrices.as_ptr() as *const f32;
-    let dqs = palette.dual_quats.as_ptr() as *const f32;
-    let has_n = r.nrm_in.is_some() && r.nrm_out.is_some();
-    let has_t = r.tan_in.is_some() && r.tan_out.is_some();
-    let nrm_in = r
-        .nrm_in
-        .map_or(core::ptr::null(), |s| s.as_ptr() as *const f32);
-    let tan_in = r
-        .tan_in
-        .map_or(core::ptr::null(), |s| s.as_ptr() as *const f32);
-    let mut nrm_out = r.nrm_out;
-    let mut tan_out = r.tan_out;
-    let nrm_out_p = nrm_out
-        .as_deref_mut()
-        .map_or(core::ptr::null_mut(), |s| s.as_mut_ptr() as *mut f32);
-    let tan_out_p = tan_out
-        .as_deref_mut()
-        .map_or(core::ptr::null_mut(), |s| s.as_mut_ptr() as *mut f32);
-    let pos_in = r.pos_in.as_ptr() as *const f32;
-    let pos_out = r.pos_out.as_mut_ptr() as *mut f32;
-    let full = n / 8;
-    // SAFETY: blocks b < full lie inside every stream (all have length n, checked by the
-    // caller); absent streams are null and never dereferenced (has_n / has_t).
+    let mats = palette.matrices.as_ptr().cast::<f32>();
+    let dqs = palette.dual_quats.as_ptr().cast::<f32>();
+    // SAFETY: the block kernels read and write exactly 8 vertices of the block they are given
+    // and touch normals and tangents only when present; k ≤ MAX_K and the joint indices are
+    // below the palette length ([`run`]'s contract).
     unsafe {
-        for b in 0..full {
-            let v = b * 8;
-            let blk = Block {
-                joints: r.joints.as_ptr().add(v * k),
-                weights: r.weights.as_ptr().add(v * k),
-                pos_in: pos_in.add(v * 3),
-                nrm_in: if has_n { nrm_in.add(v * 3) } else { nrm_in },
-                tan_in: if has_t { tan_in.add(v * 4) } else { tan_in },
-                pos_out: pos_out.add(v * 3),
-                nrm_out: if has_n {
-                    nrm_out_p.add(v * 3)
-                } else {
-                    nrm_out_p
-                },
-                tan_out: if has_t {
-                    tan_out_p.add(v * 4)
-                } else {
-                    tan_out_p
-                },
-            };
+        super::blocks::drive::<8>(r, |blk, has_n, has_t| {
             if DQS {
                 dqs_block::<K>(k, dqs, has_n, has_t, blk);
             } else {
                 lbs_block::<K>(k, mats, has_n, has_t, blk);
             }
-        }
-    }
-    let start = full * 8;
-    let rem = n - start;
-    if rem == 0 {
-        return;
-    }
-    // Tail: pad to 8 by repeating the last vertex, run the same block code, copy back.
-    let mut joints = [0u16; 8 * MAX_K];
-    let mut weights = [0f32; 8 * MAX_K];
-    let mut p_in = [Vec3::ZERO; 8];
-    let mut n_in = [Vec3::Z; 8];
-    let mut t_in = [Vec4::X; 8];
-    let mut p_out = [Vec3::ZERO; 8];
-    let mut n_out = [Vec3::ZERO; 8];
-    let mut t_out = [Vec4::ZERO; 8];
-    for lane in 0..8 {
-        let v = start + lane.min(rem - 1);
-        joints[lane * k..(lane + 1) * k].copy_from_slice(&r.joints[v * k..(v + 1) * k]);
-        weights[lane * k..(lane + 1) * k].copy_from_slice(&r.weights[v * k..(v + 1) * k]);
-        p_in[lane] = r.pos_in[v];
-        if let Some(s) = r.nrm_in {
-            n_in[lane] = s[v];
-        }
-        if let Some(s) = r.tan_in {
-            t_in[lane] = s[v];
-        }
-    }
-    let blk = Block {
-        joints: joints.as_ptr(),
-        weights: weights.as_ptr(),
-        pos_in: p_in.as_ptr() as *const f32,
-        nrm_in: n_in.as_ptr() as *const f32,
-        tan_in: t_in.as_ptr() as *const f32,
-        pos_out: p_out.as_mut_ptr() as *mut f32,
-        nrm_out: n_out.as_mut_ptr() as *mut f32,
-        tan_out: t_out.as_mut_ptr() as *mut f32,
-    };
-    // SAFETY: the stack buffers hold 8 vertices of every stream and 8*k ≤ 8*MAX_K influences.
-    unsafe {
-        if DQS {
-            dqs_block::<K>(k, dqs, has_n, has_t, blk);
-        } else {
-            lbs_block::<K>(k, mats, has_n, has_t, blk);
-        }
-    }
-    r.pos_out[start..].copy_from_slice(&p_out[..rem]);
-    if let Some(s) = nrm_out {
-        s[start..].copy_from_slice(&n_out[..rem]);
-    }
-    if let Some(s) = tan_out {
-        s[start..].copy_from_slice(&t_out[..rem]);
+        });
     }
 }
 

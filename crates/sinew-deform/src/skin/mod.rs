@@ -29,6 +29,8 @@
 
 #[cfg(target_arch = "x86_64")]
 mod avx2;
+#[cfg(target_arch = "x86_64")]
+mod blocks;
 mod scalar;
 #[cfg(target_arch = "x86_64")]
 mod sse2;
