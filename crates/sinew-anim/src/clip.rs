@@ -328,7 +328,6 @@ impl Clip {
     /// values are one contiguous region, transposed here from track-major to key-major.
     fn interleave_groups(&mut self) {
         let mut runs = Vec::new();
-        let mut run_ends = [0; 2];
         let mut start = 0usize;
         let end = self.ends[2];
         while start < end {
@@ -364,22 +363,11 @@ impl Clip {
                 dense,
             });
             start = stop;
-            if start == self.ends[0] {
-                run_ends[0] = runs.len();
-            }
-            if start == self.ends[1] {
-                run_ends[1] = runs.len();
-            }
         }
-        // Channels without tracks leave their boundary at the previous run count.
-        if self.ends[0] == 0 {
-            run_ends[0] = 0;
-        }
-        if self.ends[1] == self.ends[0] {
-            run_ends[1] = run_ends[0];
-        }
+        // Runs never cross a channel boundary, so each channel's runs end where its tracks do.
+        let end_of = |tracks: usize| runs.partition_point(|r: &Run| (r.start as usize) < tracks);
+        self.run_ends = [end_of(self.ends[0]), end_of(self.ends[1])];
         self.runs = runs;
-        self.run_ends = run_ends;
     }
 }
 

@@ -451,7 +451,7 @@ fn sample_into(
     if !clip.covers_all_morphs(out.morph_weights.len()) {
         out.morph_weights.fill(0.0);
     }
-    let [te, re, se] = clip.ends();
+    let se = clip.ends()[2];
     let tracks = clip.tracks();
     let [runs_t, runs_r, runs_s] = clip.runs();
     // Tracks sharing one key array (see `ClipBuilder::build`) reuse the previous location:
@@ -493,7 +493,6 @@ fn sample_into(
     for run in runs_s {
         sample_vec3_run(clip, run, cursors, &mut memo, time, &mut out.scales);
     }
-    debug_assert!(te <= re && re <= se);
     for (i, tr) in tracks.iter().enumerate().skip(se) {
         let key = memo.locate(clip, tr, &mut cursors[i], time);
         let first = tr.target as usize;
@@ -519,10 +518,7 @@ fn sample_vec3_run(
     time: f32,
     out: &mut [Vec3],
 ) {
-    let i = run.start as usize;
-    let tr = &clip.tracks()[i];
-    let key = memo.locate(clip, tr, &mut cursors[i], time);
-    let g = run.len as usize;
+    let (i, tr, key, g) = locate_run(clip, run, cursors, memo, time);
     if g == 1 {
         out[tr.target as usize] = eval_vec3_at(tr, clip, key);
         return;
@@ -555,6 +551,22 @@ fn sample_vec3_run(
     }
 }
 
+/// Locates `time` for a run through its first track's cursor: that track's index, the track,
+/// the key and the run length.
+#[inline(always)]
+fn locate_run<'a>(
+    clip: &'a Clip,
+    run: &Run,
+    cursors: &mut [u32],
+    memo: &mut Memo,
+    time: f32,
+) -> (usize, &'a Track, Key, usize) {
+    let i = run.start as usize;
+    let tr = &clip.tracks()[i];
+    let key = memo.locate(clip, tr, &mut cursors[i], time);
+    (i, tr, key, run.len as usize)
+}
+
 /// The rows of an interleaved group of `g` tracks (values from the group's first element)
 /// that `key` needs: the row of key `k`, and for LINEAR between keys the row of `k + 1` with
 /// the parameter.
@@ -585,10 +597,7 @@ fn sample_quat_group(
     mode: RotationMode,
     out: &mut [Quat],
 ) {
-    let i = run.start as usize;
-    let tr = &clip.tracks()[i];
-    let key = memo.locate(clip, tr, &mut cursors[i], time);
-    let g = run.len as usize;
+    let (i, tr, key, g) = locate_run(clip, run, cursors, memo, time);
     let group = &clip.tracks()[i..i + g];
     let (a, next) = group_rows(&clip.quat_values()[tr.value_offset as usize..], tr, key, g);
     let Some((b, u)) = next else {

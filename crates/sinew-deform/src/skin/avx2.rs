@@ -25,49 +25,7 @@ const _: () = assert!(size_of::<Vec4>() == 16);
 /// Largest K this kernel takes (the shared block loop's tail buffers).
 pub(crate) use super::blocks::MAX_K;
 
-/// Runs `method` over the range.
-///
-/// # Safety
-/// The CPU must support AVX2 and FMA, and every joint index in `r.joints` must be below the
-/// palette length (guaranteed by `SkinBinding` validation and the palette length check).
-/// `r.k <= MAX_K`.
-pub(crate) unsafe fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
-    // SAFETY: forwarded contract.
-    unsafe {
-        match (method, r.k) {
-            (SkinMethod::Lbs, 4) => drive::<4, false>(palette, r),
-            (SkinMethod::Lbs, 8) => drive::<8, false>(palette, r),
-            (SkinMethod::Lbs, _) => drive::<0, false>(palette, r),
-            (SkinMethod::Dqs, 4) => drive::<4, true>(palette, r),
-            (SkinMethod::Dqs, 8) => drive::<8, true>(palette, r),
-            (SkinMethod::Dqs, _) => drive::<0, true>(palette, r),
-        }
-    }
-}
-
-/// Runs the block kernel over the range through the shared block loop
-/// ([`super::blocks::drive`]). `K = 0` means "read K at run time".
-///
-/// # Safety
-/// As [`run`].
-#[target_feature(enable = "avx2,fma")]
-unsafe fn drive<const K: usize, const DQS: bool>(palette: &SkinPalette, r: Range) {
-    let k = if K == 0 { r.k } else { K };
-    let mats = palette.matrices.as_ptr().cast::<f32>();
-    let dqs = palette.dual_quats.as_ptr().cast::<f32>();
-    // SAFETY: the block kernels read and write exactly 8 vertices of the block they are given
-    // and touch normals and tangents only when present; k ≤ MAX_K and the joint indices are
-    // below the palette length ([`run`]'s contract).
-    unsafe {
-        super::blocks::drive::<8>(r, |blk, has_n, has_t| {
-            if DQS {
-                dqs_block::<K>(k, dqs, has_n, has_t, blk);
-            } else {
-                lbs_block::<K>(k, mats, has_n, has_t, blk);
-            }
-        });
-    }
-}
+super::blocks::kernel_entry!("avx2,fma", 8);
 
 /// Eight lanes of a 3-vector.
 #[derive(Clone, Copy)]

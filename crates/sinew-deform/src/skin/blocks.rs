@@ -130,3 +130,56 @@ pub(crate) unsafe fn drive<const W: usize>(r: Range, mut block: impl FnMut(Block
         s[start..].copy_from_slice(&t_out[..rem]);
     }
 }
+
+/// Defines a SIMD kernel module's entry points, compiled with `$feature` for blocks of `$w`
+/// vertices: `run` (picks a `drive` monomorphised for K = 4, 8 or any, LBS or DQS) and `drive`
+/// (the module's `lbs_block` / `dqs_block` over [`drive`]). The invoking module supplies
+/// `lbs_block::<K>(k, matrices, has_n, has_t, block)` and `dqs_block::<K>(k, dual_quats, ...)`.
+macro_rules! kernel_entry {
+    ($feature:literal, $w:literal) => {
+        /// Runs `method` over the range (rigid palettes for DQS).
+        ///
+        /// # Safety
+        /// The CPU must have the kernel's features, every joint index in `r.joints` must be
+        /// below the palette length (guaranteed by `SkinBinding` validation and the palette
+        /// length check), and `r.k <= MAX_K`.
+        pub(crate) unsafe fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
+            // SAFETY: forwarded contract.
+            unsafe {
+                match (method, r.k) {
+                    (SkinMethod::Lbs, 4) => drive::<4, false>(palette, r),
+                    (SkinMethod::Lbs, 8) => drive::<8, false>(palette, r),
+                    (SkinMethod::Lbs, _) => drive::<0, false>(palette, r),
+                    (SkinMethod::Dqs, 4) => drive::<4, true>(palette, r),
+                    (SkinMethod::Dqs, 8) => drive::<8, true>(palette, r),
+                    (SkinMethod::Dqs, _) => drive::<0, true>(palette, r),
+                }
+            }
+        }
+
+        /// Runs the block kernel over the range through the shared block loop
+        /// (`blocks::drive`). `K = 0` means "read K at run time".
+        ///
+        /// # Safety
+        /// As [`run`].
+        #[target_feature(enable = $feature)]
+        unsafe fn drive<const K: usize, const DQS: bool>(palette: &SkinPalette, r: Range) {
+            let k = if K == 0 { r.k } else { K };
+            let mats = palette.matrices.as_ptr().cast::<f32>();
+            let dqs = palette.dual_quats.as_ptr().cast::<f32>();
+            // SAFETY: the block kernels read and write exactly `$w` vertices of the block they
+            // are given and touch normals and tangents only when present; k ≤ MAX_K and the
+            // joint indices are below the palette length (`run`'s contract).
+            unsafe {
+                super::blocks::drive::<$w>(r, |blk, has_n, has_t| {
+                    if DQS {
+                        dqs_block::<K>(k, dqs, has_n, has_t, blk);
+                    } else {
+                        lbs_block::<K>(k, mats, has_n, has_t, blk);
+                    }
+                });
+            }
+        }
+    };
+}
+pub(crate) use kernel_entry;
