@@ -68,7 +68,7 @@ pub use blend::{BlendMode, DEFAULT_BLEND_THRESHOLD, Layer, blend, make_additive}
 pub use clip::{Clip, ClipBuilder, Event, Interpolation, Track};
 pub use error::{AnimError, Channel};
 pub use model::local_to_model;
-pub use palette::compute_palette;
+pub use palette::{PaletteParts, compute_palette, compute_palette_parts};
 pub use player::{FiredEvent, LoopMode, MAX_LOOPS_PER_STEP, Player, PlayerBuffers, RootMotion};
 pub use pose::LocalPose;
 pub use sample::{RotationMode, SamplingContext, sample, sample_uncached};

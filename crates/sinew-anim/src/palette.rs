@@ -13,6 +13,31 @@ mod avx2;
 /// Joints per SIMD block of [`compute_palette`].
 const BLOCK: usize = 8;
 
+/// Which parts of a [`SkinPalette`] [`compute_palette_parts`] writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PaletteParts {
+    /// Matrices, dual quaternions and stretches: what every skinning method reads.
+    #[default]
+    All,
+    /// Matrices and `has_stretch` only (what linear blend skinning reads); `dual_quats` and
+    /// `stretch` are left empty (their capacity kept), so a dual quaternion consumer fails
+    /// with a length error instead of reading stale values. It skips the rotation
+    /// extraction and a third of the writes.
+    Matrices,
+}
+
+/// [`compute_palette_parts`] with [`PaletteParts::All`].
+///
+/// # Errors
+/// As [`compute_palette_parts`].
+pub fn compute_palette(
+    skin: &Skin,
+    model: &[Affine3A],
+    out: &mut SkinPalette,
+) -> Result<(), AnimError> {
+    compute_palette_parts(skin, model, PaletteParts::All, out)
+}
+
 /// Fills `out` for `skin` from model-space joint matrices (from [`crate::local_to_model`]):
 /// `matrices[i] = model[skin.joints[i]] · skin.inverse_bind[i] = [R_i S_i | t_i]`,
 /// `dual_quats[i]` the rigid part `(R_i, t_i)`, `stretch[i] = S_i` (identity when rigid; left as it was when no joint stretches) and
@@ -21,14 +46,17 @@ const BLOCK: usize = 8;
 /// `det M > 0` (the rule of `SkinPalette::set_from_matrices`); a uniformly scaled rotation is
 /// split directly (`R = M/k`, `S = k·I`); other matrices are polar-decomposed.
 ///
-/// `out` is resized to the skin's joint count if needed (allocation only then).
+/// `out` is resized to the skin's joint count if needed (allocation only then). With
+/// [`PaletteParts::Matrices`], only the matrices and `has_stretch` are written (the same
+/// values as with [`PaletteParts::All`]) and `dual_quats` and `stretch` are emptied.
 ///
 /// # Errors
 /// [`AnimError::SkinJointOutOfRange`] when the skin names a joint beyond `model`;
 /// [`AnimError::InverseBindCount`] when the (public) skin fields disagree in length.
-pub fn compute_palette(
+pub fn compute_palette_parts(
     skin: &Skin,
     model: &[Affine3A],
+    parts: PaletteParts,
     out: &mut SkinPalette,
 ) -> Result<(), AnimError> {
     let n = skin.joints.len();
@@ -49,6 +77,9 @@ pub fn compute_palette(
             joint: j as usize,
             count: model.len(),
         });
+    }
+    if parts == PaletteParts::Matrices {
+        return matrices_only(skin, model, out);
     }
     if out.matrices.len() != n || out.dual_quats.len() != n || out.stretch.len() != n {
         out.matrices.resize(n, Affine3A::IDENTITY);
@@ -96,6 +127,50 @@ pub fn compute_palette(
                 *s = Mat3::IDENTITY;
             }
         }
+    }
+    out.has_stretch = any;
+    Ok(())
+}
+
+/// [`PaletteParts::Matrices`] of a validated skin: the matrices as [`compute_palette_parts`]
+/// computes them for [`PaletteParts::All`] (same blocks, same arithmetic) and `has_stretch`.
+fn matrices_only(skin: &Skin, model: &[Affine3A], out: &mut SkinPalette) -> Result<(), AnimError> {
+    let n = skin.joints.len();
+    out.dual_quats.clear();
+    out.stretch.clear();
+    if out.matrices.len() != n {
+        out.matrices.resize(n, Affine3A::IDENTITY);
+    }
+    let mut any = false;
+    #[cfg(target_arch = "x86_64")]
+    let simd = sinew_math::simd_available();
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2+FMA checked; joints validated against `model` by the caller; the
+        // matrices have n ≥ end entries.
+        if simd
+            && end - start == BLOCK
+            && unsafe {
+                avx2::matrix_block(
+                    start,
+                    &skin.joints,
+                    model,
+                    &skin.inverse_bind,
+                    &mut out.matrices,
+                )
+            }
+        {
+            start = end;
+            continue;
+        }
+        for i in start..end {
+            let a = model[skin.joints[i] as usize] * skin.inverse_bind[i];
+            out.matrices[i] = a;
+            any |= !matches!(classify(&a.matrix3), Kind::Rigid);
+        }
+        start = end;
     }
     out.has_stretch = any;
     Ok(())

@@ -62,6 +62,12 @@ impl SamplingContext {
             .reserve(tracks.saturating_sub(self.cursors.len()));
     }
 
+    /// The key cursor of each track (the last key interval found; for inspection, or for a
+    /// host that prefetches a crowd's contexts before sampling them).
+    pub fn cursors(&self) -> &[u32] {
+        &self.cursors
+    }
+
     /// Id of the clip the cursors belong to (0 when unbound).
     pub fn clip_id(&self) -> u64 {
         self.clip_id

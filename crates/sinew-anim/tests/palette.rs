@@ -238,3 +238,57 @@ fn block_and_tail_palettes_match_the_per_joint_formulas() {
         }
     }
 }
+
+/// A tree of `n` rigid joints.
+fn long_skeleton(n: usize) -> Skeleton {
+    let joints = (0..n)
+        .map(|i| {
+            let f = i as f32;
+            JointDef::new(
+                format!("j{i}"),
+                if i == 0 { None } else { Some((i - 1) / 2) },
+                Transform::new(
+                    Vec3::new(0.1 * f.cos(), 0.2, -0.05 * f),
+                    Quat::from_euler(glam::EulerRot::YXZ, 0.3 * f, 0.1 * f.sin(), -0.2),
+                    Vec3::ONE,
+                ),
+            )
+        })
+        .collect();
+    Skeleton::new(joints).unwrap().0
+}
+
+#[test]
+fn matrices_only_palettes_equal_the_whole_palettes_matrices() {
+    // 19 joints: two 8-joint SIMD blocks and a scalar tail; a scaled joint in none, in the
+    // second block (that block goes scalar) and in the tail (scaled in the pose, not at rest,
+    // so the palette carries the stretch).
+    for scaled in [None, Some(11), Some(17)] {
+        let sk = long_skeleton(19);
+        let skin = Skin::from_rest(&sk, (0..sk.len() as u16).rev().collect()).unwrap();
+        let mut pose = posed(&sk);
+        if let Some(j) = scaled {
+            pose.scales[j] = Vec3::new(1.4, 0.7, 1.0);
+        }
+        let mut model = vec![Affine3A::IDENTITY; sk.len()];
+        local_to_model(&sk, &pose, None, &mut model).unwrap();
+        let mut whole = SkinPalette::with_len(0);
+        compute_palette_parts(&skin, &model, PaletteParts::All, &mut whole).unwrap();
+        let mut only = SkinPalette::with_len(sk.len());
+        compute_palette_parts(&skin, &model, PaletteParts::Matrices, &mut only).unwrap();
+        for (i, (a, b)) in whole.matrices.iter().zip(&only.matrices).enumerate() {
+            let (a, b) = (a.to_cols_array(), b.to_cols_array());
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "scaled {scaled:?}: matrix {i} differs: {a:?} vs {b:?}"
+            );
+        }
+        assert_eq!(only.matrices.len(), sk.len());
+        assert_eq!(whole.has_stretch, scaled.is_some());
+        assert_eq!(only.has_stretch, whole.has_stretch, "scaled {scaled:?}");
+        assert!(only.dual_quats.is_empty() && only.stretch.is_empty());
+        // Back to whole palettes: the same values as a fresh palette.
+        compute_palette_parts(&skin, &model, PaletteParts::All, &mut only).unwrap();
+        assert_eq!(only, whole, "scaled {scaled:?}");
+    }
+}

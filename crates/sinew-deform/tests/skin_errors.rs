@@ -213,4 +213,43 @@ fn stream_and_palette_errors() {
             ..
         }
     ));
+    // A matrices-only palette (what `sinew_anim::PaletteParts::Matrices` leaves): LBS runs on
+    // it, DQS is a named error.
+    let mut matrices_only = SkinPalette::with_len(2);
+    matrices_only.dual_quats.clear();
+    matrices_only.stretch.clear();
+    let mut lbs_out = vec![Vec3::ZERO; out.len()];
+    skin(
+        SkinMethod::Lbs,
+        &b,
+        &matrices_only,
+        &input,
+        &mut SkinOutput {
+            positions: &mut lbs_out,
+            normals: None,
+            tangents: None,
+        },
+    )
+    .unwrap();
+    assert_eq!(lbs_out, input.positions, "identity palette");
+    let e = skin(
+        SkinMethod::Dqs,
+        &b,
+        &matrices_only,
+        &input,
+        &mut SkinOutput {
+            positions: &mut out,
+            normals: None,
+            tangents: None,
+        },
+    )
+    .unwrap_err();
+    assert!(matches!(
+        e,
+        SkinError::LengthMismatch {
+            what: "palette dual quaternions",
+            expected: 2,
+            found: 0,
+        }
+    ));
 }

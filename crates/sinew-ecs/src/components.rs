@@ -48,9 +48,18 @@ pub struct CharacterPose(pub LocalPose);
 #[derive(Component, Debug, Default)]
 pub struct ModelPose(pub Vec<Affine3A>);
 
-/// One skinning palette per skin of the model (Palette writes).
+/// One skinning palette per skin of the model (Palette writes). Its dual quaternions and
+/// stretches are computed only on frames where [`FrameState::full_palette`] is set (a mesh
+/// skins with DQS, runs a custom deformer or an external backend, or the character has
+/// [`FullPalettes`]); otherwise they are empty and only the matrices (what LBS reads) are
+/// current.
 #[derive(Component, Debug, Default)]
 pub struct SkinPalettes(pub Vec<SkinPalette>);
+
+/// Marker: always compute the character's whole palettes (matrices, dual quaternions and
+/// stretches), for a host that reads [`SkinPalettes`] itself rather than through a mesh.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct FullPalettes;
 
 /// Update-rate LOD: the character is evaluated on frames where
 /// `(frame + offset) % interval == 0` (interval 1 = every frame). Clocks still advance by the
@@ -87,6 +96,10 @@ pub struct FrameState {
     pub evaluated_once: bool,
     /// Time accumulated since the last evaluation (seconds).
     pub pending_dt: f32,
+    /// Whether Palette computes dual quaternions and stretches this frame, not only the
+    /// matrices: Advance sets it when the character has [`FullPalettes`] or a mesh of it skins
+    /// with DQS, runs a custom deformer or is deformed by an external backend.
+    pub full_palette: bool,
 }
 
 /// A mesh entity: the character whose palette drives it and the shared mesh.

@@ -393,6 +393,16 @@ impl DeformerStack {
         }
     }
 
+    /// Whether running this stack may read the palette's dual quaternions or stretches (a DQS
+    /// skin, a custom deformer, or an external backend), so the Palette set must compute them.
+    pub fn needs_full_palette(&self) -> bool {
+        self.backend == DeformBackend::External
+            || self
+                .stages
+                .iter()
+                .any(|s| matches!(s, Deformer::Skin(SkinMethod::Dqs) | Deformer::Custom(_)))
+    }
+
     /// The skinning method of the first skinning stage, if any.
     pub fn skin_method(&self) -> Option<SkinMethod> {
         self.stages.iter().find_map(|s| match s {

@@ -48,8 +48,8 @@ pub use bevy_ecs::entity::Entity;
 
 pub use components::{
     AttachmentTransform, Character, CharacterMesh, CharacterPose, CharacterTransform, DeformedMesh,
-    ExtractedFrame, FrameState, JointAttachment, ModelPose, SampledLayers, SinewClock,
-    SkinPalettes, SkipAnimation, UpdateRate,
+    ExtractedFrame, FrameState, FullPalettes, JointAttachment, ModelPose, SampledLayers,
+    SinewClock, SkinPalettes, SkipAnimation, UpdateRate,
 };
 pub use deformer::{
     DeformBackend, DeformContext, Deformer, DeformerError, DeformerStack, LatticeBind,
@@ -216,6 +216,7 @@ pub fn install(world: &mut World, schedule: &mut Schedule) {
             systems::advance_clock,
             systems::apply_commands,
             systems::advance_players,
+            systems::request_full_palettes,
             systems::mark_skipped,
             systems::emit_events,
         )

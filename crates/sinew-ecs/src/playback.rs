@@ -226,6 +226,12 @@ impl AnimationPlayer {
             .map_or(1.0, |f| (f.elapsed / f.duration).clamp(0.0, 1.0))
     }
 
+    /// The sampling contexts of the layers (current first), for prefetching.
+    pub(crate) fn contexts(&self) -> impl Iterator<Item = &SamplingContext> {
+        let from = self.fade.as_ref().map(|f| &f.from);
+        self.current.iter().chain(from).map(|l| &l.context)
+    }
+
     /// Layers to sample this frame: `(layer, weight)`, current first.
     pub(crate) fn layers_mut(&mut self) -> [Option<(&mut PlayLayer, f32)>; 2] {
         let w = self.current_weight();

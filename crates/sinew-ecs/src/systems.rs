@@ -4,7 +4,7 @@
 //! thread count).
 
 use bevy_ecs::prelude::*;
-use sinew_anim::{Layer, RotationMode};
+use sinew_anim::{Layer, PaletteParts, RotationMode};
 
 use crate::components::*;
 use crate::deformer::{DeformBackend, DeformContext, DeformerStack};
@@ -74,6 +74,7 @@ pub(crate) fn apply_commands(
 }
 
 /// Advance: LOD / skip decision, then the clocks of every evaluated character.
+#[allow(clippy::type_complexity)]
 pub(crate) fn advance_players(
     clock: Res<SinewClock>,
     mut q: Query<
@@ -82,25 +83,48 @@ pub(crate) fn advance_players(
             &mut AnimationPlayer,
             &mut FrameState,
             Option<&UpdateRate>,
+            Has<FullPalettes>,
         ),
         Without<SkipAnimation>,
     >,
 ) {
     let _span = tracing::trace_span!("sinew::advance_players").entered();
     let (frame, dt) = (clock.frame, clock.dt);
-    q.par_iter_mut().for_each(|(ch, mut player, mut fs, rate)| {
-        fs.pending_dt += dt;
-        let rate = rate.copied().unwrap_or_default();
-        let interval = u64::from(rate.interval.max(1));
-        fs.evaluate = !fs.evaluated_once || (frame + u64::from(rate.offset)) % interval == 0;
-        if fs.evaluate {
-            player.advance(fs.pending_dt, &ch.model.clips);
-            fs.pending_dt = 0.0;
-            fs.evaluated_once = true;
-        } else {
-            player.fired.clear();
+    q.par_iter_mut()
+        .for_each(|(ch, mut player, mut fs, rate, full)| {
+            fs.pending_dt += dt;
+            fs.full_palette = full;
+            let rate = rate.copied().unwrap_or_default();
+            let interval = u64::from(rate.interval.max(1));
+            // (The common interval 1 skips the 64-bit division.)
+            fs.evaluate = interval == 1
+                || !fs.evaluated_once
+                || (frame + u64::from(rate.offset)) % interval == 0;
+            if fs.evaluate {
+                player.advance(fs.pending_dt, &ch.model.clips);
+                fs.pending_dt = 0.0;
+                fs.evaluated_once = true;
+            } else {
+                player.fired.clear();
+            }
+        });
+}
+
+/// Advance: characters with a mesh that reads dual quaternions or stretches get whole
+/// palettes this frame ([`FrameState::full_palette`]); the others get matrices only.
+pub(crate) fn request_full_palettes(
+    meshes: Query<(&CharacterMesh, &DeformerStack)>,
+    mut states: Query<&mut FrameState>,
+) {
+    let _span = tracing::trace_span!("sinew::request_full_palettes").entered();
+    for (cm, stack) in &meshes {
+        if stack.needs_full_palette()
+            && let Ok(mut fs) = states.get_mut(cm.character)
+            && !fs.full_palette
+        {
+            fs.full_palette = true;
         }
-    });
+    }
 }
 
 /// Frame state of skipped characters: not evaluated.
@@ -243,10 +267,15 @@ fn pose_character(ch: &Character, pose: &CharacterPose, model: &mut ModelPose) {
     }
 }
 
-/// One character's palettes, one per skin.
-fn palette_character(ch: &Character, model: &ModelPose, palettes: &mut SkinPalettes) {
+/// One character's palettes, one per skin: whole when `full`, else matrices only.
+fn palette_character(ch: &Character, model: &ModelPose, full: bool, palettes: &mut SkinPalettes) {
+    let parts = if full {
+        PaletteParts::All
+    } else {
+        PaletteParts::Matrices
+    };
     for (skin, palette) in ch.model.skins.iter().zip(palettes.0.iter_mut()) {
-        if let Err(e) = sinew_anim::compute_palette(skin, &model.0, palette) {
+        if let Err(e) = sinew_anim::compute_palette_parts(skin, &model.0, parts, palette) {
             tracing::warn!(character = ch.id, error = %e, "palette failed; previous palette kept");
         }
     }
@@ -256,6 +285,12 @@ fn palette_character(ch: &Character, model: &ModelPose, palettes: &mut SkinPalet
 /// [`SinewSettings::fuse_pose_stages`], also blend, local → model and palettes, character by
 /// character, sampling into a per-thread scratch instead of [`SampledLayers`] (which then
 /// stays empty).
+///
+/// The fused path walks each table as slices, cut into batches run on bevy's
+/// `ComputeTaskPool`, so it can prefetch the next character's arrays while the current one is
+/// computed: a crowd's state does not fit in cache, and the loads would otherwise wait on
+/// memory one pointer at a time. It marks a table's components changed as a whole (when any
+/// of its characters is evaluated).
 #[allow(clippy::type_complexity)]
 pub(crate) fn sample_layers(
     settings: Res<SinewSettings>,
@@ -276,33 +311,166 @@ pub(crate) fn sample_layers(
         settings.blend_threshold,
         settings.fuse_pose_stages,
     );
+    if fused && let Ok(tables) = q.contiguous_iter_mut() {
+        let pool = bevy_tasks::ComputeTaskPool::get();
+        let threads = pool.thread_num().max(1);
+        for (chs, mut players, _, mut poses, mut models, mut palettes, fss) in tables {
+            if !fss.iter().any(|fs| fs.evaluate) {
+                continue;
+            }
+            // Whole-table slices (marking the table's components changed), cut into about
+            // four batches per thread. Results do not depend on the cut: each character is
+            // computed on its own.
+            let b = FusedBatch {
+                chs,
+                players: &mut players,
+                poses: &mut poses,
+                models: &mut models,
+                palettes: &mut palettes,
+                fss,
+            };
+            let size = b.chs.len().div_ceil(threads * 4).max(16);
+            if threads == 1 || b.chs.len() <= size {
+                fused_batch(b, mode, threshold);
+                continue;
+            }
+            pool.scope(|s| {
+                for part in b.chunks(size) {
+                    s.spawn(async move { fused_batch(part, mode, threshold) });
+                }
+            });
+        }
+        return;
+    }
     q.par_iter_mut().for_each(
         |(ch, mut player, mut layers, mut pose, mut model, mut palettes, fs)| {
             if !fs.evaluate {
                 return;
             }
             if fused {
-                // The character's outputs are usually out of cache (a crowd's state exceeds
-                // it); ask for them now, so the misses overlap the sampling below.
-                prefetch(&pose.0.translations);
-                prefetch(&pose.0.rotations);
-                prefetch(&pose.0.scales);
-                prefetch(&model.0);
-                for p in &palettes.0 {
-                    prefetch(&p.matrices);
-                    prefetch(&p.dual_quats);
-                }
-                FUSED_LAYERS.with_borrow_mut(|scratch| {
-                    sample_character(ch, &mut player, scratch, mode);
-                    blend_character(ch, scratch, threshold, &mut pose);
-                });
-                pose_character(ch, &pose, &mut model);
-                palette_character(ch, &model, &mut palettes);
+                prefetch_outputs(&pose, &model, &palettes);
+                fused_character(
+                    ch,
+                    &mut player,
+                    &mut pose,
+                    &mut model,
+                    (fs.full_palette, &mut palettes),
+                    mode,
+                    threshold,
+                );
             } else {
                 sample_character(ch, &mut player, &mut layers, mode);
             }
         },
     );
+}
+
+/// One table batch of the fused path, as parallel slices (one entry per character).
+struct FusedBatch<'a> {
+    chs: &'a [Character],
+    players: &'a mut [AnimationPlayer],
+    poses: &'a mut [CharacterPose],
+    models: &'a mut [ModelPose],
+    palettes: &'a mut [SkinPalettes],
+    fss: &'a [FrameState],
+}
+
+impl<'a> FusedBatch<'a> {
+    /// Cuts the batch into consecutive batches of `size` characters (the last may be shorter).
+    fn chunks(self, size: usize) -> impl Iterator<Item = FusedBatch<'a>> {
+        self.chs
+            .chunks(size)
+            .zip(self.players.chunks_mut(size))
+            .zip(self.poses.chunks_mut(size))
+            .zip(self.models.chunks_mut(size))
+            .zip(self.palettes.chunks_mut(size))
+            .zip(self.fss.chunks(size))
+            .map(
+                |(((((chs, players), poses), models), palettes), fss)| FusedBatch {
+                    chs,
+                    players,
+                    poses,
+                    models,
+                    palettes,
+                    fss,
+                },
+            )
+    }
+}
+
+/// Runs the fused stages over a batch, prefetching one character ahead (two for the palette
+/// headers, which sit behind one more pointer).
+fn fused_batch(b: FusedBatch<'_>, mode: RotationMode, threshold: f32) {
+    let n = b.chs.len();
+    if let Some(p) = b.palettes.first() {
+        prefetch(&p.0);
+    }
+    if n > 1 {
+        prefetch(&b.palettes[1].0);
+    }
+    if n > 0 {
+        prefetch_inputs(&b.players[0]);
+        prefetch_outputs(&b.poses[0], &b.models[0], &b.palettes[0]);
+    }
+    for i in 0..n {
+        if i + 2 < n {
+            prefetch(&b.palettes[i + 2].0);
+        }
+        if i + 1 < n {
+            prefetch_inputs(&b.players[i + 1]);
+            prefetch_outputs(&b.poses[i + 1], &b.models[i + 1], &b.palettes[i + 1]);
+        }
+        if b.fss[i].evaluate {
+            fused_character(
+                &b.chs[i],
+                &mut b.players[i],
+                &mut b.poses[i],
+                &mut b.models[i],
+                (b.fss[i].full_palette, &mut b.palettes[i]),
+                mode,
+                threshold,
+            );
+        }
+    }
+}
+
+/// Sample, blend, local → model and palettes of one character (whole palettes when the flag
+/// is set), sampling into the per-thread scratch.
+fn fused_character(
+    ch: &Character,
+    player: &mut AnimationPlayer,
+    pose: &mut CharacterPose,
+    model: &mut ModelPose,
+    (full, palettes): (bool, &mut SkinPalettes),
+    mode: RotationMode,
+    threshold: f32,
+) {
+    FUSED_LAYERS.with_borrow_mut(|scratch| {
+        sample_character(ch, player, scratch, mode);
+        blend_character(ch, scratch, threshold, pose);
+    });
+    pose_character(ch, pose, model);
+    palette_character(ch, model, full, palettes);
+}
+
+/// Prefetches what sampling a character reads besides the shared clips: its cursors.
+fn prefetch_inputs(player: &AnimationPlayer) {
+    for c in player.contexts() {
+        prefetch(c.cursors());
+    }
+}
+
+/// Prefetches a character's output arrays (usually out of cache: a crowd's state exceeds it).
+fn prefetch_outputs(pose: &CharacterPose, model: &ModelPose, palettes: &SkinPalettes) {
+    prefetch(&pose.0.translations);
+    prefetch(&pose.0.rotations);
+    prefetch(&pose.0.scales);
+    prefetch(&model.0);
+    for p in &palettes.0 {
+        prefetch(&p.matrices);
+        // Empty unless the previous frame computed whole palettes (then this one likely does).
+        prefetch(&p.dual_quats);
+    }
 }
 
 /// Hints the CPU to bring `data`'s cache lines in (a no-op off x86-64). Never faults.
@@ -383,7 +551,7 @@ pub(crate) fn compute_palettes(
     }
     q.par_iter_mut().for_each(|(ch, model, mut palettes, fs)| {
         if fs.evaluate {
-            palette_character(ch, model, &mut palettes);
+            palette_character(ch, model, fs.full_palette, &mut palettes);
         }
     });
 }

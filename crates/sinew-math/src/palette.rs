@@ -12,7 +12,10 @@ pub const STRETCH_EPS: f32 = 1e-5;
 ///
 /// For each joint `j`, `matrices[j] = model[joint] · inverse_bind[j] = [R_j S_j | t_j]`,
 /// `dual_quats[j]` is the rigid part `(R_j, t_j)` and `stretch[j]` is `S_j` (the identity for
-/// rigid joints). All three vectors always have the same length.
+/// rigid joints). `dual_quats` and `stretch` either have the length of `matrices` or are
+/// empty: a palette computed for matrix consumers only (`sinew_anim::compute_palette_parts`
+/// with `PaletteParts::Matrices`, what the ECS does for characters no mesh skins with DQS)
+/// skips them, and dual quaternion skinning of it fails with a named error.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SkinPalette {
     /// Skinning matrices `model[joint] · inverse_bind`, one per skin joint.

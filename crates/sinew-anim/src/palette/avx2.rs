@@ -88,25 +88,21 @@ fn abs(v: __m256) -> __m256 {
     _mm256_andnot_ps(_mm256_set1_ps(-0.0), v)
 }
 
-/// Palette entries `first..first + 8` when all eight are rigid; returns false (writing
-/// nothing) when any is not, for the scalar path to handle the block.
+/// The products `a = model[joints[l]] · inverse_bind[l]` for the eight skin joints
+/// `first..first + 8`, and whether all eight are rigid (det > 0 and `|MᵀM − I| ≤ STRETCH_EPS`
+/// entry-wise: the scalar `classify`).
 ///
 /// # Safety
 /// The CPU has AVX2 and FMA; `joints[first..first + 8]` are valid indices into `model`;
-/// `inverse_bind`, `matrices`, `dual_quats` (and `stretch` when `write_stretch`) have at least
-/// `first + 8` entries.
+/// `inverse_bind` has at least `first + 8` entries.
+#[inline]
 #[target_feature(enable = "avx2,fma")]
-#[allow(clippy::too_many_arguments)]
-pub(super) unsafe fn block(
+unsafe fn products(
     first: usize,
     joints: &[u16],
     model: &[Affine3A],
     inverse_bind: &[Affine3A],
-    matrices: &mut [Affine3A],
-    dual_quats: &mut [DualQuat],
-    stretch: &mut [Mat3],
-    write_stretch: bool,
-) -> bool {
+) -> (Lanes, bool) {
     let js = &joints[first..first + 8];
     let mp = model.as_ptr() as *const f32;
     let ip = inverse_bind[first..first + 8].as_ptr() as *const f32;
@@ -132,7 +128,6 @@ pub(super) unsafe fn block(
             a[c][r] = acc;
         }
     }
-    // Rigid: det > 0, |MᵀM − I| ≤ STRETCH_EPS entry-wise (the scalar `classify`).
     let (c0, c1, c2) = (&a[0], &a[1], &a[2]);
     let one = _mm256_set1_ps(1.0);
     let eps = _mm256_set1_ps(STRETCH_EPS);
@@ -147,9 +142,82 @@ pub(super) unsafe fn block(
         _mm256_cmp_ps::<_CMP_GT_OQ>(det, _mm256_setzero_ps()),
         _mm256_cmp_ps::<_CMP_LE_OQ>(dev, eps),
     );
-    if _mm256_movemask_ps(rigid) != 0xFF {
+    (a, _mm256_movemask_ps(rigid) == 0xFF)
+}
+
+/// Stores the eight lanes of `a` as the `Affine3A`s `first..first + 8` of `matrices`.
+///
+/// # Safety
+/// The CPU has AVX2 and FMA; `matrices` has at least `first + 8` entries.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn store_matrices(first: usize, a: &Lanes, matrices: &mut [Affine3A]) {
+    let zero = _mm256_setzero_ps();
+    let lo = transpose8([
+        a[0][0], a[0][1], a[0][2], zero, a[1][0], a[1][1], a[1][2], zero,
+    ]);
+    let hi = transpose8([
+        a[2][0], a[2][1], a[2][2], zero, a[3][0], a[3][1], a[3][2], zero,
+    ]);
+    let mp = matrices[first..first + 8].as_mut_ptr() as *mut f32;
+    for l in 0..8 {
+        // SAFETY: the 8 entries exist (checked by the slice above); 16 floats per Affine3A.
+        unsafe {
+            _mm256_storeu_ps(mp.add(l * 16), lo[l]);
+            _mm256_storeu_ps(mp.add(l * 16 + 8), hi[l]);
+        }
+    }
+}
+
+/// Matrices `first..first + 8` alone (for `PaletteParts::Matrices`) when all eight are rigid
+/// (the values [`block`] stores); returns false (writing nothing) when any is not.
+///
+/// # Safety
+/// As [`products`]; `matrices` has at least `first + 8` entries.
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn matrix_block(
+    first: usize,
+    joints: &[u16],
+    model: &[Affine3A],
+    inverse_bind: &[Affine3A],
+    matrices: &mut [Affine3A],
+) -> bool {
+    // SAFETY: forwarded from the caller.
+    unsafe {
+        let (a, rigid) = products(first, joints, model, inverse_bind);
+        if rigid {
+            store_matrices(first, &a, matrices);
+        }
+        rigid
+    }
+}
+
+/// Palette entries `first..first + 8` when all eight are rigid; returns false (writing
+/// nothing) when any is not, for the scalar path to handle the block.
+///
+/// # Safety
+/// The CPU has AVX2 and FMA; `joints[first..first + 8]` are valid indices into `model`;
+/// `inverse_bind`, `matrices`, `dual_quats` (and `stretch` when `write_stretch`) have at least
+/// `first + 8` entries.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+pub(super) unsafe fn block(
+    first: usize,
+    joints: &[u16],
+    model: &[Affine3A],
+    inverse_bind: &[Affine3A],
+    matrices: &mut [Affine3A],
+    dual_quats: &mut [DualQuat],
+    stretch: &mut [Mat3],
+    write_stretch: bool,
+) -> bool {
+    // SAFETY: forwarded from the caller.
+    let (a, rigid) = unsafe { products(first, joints, model, inverse_bind) };
+    if !rigid {
         return false;
     }
+    let (c0, c1, c2) = (&a[0], &a[1], &a[2]);
+    let one = _mm256_set1_ps(1.0);
 
     // Quaternion of the rotation, as glam's from_rotation_axes (mRC = row C of column R).
     let (m00, m01, m02) = (c0[0], c0[1], c0[2]);
@@ -227,21 +295,13 @@ pub(super) unsafe fn block(
         ),
     );
 
-    let lo = transpose8([
-        a[0][0], a[0][1], a[0][2], zero, a[1][0], a[1][1], a[1][2], zero,
-    ]);
-    let hi = transpose8([
-        a[2][0], a[2][1], a[2][2], zero, a[3][0], a[3][1], a[3][2], zero,
-    ]);
     let dq = transpose8([qx, qy, qz, qw, dx, dy, dz, dw]);
-    let mp = matrices.as_mut_ptr() as *mut f32;
-    let dp = dual_quats.as_mut_ptr() as *mut f32;
-    for l in 0..8 {
-        // SAFETY: entries first..first + 8 exist (caller); 16 floats per Affine3A, 8 per DualQuat.
-        unsafe {
-            _mm256_storeu_ps(mp.add((first + l) * 16), lo[l]);
-            _mm256_storeu_ps(mp.add((first + l) * 16 + 8), hi[l]);
-            _mm256_storeu_ps(dp.add((first + l) * 8), dq[l]);
+    let dp = dual_quats[first..first + 8].as_mut_ptr() as *mut f32;
+    // SAFETY: the 8 entries exist (caller; the slices above check); 8 floats per DualQuat.
+    unsafe {
+        store_matrices(first, &a, matrices);
+        for (l, d) in dq.iter().enumerate() {
+            _mm256_storeu_ps(dp.add(l * 8), *d);
         }
     }
     if write_stretch {

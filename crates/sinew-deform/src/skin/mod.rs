@@ -298,6 +298,7 @@ pub(crate) struct Range<'a> {
 }
 
 fn check(
+    method: SkinMethod,
     binding: &SkinBinding,
     palette: &SkinPalette,
     input: &SkinInput,
@@ -340,11 +341,12 @@ fn check(
             found: p,
         });
     }
+    // LBS reads the matrices alone (a palette computed for it may leave the others empty).
     for (what, found) in [
         ("palette dual quaternions", palette.dual_quats.len()),
         ("palette stretch matrices", palette.stretch.len()),
     ] {
-        if found != p {
+        if method == SkinMethod::Dqs && found != p {
             return Err(SkinError::LengthMismatch {
                 what,
                 expected: p,
@@ -404,7 +406,7 @@ pub fn skin_with(
     input: &SkinInput,
     output: &mut SkinOutput,
 ) -> Result<(), SkinError> {
-    check(binding, palette, input, output)?;
+    check(method, binding, palette, input, output)?;
     let _span = tracing::trace_span!("skin", ?method, vertices = binding.vertex_count).entered();
     let path = choose_path(backend, method, palette, binding.k);
     run_range(
@@ -446,7 +448,7 @@ pub fn skin_par_with(
     input: &SkinInput,
     output: &mut SkinOutput,
 ) -> Result<(), SkinError> {
-    check(binding, palette, input, output)?;
+    check(method, binding, palette, input, output)?;
     let _span =
         tracing::trace_span!("skin_par", ?method, vertices = binding.vertex_count).entered();
     let path = choose_path(backend, method, palette, binding.k);
