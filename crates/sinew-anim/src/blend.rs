@@ -7,6 +7,9 @@ use crate::error::AnimError;
 use crate::pose::LocalPose;
 use crate::skeleton::Skeleton;
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 /// How a layer combines with the others.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum BlendMode {
@@ -261,6 +264,8 @@ sinew_math::dispatch_avx2! {
 /// so translations and scales run as flat float loops the compiler vectorises.
 #[inline(always)]
 fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mut LocalPose) {
+    #[cfg(target_arch = "x86_64")]
+    let simd = sinew_math::simd_available();
     let rest = skeleton.rest();
     let total: f32 = layers.iter().map(|l| l.weight).sum();
     if total <= 0.0 {
@@ -312,6 +317,12 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
         }
         mul_add(flat(t), flat_ref(&l.pose.translations[..n]), w);
         mul_add(flat(s), flat_ref(&l.pose.scales[..n]), w);
+        #[cfg(target_arch = "x86_64")]
+        if simd {
+            // SAFETY: AVX2+FMA checked.
+            unsafe { avx2::accumulate(q, &l.pose.rotations[..n], pivots, w) };
+            continue;
+        }
         for ((q, lq), p) in q.iter_mut().zip(&l.pose.rotations[..n]).zip(pivots) {
             *q += if lq.dot(*p) < 0.0 { *lq * -w } else { *lq * w };
         }
@@ -322,6 +333,12 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
     }
     for x in flat(s) {
         *x *= inv;
+    }
+    #[cfg(target_arch = "x86_64")]
+    if simd {
+        // SAFETY: AVX2+FMA checked.
+        unsafe { avx2::normalize(q, pivots) };
+        return;
     }
     for (q, p) in q.iter_mut().zip(pivots) {
         let len2 = q.length_squared();

@@ -8,7 +8,12 @@ use glam::{Quat, Vec3};
 use sinew_anim::*;
 
 fn skeleton() -> Skeleton {
-    let joints = (0..6usize)
+    skeleton_of(6)
+}
+
+/// A chain of `n` joints.
+fn skeleton_of(n: usize) -> Skeleton {
+    let joints = (0..n)
         .map(|i| {
             JointDef::new(
                 format!("j{i}"),
@@ -323,28 +328,36 @@ fn rotation_blend_matches_sinew_math() {
 /// hemispheres.
 #[test]
 fn unmasked_path_equals_masked_path() {
-    let sk = skeleton();
-    let ones = vec![1.0f32; sk.len()];
-    let mut far = pose(5.1, sk.len());
-    for q in &mut far.rotations {
-        *q = -*q;
-    }
-    let poses = [pose(0.3, sk.len()), pose(2.0, sk.len()), far];
-    for w in [
-        [0.2f32, 0.5, 0.3],
-        [1.0, 0.0, 2.5],
-        [0.02, 0.01, 0.03],
-        [0.0, 0.0, 0.05],
-        [0.7, 0.7, 0.7],
-    ] {
-        let plain: Vec<Layer> = (0..3).map(|i| Layer::new(&poses[i], w[i])).collect();
-        let masked: Vec<Layer> = plain.iter().map(|l| l.with_mask(&ones)).collect();
-        let (mut a, mut b) = (
-            LocalPose::identity(sk.len(), 2),
-            LocalPose::identity(sk.len(), 2),
-        );
-        blend(&sk, &plain, DEFAULT_BLEND_THRESHOLD, &mut a).unwrap();
-        blend(&sk, &masked, DEFAULT_BLEND_THRESHOLD, &mut b).unwrap();
-        assert_eq!(a, b, "weights {w:?}");
+    // Odd and even joint counts (the SIMD rotation loops take two joints per step), a layer in
+    // the opposite hemisphere, and one layer's rotations mixing signs joint by joint.
+    for n in [1, 5, 6, 7] {
+        let sk = skeleton_of(n);
+        let ones = vec![1.0f32; n];
+        let mut far = pose(5.1, n);
+        for q in &mut far.rotations {
+            *q = -*q;
+        }
+        let mut mixed = pose(1.3, n);
+        for (j, q) in mixed.rotations.iter_mut().enumerate() {
+            if j % 3 == 1 {
+                *q = -*q;
+            }
+        }
+        let poses = [pose(0.3, n), pose(2.0, n), far, mixed];
+        for w in [
+            [0.2f32, 0.5, 0.3, 0.1],
+            [1.0, 0.0, 2.5, 0.0],
+            [0.02, 0.01, 0.03, 0.0],
+            [0.0, 0.0, 0.05, 0.0],
+            [0.7, 0.7, 0.7, 0.7],
+            [0.0, 0.4, 0.0, 0.6],
+        ] {
+            let plain: Vec<Layer> = (0..4).map(|i| Layer::new(&poses[i], w[i])).collect();
+            let masked: Vec<Layer> = plain.iter().map(|l| l.with_mask(&ones)).collect();
+            let (mut a, mut b) = (LocalPose::identity(n, 2), LocalPose::identity(n, 2));
+            blend(&sk, &plain, DEFAULT_BLEND_THRESHOLD, &mut a).unwrap();
+            blend(&sk, &masked, DEFAULT_BLEND_THRESHOLD, &mut b).unwrap();
+            assert_eq!(a, b, "{n} joints, weights {w:?}");
+        }
     }
 }
