@@ -122,7 +122,8 @@ impl Default for SpawnParams {
 pub struct CharacterMeshes(pub Vec<Entity>);
 
 /// Spawns a character of `model` (and its mesh entities) into any world where Sinew is
-/// installed; all its buffers are sized here, so frames allocate nothing. `id` orders the
+/// installed; all its buffers are sized here, so frames allocate nothing (except once, for the
+/// dual quaternions, when a mesh spawned with LBS switches to DQS). `id` orders the
 /// character in hashes and results.
 ///
 /// # Errors
@@ -155,10 +156,20 @@ pub fn spawn_character(
     if let Err(e) = sinew_anim::local_to_model(skel, &rest, None, &mut model_pose) {
         tracing::warn!(model = model.name, error = %e, "rest pose could not be evaluated; identity used");
     }
+    // Dual quaternions and stretches only where a DQS mesh will read them from the first
+    // frame (a later switch to DQS allocates them once): a crowd without meshes keeps its
+    // palettes to the matrices, contiguous with the rest of its state.
+    let whole = matches!(p.meshes, MeshMode::Cpu(SkinMethod::Dqs));
     let palettes = model
         .skins
         .iter()
-        .map(|s| SkinPalette::with_len(s.len()))
+        .map(|s| {
+            if whole {
+                SkinPalette::with_len(s.len())
+            } else {
+                SkinPalette::matrices_only(s.len())
+            }
+        })
         .collect();
     let ch = world
         .spawn((

@@ -42,6 +42,17 @@ impl SkinPalette {
         }
     }
 
+    /// An identity palette of `n` matrices with no dual quaternions or stretches (the shape a
+    /// matrices-only palette has; filling it whole later allocates them).
+    pub fn matrices_only(n: usize) -> Self {
+        Self {
+            matrices: vec![Affine3A::IDENTITY; n],
+            dual_quats: Vec::new(),
+            stretch: Vec::new(),
+            has_stretch: false,
+        }
+    }
+
     /// Number of joints.
     pub fn len(&self) -> usize {
         self.matrices.len()
