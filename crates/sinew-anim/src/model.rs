@@ -73,15 +73,9 @@ fn concatenate_body(skeleton: &Skeleton, local: &LocalPose, root: &Affine3A, out
         for i in blocks..n {
             out[i] = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
         }
-        for i in 0..n {
-            let p = parents[i];
-            out[i] = if p == NO_PARENT {
-                *root * out[i]
-            } else {
-                // Parents precede children (Skeleton invariant), so out[p] is already final.
-                out[p as usize] * out[i]
-            };
-        }
+        // SAFETY: AVX2+FMA checked; `parents` has n entries, each parent preceding its
+        // child (Skeleton invariant).
+        unsafe { avx2::chain(parents, root, out) };
         return;
     }
     for i in 0..n {

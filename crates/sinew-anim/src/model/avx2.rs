@@ -85,6 +85,51 @@ pub(super) unsafe fn local_block(
     }
 }
 
+/// The chain pass of local → model, in place: `out[i] = parent · out[i]` for `i` in order,
+/// where the parent is `out[parents[i]]` (already final: parents precede children) or `root`
+/// for [`crate::NO_PARENT`]. Two columns per 256-bit register, in glam's operation order for
+/// `Affine3A * Affine3A` (`(x·r.x + y·r.y) + z·r.z` per column, the parent's translation added
+/// last), so every lane has the same bits as glam's product.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA; `parents.len() >= out.len()` and every parent index is
+/// below its child's.
+#[target_feature(enable = "avx2,fma")]
+pub(super) unsafe fn chain(parents: &[u16], root: &Affine3A, out: &mut [Affine3A]) {
+    let n = out.len();
+    debug_assert!(parents.len() >= n);
+    let base = out.as_mut_ptr() as *mut f32;
+    let root = root as *const Affine3A as *const f32;
+    for i in 0..n {
+        // SAFETY: i < n; parents[i] < i (caller), so both records lie inside `out`; 16 floats
+        // per Affine3A (three axes, then the translation).
+        unsafe {
+            let p = match *parents.get_unchecked(i) {
+                crate::NO_PARENT => root,
+                q => base.add(16 * q as usize) as *const f32,
+            };
+            let c = base.add(16 * i);
+            let p0 = _mm256_broadcast_ps(&*(p as *const __m128));
+            let p1 = _mm256_broadcast_ps(&*(p.add(4) as *const __m128));
+            let p2 = _mm256_broadcast_ps(&*(p.add(8) as *const __m128));
+            let pt = _mm256_broadcast_ps(&*(p.add(12) as *const __m128));
+            let mul = |r: __m256| {
+                let x = _mm256_mul_ps(p0, _mm256_shuffle_ps::<0x00>(r, r));
+                let y = _mm256_mul_ps(p1, _mm256_shuffle_ps::<0x55>(r, r));
+                let z = _mm256_mul_ps(p2, _mm256_shuffle_ps::<0xAA>(r, r));
+                _mm256_add_ps(_mm256_add_ps(x, y), z)
+            };
+            let m01 = mul(_mm256_loadu_ps(c));
+            let m23 = mul(_mm256_loadu_ps(c.add(8)));
+            // Upper half (the translation) plus the parent's translation; lower half (the
+            // z axis) as it is.
+            let m23 = _mm256_blend_ps::<0xF0>(m23, _mm256_add_ps(m23, pt));
+            _mm256_storeu_ps(c, m01);
+            _mm256_storeu_ps(c.add(8), m23);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +165,52 @@ mod tests {
                 let bits = |m: &Affine3A| m.to_cols_array().map(f32::to_bits);
                 assert_eq!(bits(&out[i]), bits(&want), "joint {i}");
             }
+        }
+    }
+
+    /// The chain pass gives glam's products bit for bit, roots included.
+    #[test]
+    fn chain_matches_glam() {
+        if !sinew_math::simd_available() {
+            return;
+        }
+        let n = 13;
+        let parents: Vec<u16> = (0..n as u16)
+            .map(|i| match i {
+                0 | 5 => crate::NO_PARENT,
+                _ => (i - 1) / 2,
+            })
+            .collect();
+        let local: Vec<Affine3A> = (0..n)
+            .map(|i| {
+                let f = i as f32;
+                Affine3A::from_scale_rotation_translation(
+                    Vec3::new(1.0 + 0.2 * f, if i % 4 == 1 { -0.7 } else { 1.1 }, 0.9),
+                    Quat::from_euler(glam::EulerRot::XZY, 0.4 * f, -1.1 + f, 2.0 * f.sin()),
+                    Vec3::new(f - 3.0, 0.25 * f, -1.5 * f.cos()),
+                )
+            })
+            .collect();
+        let root = Affine3A::from_scale_rotation_translation(
+            Vec3::splat(1.7),
+            Quat::from_rotation_z(0.6),
+            Vec3::new(3.0, -2.0, 0.5),
+        );
+        let mut want = local.clone();
+        for i in 0..n {
+            let p = parents[i];
+            want[i] = if p == crate::NO_PARENT {
+                root
+            } else {
+                want[p as usize]
+            } * local[i];
+        }
+        let mut got = local.clone();
+        // SAFETY: checked AVX2 above; parents precede children.
+        unsafe { chain(&parents, &root, &mut got) };
+        let bits = |m: &Affine3A| m.to_cols_array().map(f32::to_bits);
+        for i in 0..n {
+            assert_eq!(bits(&got[i]), bits(&want[i]), "joint {i}");
         }
     }
 }
