@@ -312,15 +312,15 @@ fn slerp_coefficients(t: &[f32; BATCH], xm1: &[f32; BATCH]) -> [f32; BATCH] {
     c
 }
 
-/// [`slerp_coefficient`] for [`BATCH`] lanes sharing one `t`: each term's `uᵢ t² − vᵢ` is
-/// computed once (the same value every lane would compute), then Horner's rule runs per lane.
+/// [`slerp_coefficient`] for `N` lanes sharing one `t`: each term's `uᵢ t² − vᵢ` is computed
+/// once (the same value every lane would compute), then Horner's rule runs per lane.
 #[inline(always)]
-fn slerp_coefficients_at(t: f32, xm1: &[f32; BATCH]) -> [f32; BATCH] {
+fn slerp_coefficients_at<const N: usize>(t: f32, xm1: &[f32; N]) -> [f32; N] {
     let t2 = t * t;
-    let mut acc = [1.0f32; BATCH];
+    let mut acc = [1.0f32; N];
     for &(u, v) in SLERP_UV.iter().rev() {
         let c = u * t2 - v;
-        for i in 0..BATCH {
+        for i in 0..N {
             acc[i] = c * xm1[i] * acc[i] + 1.0;
         }
     }
@@ -591,7 +591,7 @@ fn group_rows<'a, T>(
 }
 
 /// Samples an interleaved group of rotation tracks into `out` (indexed by joint), as
-/// [`sample_vec3_run`] does; slerps run [`BATCH`] tracks at a time in lanes, with
+/// [`sample_vec3_run`] does; slerps run 8 to 32 tracks at a time in lanes, with
 /// [`slerp`]'s arithmetic.
 #[inline(always)]
 fn sample_quat_group(
@@ -620,35 +620,58 @@ fn sample_quat_group(
     }
     let mut c = 0;
     while c < g {
-        let m = (g - c).min(BATCH);
-        let mut lanes = [[Quat::IDENTITY; BATCH]; 2];
-        if m == BATCH {
-            // Fixed-size copies (a variable-length one is a call to memmove).
-            lanes[0] = a[c..c + BATCH].try_into().expect("8 lanes");
-            lanes[1] = b[c..c + BATCH].try_into().expect("8 lanes");
-        } else {
-            lanes[0][..m].copy_from_slice(&a[c..c + m]);
-            lanes[1][..m].copy_from_slice(&b[c..c + m]);
-        }
-        let q = slerp_lanes(&lanes[0], &lanes[1], u);
-        if run.dense {
-            let t0 = tr.target as usize + c;
-            out[t0..t0 + m].copy_from_slice(&q[..m]);
-        } else {
-            for (t, q) in group[c..c + m].iter().zip(&q) {
-                out[t.target as usize] = *q;
-            }
-        }
-        c += m;
+        // Wide blocks give the polynomial's dependency chains (one per 8 lanes) room to run
+        // side by side; lanes past the group's end compute on identities and are dropped.
+        c += match g - c {
+            r if r > 2 * BATCH => slerp_block::<{ 4 * BATCH }>(group, run, tr, a, b, u, c, out),
+            r if r > BATCH => slerp_block::<{ 2 * BATCH }>(group, run, tr, a, b, u, c, out),
+            _ => slerp_block::<BATCH>(group, run, tr, a, b, u, c, out),
+        };
     }
 }
 
-/// [`slerp`] of [`BATCH`] pairs at one parameter `u`, lane by lane (the same arithmetic).
+/// Slerps the group's tracks `c..` (at most `N`) at `u` in `N` lanes into `out`; returns how
+/// many it did.
 #[inline(always)]
-fn slerp_lanes(a: &[Quat; BATCH], b: &[Quat; BATCH], u: f32) -> [Quat; BATCH] {
-    let mut xm1 = [0.0f32; BATCH];
+#[allow(clippy::too_many_arguments)]
+fn slerp_block<const N: usize>(
+    group: &[Track],
+    run: &Run,
+    tr: &Track,
+    a: &[Quat],
+    b: &[Quat],
+    u: f32,
+    c: usize,
+    out: &mut [Quat],
+) -> usize {
+    let m = (group.len() - c).min(N);
+    let mut lanes = [[Quat::IDENTITY; N]; 2];
+    if m == N {
+        // Fixed-size copies (a variable-length one is a call to memmove).
+        lanes[0] = a[c..c + N].try_into().expect("N lanes");
+        lanes[1] = b[c..c + N].try_into().expect("N lanes");
+    } else {
+        lanes[0][..m].copy_from_slice(&a[c..c + m]);
+        lanes[1][..m].copy_from_slice(&b[c..c + m]);
+    }
+    let q = slerp_lanes(&lanes[0], &lanes[1], u);
+    if run.dense {
+        let t0 = tr.target as usize + c;
+        out[t0..t0 + m].copy_from_slice(&q[..m]);
+    } else {
+        for (t, q) in group[c..c + m].iter().zip(&q) {
+            out[t.target as usize] = *q;
+        }
+    }
+    m
+}
+
+/// [`slerp`] of `N` pairs at one parameter `u`, lane by lane (the same arithmetic).
+#[inline(always)]
+fn slerp_lanes<const N: usize>(a: &[Quat; N], b: &[Quat; N], u: f32) -> [Quat; N] {
+    let mut xm1 = [0.0f32; N];
     let mut bs = *b;
-    for i in 0..BATCH {
+    for i in 0..N {
         let d = a[i].dot(b[i]);
         if d < 0.0 {
             bs[i] = -b[i];
@@ -657,8 +680,8 @@ fn slerp_lanes(a: &[Quat; BATCH], b: &[Quat; BATCH], u: f32) -> [Quat; BATCH] {
     }
     let ca = slerp_coefficients_at(1.0 - u, &xm1);
     let cb = slerp_coefficients_at(u, &xm1);
-    let mut q = [Quat::IDENTITY; BATCH];
-    for i in 0..BATCH {
+    let mut q = [Quat::IDENTITY; N];
+    for i in 0..N {
         q[i] = a[i] * ca[i] + bs[i] * cb[i];
     }
     q

@@ -146,7 +146,9 @@ proptest! {
 // Tracks sharing one key array are stored interleaved and sampled as a group (see `Clip`).
 // Groups are checked against the same tracks each built into a clip of its own (never grouped).
 
-const GROUP_JOINTS: usize = 11;
+// 41: a full group runs the 32- and 16-lane slerp blocks (the last one part empty); random
+// groups mostly the 16- and 8-lane ones.
+const GROUP_JOINTS: usize = 41;
 
 /// Per joint: which of T, R, S are keyed, and each channel's interpolation.
 type GroupSpec = Vec<([bool; 3], [u8; 3])>;
