@@ -296,12 +296,11 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
         &mut out.rotations[..n],
         &mut out.scales[..n],
     );
-    // Without a rest-pose fill-in (the usual case) the rest terms are zero: skip them.
-    if rest_w == 0.0 {
-        t.fill(Vec3::ZERO);
-        s.fill(Vec3::ZERO);
-        q.fill(Quat::from_xyzw(0.0, 0.0, 0.0, 0.0));
-    } else {
+    // Without a rest-pose fill-in (the usual case) the rest terms are zero: the first layer
+    // then writes `0 + x·w` straight into the output (the same bits as adding to a zeroed
+    // array, without filling one and reading it back).
+    let mut first = rest_w == 0.0;
+    if !first {
         for j in 0..n {
             let rq = rest.rotations[j];
             let rq = if rq.dot(pivots[j]) < 0.0 { -rq } else { rq };
@@ -315,17 +314,28 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
         if w == 0.0 {
             continue;
         }
-        mul_add(flat(t), flat_ref(&l.pose.translations[..n]), w);
-        mul_add(flat(s), flat_ref(&l.pose.scales[..n]), w);
+        mul_add(flat(t), flat_ref(&l.pose.translations[..n]), w, first);
+        mul_add(flat(s), flat_ref(&l.pose.scales[..n]), w, first);
+        let lq = &l.pose.rotations[..n];
         #[cfg(target_arch = "x86_64")]
         if simd {
             // SAFETY: AVX2+FMA checked.
-            unsafe { avx2::accumulate(q, &l.pose.rotations[..n], pivots, w) };
+            unsafe { avx2::accumulate(q, lq, pivots, w, first) };
+            first = false;
             continue;
         }
-        for ((q, lq), p) in q.iter_mut().zip(&l.pose.rotations[..n]).zip(pivots) {
-            *q += if lq.dot(*p) < 0.0 { *lq * -w } else { *lq * w };
+        let zero = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+        for ((q, lq), p) in q.iter_mut().zip(lq).zip(pivots) {
+            let acc = if first { zero } else { *q };
+            *q = acc + if lq.dot(*p) < 0.0 { *lq * -w } else { *lq * w };
         }
+        first = false;
+    }
+    if first {
+        // Unreachable (a positive total has a non-zero layer), but never leave garbage.
+        t.fill(Vec3::ZERO);
+        s.fill(Vec3::ZERO);
+        q.copy_from_slice(pivots);
     }
     // Two plain loops (a chained iterator does not vectorise).
     for x in flat(t) {
@@ -350,11 +360,18 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
     }
 }
 
-/// `acc[i] += x[i] · w` (the general path's `t += l.t · w`, component by component).
+/// `acc[i] += x[i] · w` (the general path's `t += l.t · w`, component by component); with
+/// `first`, `acc[i] = 0 + x[i] · w` (the same as adding to zeros).
 #[inline(always)]
-fn mul_add(acc: &mut [f32], x: &[f32], w: f32) {
-    for (a, x) in acc.iter_mut().zip(x) {
-        *a += x * w;
+fn mul_add(acc: &mut [f32], x: &[f32], w: f32, first: bool) {
+    if first {
+        for (a, x) in acc.iter_mut().zip(x) {
+            *a = 0.0 + x * w;
+        }
+    } else {
+        for (a, x) in acc.iter_mut().zip(x) {
+            *a += x * w;
+        }
     }
 }
 

@@ -29,7 +29,9 @@
 //! 2. [`blend`]: weighted [`Layer`]s with masks and additive layers → [`LocalPose`].
 //! 3. [`local_to_model`]: [`LocalPose`] (+ optional root) → model matrices `&mut [Affine3A]`.
 //! 4. [`compute_palette`]: skin + model matrices → `sinew_math::SkinPalette` (matrices, dual
-//!    quaternions, stretch matrices when any joint scales or shears).
+//!    quaternions, stretch matrices when any joint scales or shears);
+//!    [`compute_palette_parts`] with [`PaletteParts::Matrices`] writes the matrices alone, for
+//!    linear blend skinning.
 //!
 //! [`Player::advance`] moves the clocks and reports [`FiredEvent`]s crossed since the previous
 //! call (in order, across loop wraps, each exactly once) and, when enabled with

@@ -328,9 +328,10 @@ fn rotation_blend_matches_sinew_math() {
 /// hemispheres.
 #[test]
 fn unmasked_path_equals_masked_path() {
-    // Odd and even joint counts (the SIMD rotation loops take two joints per step), a layer in
+    // Odd and even joint counts (the SIMD rotation loops take two joints per step and
+    // normalise eight at a time, then two, then one), a layer in
     // the opposite hemisphere, and one layer's rotations mixing signs joint by joint.
-    for n in [1, 5, 6, 7] {
+    for n in [1, 5, 6, 7, 8, 9, 16, 19] {
         let sk = skeleton_of(n);
         let ones = vec![1.0f32; n];
         let mut far = pose(5.1, n);
@@ -343,16 +344,24 @@ fn unmasked_path_equals_masked_path() {
                 *q = -*q;
             }
         }
-        let poses = [pose(0.3, n), pose(2.0, n), far, mixed];
+        // Zero rotations on some joints: alone they sum to zero and fall back to the pivot.
+        let mut zeroed = pose(0.9, n);
+        for (j, q) in zeroed.rotations.iter_mut().enumerate() {
+            if j % 4 == 2 {
+                *q = Quat::from_xyzw(0.0, 0.0, 0.0, 0.0);
+            }
+        }
+        let poses = [pose(0.3, n), pose(2.0, n), far, mixed, zeroed];
         for w in [
-            [0.2f32, 0.5, 0.3, 0.1],
-            [1.0, 0.0, 2.5, 0.0],
-            [0.02, 0.01, 0.03, 0.0],
-            [0.0, 0.0, 0.05, 0.0],
-            [0.7, 0.7, 0.7, 0.7],
-            [0.0, 0.4, 0.0, 0.6],
+            [0.2f32, 0.5, 0.3, 0.1, 0.0],
+            [1.0, 0.0, 2.5, 0.0, 0.0],
+            [0.02, 0.01, 0.03, 0.0, 0.0],
+            [0.0, 0.0, 0.05, 0.0, 0.0],
+            [0.7, 0.7, 0.7, 0.7, 0.7],
+            [0.0, 0.4, 0.0, 0.6, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 1.0],
         ] {
-            let plain: Vec<Layer> = (0..4).map(|i| Layer::new(&poses[i], w[i])).collect();
+            let plain: Vec<Layer> = (0..5).map(|i| Layer::new(&poses[i], w[i])).collect();
             let masked: Vec<Layer> = plain.iter().map(|l| l.with_mask(&ones)).collect();
             let (mut a, mut b) = (LocalPose::identity(n, 2), LocalPose::identity(n, 2));
             blend(&sk, &plain, DEFAULT_BLEND_THRESHOLD, &mut a).unwrap();

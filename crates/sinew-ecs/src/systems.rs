@@ -541,7 +541,8 @@ pub(crate) fn follow_joints(
 }
 
 /// Palette: model matrices × inverse bind → matrices and dual quaternions
-/// (`sinew_anim::compute_palette`), one palette per skin.
+/// (`sinew_anim::compute_palette_parts`), one palette per skin: whole where
+/// [`FrameState::full_palette`] asks, else matrices only.
 pub(crate) fn compute_palettes(
     settings: Res<SinewSettings>,
     mut q: Query<(&Character, &ModelPose, &mut SkinPalettes, &FrameState)>,

@@ -54,9 +54,9 @@ unsafe fn store(p: *mut f32, v: __m256, two: bool) {
 }
 
 /// `acc[j] += lq[j] · (−w if lq[j]·pivots[j] < 0 else w)` for every `j` below the shortest
-/// slice's length.
+/// slice's length; with `first`, `acc[j] = 0 + …` (without reading `acc`).
 #[target_feature(enable = "avx2,fma")]
-pub(super) fn accumulate(acc: &mut [Quat], lq: &[Quat], pivots: &[Quat], w: f32) {
+pub(super) fn accumulate(acc: &mut [Quat], lq: &[Quat], pivots: &[Quat], w: f32, first: bool) {
     let n = acc.len().min(lq.len()).min(pivots.len());
     let wv = _mm256_set1_ps(w);
     let sign = _mm256_set1_ps(-0.0);
@@ -71,11 +71,8 @@ pub(super) fn accumulate(acc: &mut [Quat], lq: &[Quat], pivots: &[Quat], w: f32)
         let two = j + 2 <= n;
         // SAFETY: j (and j + 1 when `two`) < n: 4 floats per quaternion in every slice.
         unsafe {
-            let (qv, pv, av) = (
-                load(q.add(4 * j), two),
-                load(p.add(4 * j), two),
-                load(a.add(4 * j), two),
-            );
+            let (qv, pv) = (load(q.add(4 * j), two), load(p.add(4 * j), two));
+            let av = if first { zero } else { load(a.add(4 * j), two) };
             let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(dot4(qv, pv), zero);
             let ws = _mm256_xor_ps(wv, _mm256_and_ps(neg, sign));
             store(a.add(4 * j), _mm256_add_ps(av, _mm256_mul_ps(qv, ws)), two);
@@ -85,7 +82,8 @@ pub(super) fn accumulate(acc: &mut [Quat], lq: &[Quat], pivots: &[Quat], w: f32)
 }
 
 /// `q[j] = q[j] · (1 / √|q[j]|²)` when `|q[j]|² > 1e-24`, else `pivots[j]`, for every `j`
-/// below the shorter slice's length.
+/// below the shorter slice's length. Eight quaternions share one square root and one
+/// division: their squared lengths are packed into one register and the results spread back.
 #[target_feature(enable = "avx2,fma")]
 pub(super) fn normalize(q: &mut [Quat], pivots: &[Quat]) {
     let n = q.len().min(pivots.len());
@@ -93,6 +91,38 @@ pub(super) fn normalize(q: &mut [Quat], pivots: &[Quat]) {
     let tiny = _mm256_set1_ps(1e-24);
     let (qp, pp) = (q.as_mut_ptr() as *mut f32, pivots.as_ptr() as *const f32);
     let mut j = 0;
+    while j + 8 <= n {
+        // SAFETY: j + 8 <= n: 32 floats from 4·j in both slices.
+        unsafe {
+            let mut qv = [_mm256_setzero_ps(); 4];
+            let mut len2 = [_mm256_setzero_ps(); 4];
+            for k in 0..4 {
+                qv[k] = _mm256_loadu_ps(qp.add(4 * j + 8 * k));
+                len2[k] = dot4(qv[k], qv[k]);
+            }
+            // [l0 l2 l4 l6 | l1 l3 l5 l7] (each dot4 holds a pair, one per 128-bit half).
+            let ab = _mm256_unpacklo_ps(len2[0], len2[1]);
+            let cd = _mm256_unpacklo_ps(len2[2], len2[3]);
+            let packed = _mm256_castpd_ps(_mm256_unpacklo_pd(
+                _mm256_castps_pd(ab),
+                _mm256_castps_pd(cd),
+            ));
+            let inv = _mm256_div_ps(one, _mm256_sqrt_ps(packed));
+            let spread = [
+                _mm256_permute_ps::<0x00>(inv),
+                _mm256_permute_ps::<0x55>(inv),
+                _mm256_permute_ps::<0xAA>(inv),
+                _mm256_permute_ps::<0xFF>(inv),
+            ];
+            for k in 0..4 {
+                let pv = _mm256_loadu_ps(pp.add(4 * j + 8 * k));
+                let r = _mm256_mul_ps(qv[k], spread[k]);
+                let ok = _mm256_cmp_ps::<_CMP_GT_OQ>(len2[k], tiny);
+                _mm256_storeu_ps(qp.add(4 * j + 8 * k), _mm256_blendv_ps(pv, r, ok));
+            }
+        }
+        j += 8;
+    }
     while j < n {
         let two = j + 2 <= n;
         // SAFETY: j (and j + 1 when `two`) < n: 4 floats per quaternion in both slices.
