@@ -645,16 +645,17 @@ fn slerp_block<const N: usize>(
     out: &mut [Quat],
 ) -> usize {
     let m = (group.len() - c).min(N);
-    let mut lanes = [[Quat::IDENTITY; N]; 2];
-    if m == N {
-        // Fixed-size copies (a variable-length one is a call to memmove).
-        lanes[0] = a[c..c + N].try_into().expect("N lanes");
-        lanes[1] = b[c..c + N].try_into().expect("N lanes");
+    let q = if m == N {
+        // Full: the rows themselves, as fixed-size arrays (no copy).
+        let a: &[Quat; N] = a[c..c + N].try_into().expect("N lanes");
+        let b: &[Quat; N] = b[c..c + N].try_into().expect("N lanes");
+        slerp_lanes(a, b, u)
     } else {
+        let mut lanes = [[Quat::IDENTITY; N]; 2];
         lanes[0][..m].copy_from_slice(&a[c..c + m]);
         lanes[1][..m].copy_from_slice(&b[c..c + m]);
-    }
-    let q = slerp_lanes(&lanes[0], &lanes[1], u);
+        slerp_lanes(&lanes[0], &lanes[1], u)
+    };
     if run.dense {
         let t0 = tr.target as usize + c;
         out[t0..t0 + m].copy_from_slice(&q[..m]);
@@ -666,23 +667,24 @@ fn slerp_block<const N: usize>(
     m
 }
 
-/// [`slerp`] of `N` pairs at one parameter `u`, lane by lane (the same arithmetic).
+/// [`slerp`] of `N` pairs at one parameter `u`, lane by lane, with the same bits: the far
+/// hemisphere's `(−b)·c_b` is written `b·(−c_b)` (negation is exact), as a select rather than
+/// a branch and without copying `b`.
 #[inline(always)]
 fn slerp_lanes<const N: usize>(a: &[Quat; N], b: &[Quat; N], u: f32) -> [Quat; N] {
     let mut xm1 = [0.0f32; N];
-    let mut bs = *b;
+    let mut far = [false; N];
     for i in 0..N {
         let d = a[i].dot(b[i]);
-        if d < 0.0 {
-            bs[i] = -b[i];
-        }
+        far[i] = d < 0.0;
         xm1[i] = d.abs().min(1.0) - 1.0;
     }
     let ca = slerp_coefficients_at(1.0 - u, &xm1);
     let cb = slerp_coefficients_at(u, &xm1);
     let mut q = [Quat::IDENTITY; N];
     for i in 0..N {
-        q[i] = a[i] * ca[i] + bs[i] * cb[i];
+        let cbi = f32::from_bits(cb[i].to_bits() ^ (u32::from(far[i]) << 31));
+        q[i] = a[i] * ca[i] + b[i] * cbi;
     }
     q
 }

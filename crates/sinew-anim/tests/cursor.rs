@@ -163,14 +163,17 @@ fn group_values(j: usize, c: usize, n: usize) -> (Vec<Vec3>, Vec<Quat>) {
             )
         })
         .collect();
+    // Some keys stored in the other hemisphere (−q, the same rotation), so consecutive keys
+    // of a track have negative dot products and slerp takes the flipped arc.
     let q = (0..n)
         .map(|k| {
-            Quat::from_euler(
+            let q = Quat::from_euler(
                 glam::EulerRot::XYZ,
                 0.4 * k as f32 + j as f32,
                 0.3 * j as f32,
                 -1.1 * k as f32,
-            )
+            );
+            if (k + j) % 3 == 1 { -q } else { q }
         })
         .collect();
     (v, q)
