@@ -54,10 +54,8 @@ fn stamp<const I: usize>(mut clock: ResMut<StageClock>, mut times: ResMut<StageT
 pub struct RuntimeConfig {
     /// Fixed step rate, steps per second.
     pub hz: f64,
-    /// Threads that run the parallel systems: the calling thread, which takes part in every
-    /// parallel loop, plus `threads − 1` workers in bevy's `ComputeTaskPool` (process-wide:
-    /// the first runtime or application to create the pool decides; 1 runs every system on
-    /// the calling thread).
+    /// Worker threads of bevy's `ComputeTaskPool` (process-wide: the first runtime or
+    /// application to create the pool decides; 1 runs every system on the calling thread).
     pub threads: usize,
     /// At most this many fixed steps per [`Runtime::step`] call (the rest of the time is
     /// dropped, so a stall does not snowball).
@@ -246,13 +244,11 @@ impl Runtime {
         }
         let pool = bevy_tasks::ComputeTaskPool::get_or_init(|| {
             bevy_tasks::TaskPoolBuilder::new()
-                // The calling thread runs tasks too while it waits on a scope, so `threads`
-                // runners need one worker fewer (one more would oversubscribe the cores).
-                .num_threads(config.threads - 1)
+                .num_threads(config.threads)
                 .thread_name("sinew-compute".into())
                 .build()
         });
-        let threads = pool.thread_num() + 1;
+        let threads = pool.thread_num().max(1);
         if threads != config.threads {
             tracing::warn!(
                 requested = config.threads,
@@ -294,8 +290,7 @@ impl Runtime {
         })
     }
 
-    /// Threads running the parallel systems (the compute pool's workers plus the calling
-    /// thread).
+    /// Worker threads of the compute pool actually in use.
     pub fn threads(&self) -> usize {
         self.threads
     }

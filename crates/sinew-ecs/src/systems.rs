@@ -313,8 +313,7 @@ pub(crate) fn sample_layers(
     );
     if fused && let Ok(tables) = q.contiguous_iter_mut() {
         let pool = bevy_tasks::ComputeTaskPool::get();
-        // The pool's workers, and the calling thread, which runs tasks while it waits.
-        let threads = pool.thread_num() + 1;
+        let threads = pool.thread_num().max(1);
         for (chs, mut players, _, mut poses, mut models, mut palettes, fss) in tables {
             if !fss.iter().any(|fs| fs.evaluate) {
                 continue;
