@@ -42,7 +42,7 @@ pub struct Args {
     /// Mesh deformation.
     #[arg(long, value_enum, default_value_t = SkinArg::Lbs)]
     pub skin: SkinArg,
-    /// Threads doing the work, the main one included (default: all cores).
+    /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Print one JSON object on stdout instead of a table.

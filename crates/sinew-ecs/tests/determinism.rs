@@ -107,7 +107,10 @@ fn hash_equal_for_1_and_2_threads_and_across_runs() {
     let two = run_child(2, true);
     let two_again = run_child(2, true);
     let one_again = run_child(1, true);
+    // More threads than this machine's cores.
+    let four = run_child(4, true);
     assert_eq!(one, two, "1 vs 2 threads");
+    assert_eq!(one, four, "1 vs 4 threads");
     assert_eq!(two, two_again, "two runs with 2 threads");
     assert_eq!(one, one_again, "two runs with 1 thread");
     assert_ne!(one, 0);
