@@ -26,12 +26,44 @@ impl Aabb {
         max: Vec3::NEG_INFINITY,
     };
 
-    /// The bounds of `points` ([`Aabb::EMPTY`] for none).
+    /// The bounds of `points` ([`Aabb::EMPTY`] for none; NaN coordinates are ignored).
+    ///
+    /// Runs over the coordinates as one float array, 24 at a time (8 points) into 8-lane
+    /// minima and maxima, so it vectorises instead of chaining one `min` per point; the lanes
+    /// are folded per axis at the end. Minimum and maximum do not depend on order, so this is
+    /// the per-point fold's result.
     pub fn from_points(points: &[Vec3]) -> Self {
-        points.iter().fold(Self::EMPTY, |b, &p| Self {
-            min: b.min.min(p),
-            max: b.max.max(p),
-        })
+        let flat: &[f32] = bytemuck::cast_slice(points);
+        let mut lo = [[f32::INFINITY; 8]; 3];
+        let mut hi = [[f32::NEG_INFINITY; 8]; 3];
+        let chunks = flat.chunks_exact(24);
+        let rest = chunks.remainder();
+        for c in chunks {
+            for k in 0..3 {
+                for i in 0..8 {
+                    lo[k][i] = lo[k][i].min(c[8 * k + i]);
+                    hi[k][i] = hi[k][i].max(c[8 * k + i]);
+                }
+            }
+        }
+        let (mut min, mut max) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for k in 0..3 {
+            for i in 0..8 {
+                // Float 8k + i of a 24-float chunk is axis (8k + i) mod 3.
+                let axis = (8 * k + i) % 3;
+                min[axis] = min[axis].min(lo[k][i]);
+                max[axis] = max[axis].max(hi[k][i]);
+            }
+        }
+        // The remainder starts on a point boundary (24 is a multiple of 3).
+        for (i, &v) in rest.iter().enumerate() {
+            min[i % 3] = min[i % 3].min(v);
+            max[i % 3] = max[i % 3].max(v);
+        }
+        Self {
+            min: Vec3::from(min),
+            max: Vec3::from(max),
+        }
     }
 
     /// Whether no point was added.
@@ -262,5 +294,38 @@ impl CharacterModel {
     /// Total vertices over all meshes.
     pub fn vertex_count(&self) -> usize {
         self.meshes.iter().map(|m| m.vertex_count()).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The chunked bounds equal the per-point fold for every length around the chunk size,
+    /// NaN coordinates ignored.
+    #[test]
+    fn bounds_equal_the_per_point_fold() {
+        let mut seed = 0x9E37_79B9u32;
+        let mut f = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % 20_000) as f32 / 100.0 - 100.0
+        };
+        for n in 0..60 {
+            let mut pts: Vec<Vec3> = (0..n).map(|_| Vec3::new(f(), f(), f())).collect();
+            if n % 7 == 3 {
+                pts[n / 2].y = f32::NAN;
+            }
+            // (glam's `Vec3::min` is `a < b ? a : b`, which lets a NaN drop the points
+            // before it; `f32::min` ignores NaN, as `from_points` does.)
+            let fold = pts.iter().fold(Aabb::EMPTY, |b, &p| Aabb {
+                min: Vec3::new(b.min.x.min(p.x), b.min.y.min(p.y), b.min.z.min(p.z)),
+                max: Vec3::new(b.max.x.max(p.x), b.max.y.max(p.y), b.max.z.max(p.z)),
+            });
+            let got = Aabb::from_points(&pts);
+            assert_eq!((got.min, got.max), (fold.min, fold.max), "{n} points");
+            assert_eq!(got.is_empty(), n == 0);
+        }
     }
 }
