@@ -184,6 +184,15 @@ fn bench(c: &mut Criterion) {
             black_box(&pal);
         })
     });
+    // What the ECS computes for characters no DQS mesh reads: matrices and `has_stretch`.
+    let mut mats = SkinPalette::matrices_only(JOINTS);
+    g.bench_function("palette_matrices_only", |bch| {
+        bch.iter(|| {
+            compute_palette_parts(&skin, black_box(&model), PaletteParts::Matrices, &mut mats)
+                .expect("palette");
+            black_box(&mats);
+        })
+    });
 
     for (name, scale) in [
         ("palette_uniform_scale", Vec3::splat(1.1)),
