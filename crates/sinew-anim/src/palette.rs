@@ -86,22 +86,19 @@ pub fn compute_palette_parts(
         out.dual_quats.resize(n, DualQuat::IDENTITY);
         out.stretch.resize(n, Mat3::IDENTITY);
     }
-    let mut any = false;
     // Whether stretches will probably be read: then rigid joints write their identity in the
     // main pass. Predicted from the last frame, so a steady animation (always rigid, or always
     // scaled) never classifies a joint twice; a wrong guess costs one fix-up pass below.
     let expect_stretch = out.has_stretch;
-    #[cfg(target_arch = "x86_64")]
-    let simd = sinew_math::simd_available();
-    let mut start = 0;
-    while start < n {
-        let end = (start + BLOCK).min(n);
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2+FMA checked; joints validated against `model` above; every palette
-        // array has n ≥ end entries.
-        if simd
-            && end - start == BLOCK
-            && unsafe {
+    let any = for_blocks(
+        n,
+        out,
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+        |out, start| {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: for_blocks calls this only with AVX2+FMA present and start + 8 <= n;
+            // joints validated against `model` above; every palette array has n entries.
+            return unsafe {
                 avx2::block(
                     start,
                     &skin.joints,
@@ -112,14 +109,12 @@ pub fn compute_palette_parts(
                     &mut out.stretch,
                     expect_stretch,
                 )
-            }
-        {
-            start = end;
-            continue;
-        }
-        any |= scalar_range(skin, model, out, start..end, expect_stretch);
-        start = end;
-    }
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            false
+        },
+        |out, range| scalar_range(skin, model, out, range, expect_stretch),
+    );
     if any && !expect_stretch {
         // Stretches are read now but rigid joints skipped theirs: they must be the identity.
         for (m, s) in out.matrices.iter().zip(&mut out.stretch) {
@@ -141,18 +136,15 @@ fn matrices_only(skin: &Skin, model: &[Affine3A], out: &mut SkinPalette) -> Resu
     if out.matrices.len() != n {
         out.matrices.resize(n, Affine3A::IDENTITY);
     }
-    let mut any = false;
-    #[cfg(target_arch = "x86_64")]
-    let simd = sinew_math::simd_available();
-    let mut start = 0;
-    while start < n {
-        let end = (start + BLOCK).min(n);
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2+FMA checked; joints validated against `model` by the caller; the
-        // matrices have n ≥ end entries.
-        if simd
-            && end - start == BLOCK
-            && unsafe {
+    let any = for_blocks(
+        n,
+        out,
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
+        |out, start| {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: for_blocks calls this only with AVX2+FMA present and start + 8 <= n;
+            // joints validated against `model` by the caller; the matrices have n entries.
+            return unsafe {
                 avx2::matrix_block(
                     start,
                     &skin.joints,
@@ -160,20 +152,48 @@ fn matrices_only(skin: &Skin, model: &[Affine3A], out: &mut SkinPalette) -> Resu
                     &skin.inverse_bind,
                     &mut out.matrices,
                 )
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            false
+        },
+        |out, range| {
+            let mut any = false;
+            for i in range {
+                let a = model[skin.joints[i] as usize] * skin.inverse_bind[i];
+                out.matrices[i] = a;
+                any |= !matches!(classify(&a.matrix3), Kind::Rigid);
             }
-        {
-            start = end;
-            continue;
-        }
-        for i in start..end {
-            let a = model[skin.joints[i] as usize] * skin.inverse_bind[i];
-            out.matrices[i] = a;
-            any |= !matches!(classify(&a.matrix3), Kind::Rigid);
+            any
+        },
+    );
+    out.has_stretch = any;
+    Ok(())
+}
+
+/// The block loop of both palette passes: each full block of [`BLOCK`] joints goes to
+/// `simd(out, start)` where the CPU has AVX2+FMA (only then is it called), and the blocks it
+/// declines (returning false) and the tail to `scalar(out, range)`; returns whether any
+/// scalar range reported a stretching joint.
+fn for_blocks(
+    n: usize,
+    out: &mut SkinPalette,
+    mut simd: impl FnMut(&mut SkinPalette, usize) -> bool,
+    mut scalar: impl FnMut(&mut SkinPalette, std::ops::Range<usize>) -> bool,
+) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    let available = sinew_math::simd_available();
+    #[cfg(not(target_arch = "x86_64"))]
+    let available = false;
+    let mut any = false;
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        if !(available && end - start == BLOCK && simd(out, start)) {
+            any |= scalar(out, start..end);
         }
         start = end;
     }
-    out.has_stretch = any;
-    Ok(())
+    any
 }
 
 /// The scalar palette for skin joints `range`; returns whether any of them stretches.
