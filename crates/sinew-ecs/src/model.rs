@@ -41,8 +41,11 @@ impl Aabb {
         for c in chunks {
             for k in 0..3 {
                 for i in 0..8 {
-                    lo[k][i] = lo[k][i].min(c[8 * k + i]);
-                    hi[k][i] = hi[k][i].max(c[8 * k + i]);
+                    // `v < lo ? v : lo` is one `minps` with the NaN case keeping `lo`
+                    // (`f32::min` needs extra work to say the same).
+                    let v = c[8 * k + i];
+                    lo[k][i] = if v < lo[k][i] { v } else { lo[k][i] };
+                    hi[k][i] = if v > hi[k][i] { v } else { hi[k][i] };
                 }
             }
         }
