@@ -331,12 +331,8 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
         }
         first = false;
     }
-    if first {
-        // Unreachable (a positive total has a non-zero layer), but never leave garbage.
-        t.fill(Vec3::ZERO);
-        s.fill(Vec3::ZERO);
-        q.copy_from_slice(pivots);
-    }
+    // A positive total (checked above) has a layer of non-zero weight, which wrote the sums.
+    debug_assert!(!first);
     // Two plain loops (a chained iterator does not vectorise).
     for x in flat(t) {
         *x *= inv;

@@ -78,44 +78,63 @@ pub fn compute_palette_parts(
             count: model.len(),
         });
     }
-    if parts == PaletteParts::Matrices {
-        return matrices_only(skin, model, out);
-    }
-    if out.matrices.len() != n || out.dual_quats.len() != n || out.stretch.len() != n {
+    let whole = parts == PaletteParts::All;
+    if whole {
+        if out.matrices.len() != n || out.dual_quats.len() != n || out.stretch.len() != n {
+            out.matrices.resize(n, Affine3A::IDENTITY);
+            out.dual_quats.resize(n, DualQuat::IDENTITY);
+            out.stretch.resize(n, Mat3::IDENTITY);
+        }
+    } else {
+        out.dual_quats.clear();
+        out.stretch.clear();
         out.matrices.resize(n, Affine3A::IDENTITY);
-        out.dual_quats.resize(n, DualQuat::IDENTITY);
-        out.stretch.resize(n, Mat3::IDENTITY);
     }
     // Whether stretches will probably be read: then rigid joints write their identity in the
     // main pass. Predicted from the last frame, so a steady animation (always rigid, or always
     // scaled) never classifies a joint twice; a wrong guess costs one fix-up pass below.
-    let expect_stretch = out.has_stretch;
-    let any = for_blocks(
-        n,
-        out,
-        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
-        |out, start| {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: for_blocks calls this only with AVX2+FMA present and start + 8 <= n;
-            // joints validated against `model` above; every palette array has n entries.
-            return unsafe {
-                avx2::block(
-                    start,
-                    &skin.joints,
-                    model,
-                    &skin.inverse_bind,
-                    &mut out.matrices,
-                    &mut out.dual_quats,
-                    &mut out.stretch,
-                    expect_stretch,
-                )
-            };
-            #[cfg(not(target_arch = "x86_64"))]
-            false
-        },
-        |out, range| scalar_range(skin, model, out, range, expect_stretch),
-    );
-    if any && !expect_stretch {
+    let expect_stretch = whole && out.has_stretch;
+    #[cfg(target_arch = "x86_64")]
+    let simd = sinew_math::simd_available();
+    let mut any = false;
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: AVX2+FMA checked; joints validated against `model` above; the arrays the
+        // block writes have n ≥ end entries.
+        if simd
+            && end - start == BLOCK
+            && unsafe {
+                if whole {
+                    avx2::block(
+                        start,
+                        &skin.joints,
+                        model,
+                        &skin.inverse_bind,
+                        &mut out.matrices,
+                        &mut out.dual_quats,
+                        &mut out.stretch,
+                        expect_stretch,
+                    )
+                } else {
+                    avx2::matrix_block(
+                        start,
+                        &skin.joints,
+                        model,
+                        &skin.inverse_bind,
+                        &mut out.matrices,
+                    )
+                }
+            }
+        {
+            start = end;
+            continue;
+        }
+        any |= scalar_range(skin, model, out, start..end, whole, expect_stretch);
+        start = end;
+    }
+    if any && whole && !expect_stretch {
         // Stretches are read now but rigid joints skipped theirs: they must be the identity.
         for (m, s) in out.matrices.iter().zip(&mut out.stretch) {
             if matches!(classify(&m.matrix3), Kind::Rigid) {
@@ -127,84 +146,25 @@ pub fn compute_palette_parts(
     Ok(())
 }
 
-/// [`PaletteParts::Matrices`] of a validated skin: the matrices as [`compute_palette_parts`]
-/// computes them for [`PaletteParts::All`] (same blocks, same arithmetic) and `has_stretch`.
-fn matrices_only(skin: &Skin, model: &[Affine3A], out: &mut SkinPalette) -> Result<(), AnimError> {
-    let n = skin.joints.len();
-    out.dual_quats.clear();
-    out.stretch.clear();
-    if out.matrices.len() != n {
-        out.matrices.resize(n, Affine3A::IDENTITY);
-    }
-    let any = for_blocks(
-        n,
-        out,
-        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
-        |out, start| {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: for_blocks calls this only with AVX2+FMA present and start + 8 <= n;
-            // joints validated against `model` by the caller; the matrices have n entries.
-            return unsafe {
-                avx2::matrix_block(
-                    start,
-                    &skin.joints,
-                    model,
-                    &skin.inverse_bind,
-                    &mut out.matrices,
-                )
-            };
-            #[cfg(not(target_arch = "x86_64"))]
-            false
-        },
-        |out, range| {
-            let mut any = false;
-            for i in range {
-                let a = model[skin.joints[i] as usize] * skin.inverse_bind[i];
-                out.matrices[i] = a;
-                any |= !matches!(classify(&a.matrix3), Kind::Rigid);
-            }
-            any
-        },
-    );
-    out.has_stretch = any;
-    Ok(())
-}
-
-/// The block loop of both palette passes: each full block of [`BLOCK`] joints goes to
-/// `simd(out, start)` where the CPU has AVX2+FMA (only then is it called), and the blocks it
-/// declines (returning false) and the tail to `scalar(out, range)`; returns whether any
-/// scalar range reported a stretching joint.
-fn for_blocks(
-    n: usize,
-    out: &mut SkinPalette,
-    mut simd: impl FnMut(&mut SkinPalette, usize) -> bool,
-    mut scalar: impl FnMut(&mut SkinPalette, std::ops::Range<usize>) -> bool,
-) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    let available = sinew_math::simd_available();
-    #[cfg(not(target_arch = "x86_64"))]
-    let available = false;
-    let mut any = false;
-    let mut start = 0;
-    while start < n {
-        let end = (start + BLOCK).min(n);
-        if !(available && end - start == BLOCK && simd(out, start)) {
-            any |= scalar(out, start..end);
-        }
-        start = end;
-    }
-    any
-}
-
-/// The scalar palette for skin joints `range`; returns whether any of them stretches.
+/// The scalar palette for skin joints `range` (the matrices alone unless `whole`); returns
+/// whether any of them stretches.
 fn scalar_range(
     skin: &Skin,
     model: &[Affine3A],
     out: &mut SkinPalette,
     range: std::ops::Range<usize>,
+    whole: bool,
     expect_stretch: bool,
 ) -> bool {
     let mut any = false;
+    if !whole {
+        for i in range {
+            let a = model[skin.joints[i] as usize] * skin.inverse_bind[i];
+            out.matrices[i] = a;
+            any |= !matches!(classify(&a.matrix3), Kind::Rigid);
+        }
+        return any;
+    }
     let iter = skin.joints[range.clone()]
         .iter()
         .zip(&skin.inverse_bind[range.clone()])

@@ -273,20 +273,13 @@ impl SlerpBatch {
             return;
         }
         // Unused lanes repeat harmless values (identity, u = 0) and are not written.
-        let mut xm1 = [0.0f32; BATCH];
-        let mut ta = [0.0f32; BATCH];
-        for i in 0..BATCH {
-            let d = self.a[i].dot(self.b[i]);
-            if d < 0.0 {
-                self.b[i] = -self.b[i];
-            }
-            xm1[i] = d.abs().min(1.0) - 1.0;
-            ta[i] = 1.0 - self.u[i];
-        }
+        let (xm1, far) = hemispheres(&self.a, &self.b);
+        let ta = self.u.map(|u| 1.0 - u);
         let ca = slerp_coefficients(&ta, &xm1);
         let cb = slerp_coefficients(&self.u, &xm1);
-        for i in 0..self.len {
-            out[self.target[i] as usize] = self.a[i] * ca[i] + self.b[i] * cb[i];
+        let q = combine(&self.a, &self.b, &ca, &cb, &far);
+        for (t, q) in self.target[..self.len].iter().zip(&q) {
+            out[*t as usize] = *q;
         }
         self.len = 0;
     }
@@ -623,9 +616,9 @@ fn sample_quat_group(
         // Wide blocks give the polynomial's dependency chains (one per 8 lanes) room to run
         // side by side; lanes past the group's end compute on identities and are dropped.
         c += match g - c {
-            r if r > 2 * BATCH => slerp_block::<{ 4 * BATCH }>(group, run, tr, a, b, u, c, out),
-            r if r > BATCH => slerp_block::<{ 2 * BATCH }>(group, run, tr, a, b, u, c, out),
-            _ => slerp_block::<BATCH>(group, run, tr, a, b, u, c, out),
+            r if r > 2 * BATCH => slerp_block::<{ 4 * BATCH }>(group, run, a, b, u, c, out),
+            r if r > BATCH => slerp_block::<{ 2 * BATCH }>(group, run, a, b, u, c, out),
+            _ => slerp_block::<BATCH>(group, run, a, b, u, c, out),
         };
     }
 }
@@ -633,11 +626,9 @@ fn sample_quat_group(
 /// Slerps the group's tracks `c..` (at most `N`) at `u` in `N` lanes into `out`; returns how
 /// many it did.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn slerp_block<const N: usize>(
     group: &[Track],
     run: &Run,
-    tr: &Track,
     a: &[Quat],
     b: &[Quat],
     u: f32,
@@ -657,7 +648,7 @@ fn slerp_block<const N: usize>(
         slerp_lanes(&lanes[0], &lanes[1], u)
     };
     if run.dense {
-        let t0 = tr.target as usize + c;
+        let t0 = group[0].target as usize + c;
         out[t0..t0 + m].copy_from_slice(&q[..m]);
     } else {
         for (t, q) in group[c..c + m].iter().zip(&q) {
@@ -667,11 +658,18 @@ fn slerp_block<const N: usize>(
     m
 }
 
-/// [`slerp`] of `N` pairs at one parameter `u`, lane by lane, with the same bits: the far
-/// hemisphere's `(−b)·c_b` is written `b·(−c_b)` (negation is exact), as a select rather than
-/// a branch and without copying `b`.
+/// [`slerp`] of `N` pairs at one parameter `u`, lane by lane (the same arithmetic).
 #[inline(always)]
 fn slerp_lanes<const N: usize>(a: &[Quat; N], b: &[Quat; N], u: f32) -> [Quat; N] {
+    let (xm1, far) = hemispheres(a, b);
+    let ca = slerp_coefficients_at(1.0 - u, &xm1);
+    let cb = slerp_coefficients_at(u, &xm1);
+    combine(a, b, &ca, &cb, &far)
+}
+
+/// Per lane, [`slerp`]'s `|a·b| − 1` (clamped) and whether `b` lies in the far hemisphere.
+#[inline(always)]
+fn hemispheres<const N: usize>(a: &[Quat; N], b: &[Quat; N]) -> ([f32; N], [bool; N]) {
     let mut xm1 = [0.0f32; N];
     let mut far = [false; N];
     for i in 0..N {
@@ -679,8 +677,20 @@ fn slerp_lanes<const N: usize>(a: &[Quat; N], b: &[Quat; N], u: f32) -> [Quat; N
         far[i] = d < 0.0;
         xm1[i] = d.abs().min(1.0) - 1.0;
     }
-    let ca = slerp_coefficients_at(1.0 - u, &xm1);
-    let cb = slerp_coefficients_at(u, &xm1);
+    (xm1, far)
+}
+
+/// Per lane, [`slerp`]'s `a·c_a + b'·c_b` with `b' = −b` in the far hemisphere, written
+/// `b·(−c_b)` (negation is exact, so the bits are the same) as a select rather than a branch
+/// and without copying `b`.
+#[inline(always)]
+fn combine<const N: usize>(
+    a: &[Quat; N],
+    b: &[Quat; N],
+    ca: &[f32; N],
+    cb: &[f32; N],
+    far: &[bool; N],
+) -> [Quat; N] {
     let mut q = [Quat::IDENTITY; N];
     for i in 0..N {
         let cbi = f32::from_bits(cb[i].to_bits() ^ (u32::from(far[i]) << 31));

@@ -376,6 +376,18 @@ struct FusedBatch<'a> {
 }
 
 impl<'a> FusedBatch<'a> {
+    /// Prefetches character `j`'s arrays, and character `j + 1`'s palette headers, which sit
+    /// behind one more pointer and so are asked for a step earlier (where they exist).
+    fn prefetch(&self, j: usize) {
+        if let Some(p) = self.palettes.get(j + 1) {
+            prefetch(&p.0);
+        }
+        if j < self.chs.len() {
+            prefetch_inputs(&self.players[j]);
+            prefetch_outputs(&self.poses[j], &self.models[j], &self.palettes[j]);
+        }
+    }
+
     /// Cuts the batch into consecutive batches of `size` characters (the last may be shorter).
     fn chunks(self, size: usize) -> impl Iterator<Item = FusedBatch<'a>> {
         self.chs
@@ -398,28 +410,14 @@ impl<'a> FusedBatch<'a> {
     }
 }
 
-/// Runs the fused stages over a batch, prefetching one character ahead (two for the palette
-/// headers, which sit behind one more pointer).
+/// Runs the fused stages over a batch, prefetching one character ahead.
 fn fused_batch(b: FusedBatch<'_>, mode: RotationMode, threshold: f32) {
-    let n = b.chs.len();
     if let Some(p) = b.palettes.first() {
         prefetch(&p.0);
     }
-    if n > 1 {
-        prefetch(&b.palettes[1].0);
-    }
-    if n > 0 {
-        prefetch_inputs(&b.players[0]);
-        prefetch_outputs(&b.poses[0], &b.models[0], &b.palettes[0]);
-    }
-    for i in 0..n {
-        if i + 2 < n {
-            prefetch(&b.palettes[i + 2].0);
-        }
-        if i + 1 < n {
-            prefetch_inputs(&b.players[i + 1]);
-            prefetch_outputs(&b.poses[i + 1], &b.models[i + 1], &b.palettes[i + 1]);
-        }
+    b.prefetch(0);
+    for i in 0..b.chs.len() {
+        b.prefetch(i + 1);
         if b.fss[i].evaluate {
             fused_character(
                 &b.chs[i],

@@ -183,3 +183,76 @@ macro_rules! kernel_entry {
     };
 }
 pub(crate) use kernel_entry;
+
+/// The LBS transform of one block once the columns are blended, written once for both SIMD
+/// kernels: positions by `[c0 c1 c2 | c3]`, normals by the cofactor matrix (the
+/// inverse-transpose up to the determinant, whose sign flips them back), tangents by the
+/// matrix, both renormalised. It expands to calls of the invoking module's lane helpers
+/// (`load3`, `store3`, `load4`, `store4`, `madd`, `scale`, `cross`, `dot`,
+/// `normalize_or_zero`, `flip_if_negative`), so each kernel keeps its own arithmetic (FMA in
+/// AVX2, separate products in SSE2, bit-identical to the scalar path). Use inside the
+/// kernel's `unsafe` block function, with `blk`'s stream pointers valid for one block.
+macro_rules! lbs_transform {
+    ($blk:expr, $has_n:expr, $has_t:expr, [$c0:expr, $c1:expr, $c2:expr, $c3:expr]) => {{
+        let (blk, c0, c1, c2, c3) = ($blk, $c0, $c1, $c2, $c3);
+        // SAFETY: the stream pointers are valid for one block when present (the caller's
+        // contract).
+        unsafe {
+            let p = load3(blk.pos_in);
+            let out = madd(c2, p.z, madd(c1, p.y, madd(c0, p.x, c3)));
+            store3(blk.pos_out, out);
+            if $has_n {
+                let n = load3(blk.nrm_in);
+                let k0 = cross(c1, c2);
+                let k1 = cross(c2, c0);
+                let k2 = cross(c0, c1);
+                let det = dot(c0, k0);
+                let m = madd(k2, n.z, madd(k1, n.y, scale(k0, n.x)));
+                store3(blk.nrm_out, normalize_or_zero(flip_if_negative(m, det)));
+            }
+            if $has_t {
+                let t = load4(blk.tan_in);
+                let d = madd(c2, t[2], madd(c1, t[1], scale(c0, t[0])));
+                let d = normalize_or_zero(d);
+                store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
+            }
+        }
+    }};
+}
+pub(crate) use lbs_transform;
+
+/// The DQS transform of one block once the dual quaternions are blended (real `(b0, a0)`,
+/// dual `(be, ae)`, `s = 2 / |real|²`), written once for both SIMD kernels as
+/// [`lbs_transform`] is, with the invoking module's helpers (also `add` and `sub_scaled`,
+/// `a·s − b·t` per component): `p + s·(b0 × (b0 × p + a0 p) + a0 be − ae b0 + b0 × be)`,
+/// normals and tangents rotated and renormalised.
+macro_rules! dqs_transform {
+    ($blk:expr, $has_n:expr, $has_t:expr, $b0:expr, $a0:expr, $be:expr, $ae:expr, $s:expr) => {{
+        let (blk, b0, a0, be, ae, s) = ($blk, $b0, $a0, $be, $ae, $s);
+        // SAFETY: the stream pointers are valid for one block when present (the caller's
+        // contract).
+        unsafe {
+            let p = load3(blk.pos_in);
+            let rot = cross(b0, madd(p, a0, cross(b0, p)));
+            let tr = add(sub_scaled(be, a0, b0, ae), cross(b0, be));
+            store3(blk.pos_out, madd(add(rot, tr), s, p));
+            if $has_n {
+                let n = load3(blk.nrm_in);
+                let r = cross(b0, madd(n, a0, cross(b0, n)));
+                store3(blk.nrm_out, normalize_or_zero(madd(r, s, n)));
+            }
+            if $has_t {
+                let t = load4(blk.tan_in);
+                let tv = V3 {
+                    x: t[0],
+                    y: t[1],
+                    z: t[2],
+                };
+                let r = cross(b0, madd(tv, a0, cross(b0, tv)));
+                let d = normalize_or_zero(madd(r, s, tv));
+                store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
+            }
+        }
+    }};
+}
+pub(crate) use dqs_transform;

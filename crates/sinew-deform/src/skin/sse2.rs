@@ -91,6 +91,17 @@ fn madd(a: V3, s: __m128, b: V3) -> V3 {
     }
 }
 
+/// `a * s − b * t` per component (both products rounded, then subtracted).
+#[inline]
+#[target_feature(enable = "sse2")]
+fn sub_scaled(a: V3, s: __m128, b: V3, t: __m128) -> V3 {
+    V3 {
+        x: _mm_sub_ps(_mm_mul_ps(a.x, s), _mm_mul_ps(b.x, t)),
+        y: _mm_sub_ps(_mm_mul_ps(a.y, s), _mm_mul_ps(b.y, t)),
+        z: _mm_sub_ps(_mm_mul_ps(a.z, s), _mm_mul_ps(b.z, t)),
+    }
+}
+
 #[inline]
 #[target_feature(enable = "sse2")]
 fn scale(a: V3, s: __m128) -> V3 {
@@ -312,27 +323,7 @@ unsafe fn lbs_block<const K: usize>(
             z: t[2],
         }
     });
-    // SAFETY: stream pointers are valid for 4 vertices when present.
-    unsafe {
-        let p = load3(blk.pos_in);
-        let out = madd(c2, p.z, madd(c1, p.y, madd(c0, p.x, c3)));
-        store3(blk.pos_out, out);
-        if has_n {
-            let n = load3(blk.nrm_in);
-            let k0 = cross(c1, c2);
-            let k1 = cross(c2, c0);
-            let k2 = cross(c0, c1);
-            let det = dot(c0, k0);
-            let m = madd(k2, n.z, madd(k1, n.y, scale(k0, n.x)));
-            store3(blk.nrm_out, normalize_or_zero(flip_if_negative(m, det)));
-        }
-        if has_t {
-            let t = load4(blk.tan_in);
-            let d = madd(c2, t[2], madd(c1, t[1], scale(c0, t[0])));
-            let d = normalize_or_zero(d);
-            store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
-        }
-    }
+    super::blocks::lbs_transform!(blk, has_n, has_t, [c0, c1, c2, c3]);
 }
 
 /// DQS of one block (rigid palette).
@@ -405,34 +396,5 @@ unsafe fn dqs_block<const K: usize>(
     let ae = acc[7];
     let l2 = _mm_add_ps(dot(b0, b0), _mm_mul_ps(a0, a0));
     let s = _mm_div_ps(_mm_set1_ps(2.0), _mm_max_ps(l2, _mm_set1_ps(TINY)));
-    // SAFETY: stream pointers are valid for 4 vertices when present.
-    unsafe {
-        let p = load3(blk.pos_in);
-        let rot = cross(b0, madd(p, a0, cross(b0, p)));
-        let tr = add(
-            V3 {
-                x: _mm_sub_ps(_mm_mul_ps(be.x, a0), _mm_mul_ps(b0.x, ae)),
-                y: _mm_sub_ps(_mm_mul_ps(be.y, a0), _mm_mul_ps(b0.y, ae)),
-                z: _mm_sub_ps(_mm_mul_ps(be.z, a0), _mm_mul_ps(b0.z, ae)),
-            },
-            cross(b0, be),
-        );
-        store3(blk.pos_out, madd(add(rot, tr), s, p));
-        if has_n {
-            let n = load3(blk.nrm_in);
-            let r = cross(b0, madd(n, a0, cross(b0, n)));
-            store3(blk.nrm_out, normalize_or_zero(madd(r, s, n)));
-        }
-        if has_t {
-            let t = load4(blk.tan_in);
-            let tv = V3 {
-                x: t[0],
-                y: t[1],
-                z: t[2],
-            };
-            let r = cross(b0, madd(tv, a0, cross(b0, tv)));
-            let d = normalize_or_zero(madd(r, s, tv));
-            store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
-        }
-    }
+    super::blocks::dqs_transform!(blk, has_n, has_t, b0, a0, be, ae, s);
 }
