@@ -27,15 +27,61 @@ pub(crate) struct Block {
     pub tan_out: *mut f32,
 }
 
-/// Calls `block(blk, has_normals, has_tangents)` for every full block of `W` vertices of `r`,
-/// then once for the tail, padded to `W` by repeating its last vertex, whose results are
-/// copied back. Normals (tangents) are present when both their input and output are.
+impl Block {
+    /// The next block of `w` vertices (`k` influences each); absent streams stay null.
+    ///
+    /// # Safety
+    /// The streams must extend at least `w` vertices past this block's start (pointer
+    /// arithmetic only: nothing is read).
+    #[inline(always)]
+    pub unsafe fn advance(self, w: usize, k: usize, has_n: bool, has_t: bool) -> Block {
+        // SAFETY: offsets within the streams (the caller's contract).
+        unsafe {
+            Block {
+                joints: self.joints.add(w * k),
+                weights: self.weights.add(w * k),
+                pos_in: self.pos_in.add(w * 3),
+                nrm_in: if has_n {
+                    self.nrm_in.add(w * 3)
+                } else {
+                    self.nrm_in
+                },
+                tan_in: if has_t {
+                    self.tan_in.add(w * 4)
+                } else {
+                    self.tan_in
+                },
+                pos_out: self.pos_out.add(w * 3),
+                nrm_out: if has_n {
+                    self.nrm_out.add(w * 3)
+                } else {
+                    self.nrm_out
+                },
+                tan_out: if has_t {
+                    self.tan_out.add(w * 4)
+                } else {
+                    self.tan_out
+                },
+            }
+        }
+    }
+}
+
+/// Calls `blocks(first, count, has_normals, has_tangents)` once for the `count` full blocks of
+/// `W` vertices of `r` (consecutive, from `first`: the callee steps with [`Block::advance`], so
+/// its loop runs inside the kernel's `#[target_feature]` code with the block inlined), then
+/// once with `count = 1` for the tail, padded to `W` by repeating its last vertex, whose
+/// results are copied back. Normals (tangents) are present when both their input and output
+/// are.
 ///
 /// # Safety
-/// `W ≤ 8` and `r.k ≤ MAX_K`; `block` reads at most `W` vertices (`r.k` influences each) from
-/// the block's inputs, writes at most `W` to its outputs, and leaves the normal and tangent
-/// pointers alone when their flag is false.
-pub(crate) unsafe fn drive<const W: usize>(r: Range, mut block: impl FnMut(Block, bool, bool)) {
+/// `W ≤ 8` and `r.k ≤ MAX_K`; `blocks` reads at most `count · W` vertices (`r.k` influences
+/// each) from the inputs, writes at most `count · W` to the outputs, and leaves the normal and
+/// tangent pointers alone when their flag is false.
+pub(crate) unsafe fn drive<const W: usize>(
+    r: Range,
+    mut blocks: impl FnMut(Block, usize, bool, bool),
+) {
     debug_assert!(W <= MAX_W && r.k <= MAX_K);
     let k = r.k;
     let n = r.pos_in.len();
@@ -58,29 +104,24 @@ pub(crate) unsafe fn drive<const W: usize>(r: Range, mut block: impl FnMut(Block
     let pos_in = r.pos_in.as_ptr().cast::<f32>();
     let pos_out = r.pos_out.as_mut_ptr().cast::<f32>();
     let full = n / W;
-    // SAFETY: blocks b < full lie inside every stream (all have length n, checked by the
-    // caller); absent streams stay null and are never offset or dereferenced.
-    unsafe {
-        for b in 0..full {
-            let v = b * W;
-            let opt = |p: *const f32, on: bool, width: usize| if on { p.add(v * width) } else { p };
-            let opt_mut =
-                |p: *mut f32, on: bool, width: usize| if on { p.add(v * width) } else { p };
-            block(
-                Block {
-                    joints: r.joints.as_ptr().add(v * k),
-                    weights: r.weights.as_ptr().add(v * k),
-                    pos_in: pos_in.add(v * 3),
-                    nrm_in: opt(nrm_in, has_n, 3),
-                    tan_in: opt(tan_in, has_t, 4),
-                    pos_out: pos_out.add(v * 3),
-                    nrm_out: opt_mut(nrm_out_p, has_n, 3),
-                    tan_out: opt_mut(tan_out_p, has_t, 4),
-                },
-                has_n,
-                has_t,
-            );
-        }
+    if full > 0 {
+        // The `full` blocks lie inside every stream (all have length n, checked by the caller);
+        // absent streams stay null and are never offset or dereferenced.
+        blocks(
+            Block {
+                joints: r.joints.as_ptr(),
+                weights: r.weights.as_ptr(),
+                pos_in,
+                nrm_in,
+                tan_in,
+                pos_out,
+                nrm_out: nrm_out_p,
+                tan_out: tan_out_p,
+            },
+            full,
+            has_n,
+            has_t,
+        );
     }
     let start = full * W;
     let rem = n - start;
@@ -108,7 +149,7 @@ pub(crate) unsafe fn drive<const W: usize>(r: Range, mut block: impl FnMut(Block
             t_in[lane] = s[v];
         }
     }
-    block(
+    blocks(
         Block {
             joints: joints.as_ptr(),
             weights: weights.as_ptr(),
@@ -119,6 +160,7 @@ pub(crate) unsafe fn drive<const W: usize>(r: Range, mut block: impl FnMut(Block
             nrm_out: n_out.as_mut_ptr().cast::<f32>(),
             tan_out: t_out.as_mut_ptr().cast::<f32>(),
         },
+        1,
         has_n,
         has_t,
     );
@@ -167,17 +209,46 @@ macro_rules! kernel_entry {
             let k = if K == 0 { r.k } else { K };
             let mats = palette.matrices.as_ptr().cast::<f32>();
             let dqs = palette.dual_quats.as_ptr().cast::<f32>();
-            // SAFETY: the block kernels read and write exactly `$w` vertices of the block they
+            // SAFETY: the block kernels read and write exactly `$w` vertices of each block they
             // are given and touch normals and tangents only when present; k ≤ MAX_K and the
             // joint indices are below the palette length (`run`'s contract).
             unsafe {
-                super::blocks::drive::<$w>(r, |blk, has_n, has_t| {
+                super::blocks::drive::<$w>(r, |first, count, has_n, has_t| {
+                    run_blocks::<K, DQS>(k, mats, dqs, has_n, has_t, first, count)
+                });
+            }
+        }
+
+        /// Runs `count` consecutive blocks from `first`, in this module's target features so
+        /// the block kernel inlines into the loop.
+        ///
+        /// # Safety
+        /// The CPU has the module's features; the streams hold `count` blocks from `first`
+        /// (normals and tangents when their flags are set); joints below the palette length.
+        #[target_feature(enable = $feature)]
+        unsafe fn run_blocks<const K: usize, const DQS: bool>(
+            k: usize,
+            mats: *const f32,
+            dqs: *const f32,
+            has_n: bool,
+            has_t: bool,
+            first: super::blocks::Block,
+            count: usize,
+        ) {
+            let mut blk = first;
+            for b in 0..count {
+                // SAFETY: block b lies inside the streams (the caller's contract); the pointer
+                // step after the last block is not taken.
+                unsafe {
                     if DQS {
                         dqs_block::<K>(k, dqs, has_n, has_t, blk);
                     } else {
                         lbs_block::<K>(k, mats, has_n, has_t, blk);
                     }
-                });
+                    if b + 1 < count {
+                        blk = blk.advance($w, k, has_n, has_t);
+                    }
+                }
             }
         }
     };
