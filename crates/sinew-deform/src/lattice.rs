@@ -1010,7 +1010,7 @@ fn deform_range(
 
 /// Whether to run the SIMD block kernel for `backend` on this CPU.
 fn use_simd(backend: Backend) -> bool {
-    backend == Backend::Auto && crate::simd_available()
+    matches!(backend, Backend::Auto | Backend::Avx2) && crate::simd_available()
 }
 
 /// Deforms one mesh's streams by `lattice` through its `binding` (single thread).
@@ -1030,7 +1030,7 @@ pub fn deform(
 /// [`deform`] on a chosen implementation: [`Backend::Auto`] runs blocks of 8 vertices that
 /// share a 4×4×4 window of control points with AVX2+FMA when the CPU has them (the rest, and
 /// every vertex on other CPUs, by the scalar path); [`Backend::Scalar`] forces the scalar path,
-/// and so does [`Backend::Sse2`] (the lattice has no SSE2 kernel).
+/// and so does [`Backend::Sse2`] (the lattice has no SSE2 kernel); [`Backend::Avx2`] is `Auto`.
 /// The two agree to float rounding (the SIMD path fuses multiply-adds).
 pub fn deform_with(
     lattice: &Lattice,

@@ -22,9 +22,14 @@ pub mod warp;
 /// [`lattice::deform`] use `Auto`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
-    /// The fastest path this CPU has: AVX2+FMA when detected at run time, else (skinning on
-    /// x86-64) SSE2, else scalar.
+    /// The fastest path this CPU has: AVX2+FMA when detected at run time (skinning: built
+    /// with AVX-512F/VL as well where the CPU has them, for 32 vector registers — the same
+    /// operations and bits as [`Backend::Avx2`]), else (skinning on x86-64) SSE2, else scalar.
     Auto,
+    /// Skinning's 8-wide AVX2+FMA path in its 16-register build, forced even where AVX-512 is
+    /// available, so tests and benchmarks can compare the two builds. Elsewhere (and for every
+    /// other deformer) the same as [`Backend::Auto`].
+    Avx2,
     /// The portable scalar path.
     Scalar,
     /// Skinning's 4-wide SSE2 path, forced even where AVX2 is available, so tests and

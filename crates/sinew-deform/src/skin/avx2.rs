@@ -168,175 +168,203 @@ unsafe fn store4(p: *mut f32, v: [__m256; 4]) {
     }
 }
 
-/// Weights of influence slot `i` for the 8 vertices of a block, for every slot.
-///
-/// # Safety
-/// `w` must be valid for reading `8 * k` floats; `k <= MAX_K`.
-#[target_feature(enable = "avx2,fma")]
-unsafe fn load_weights<const K: usize>(k: usize, w: *const f32) -> [__m256; MAX_K] {
-    let mut out = [_mm256_setzero_ps(); MAX_K];
-    // SAFETY: every read is below 8 * k.
-    unsafe {
-        if K == 4 {
-            let r0 = _mm256_loadu_ps(w);
-            let r1 = _mm256_loadu_ps(w.add(8));
-            let r2 = _mm256_loadu_ps(w.add(16));
-            let r3 = _mm256_loadu_ps(w.add(24));
-            let p0 = _mm256_permute2f128_ps::<0x20>(r0, r2);
-            let p1 = _mm256_permute2f128_ps::<0x31>(r0, r2);
-            let p2 = _mm256_permute2f128_ps::<0x20>(r1, r3);
-            let p3 = _mm256_permute2f128_ps::<0x31>(r1, r3);
-            let t0 = _mm256_unpacklo_ps(p0, p1);
-            let t1 = _mm256_unpackhi_ps(p0, p1);
-            let t2 = _mm256_unpacklo_ps(p2, p3);
-            let t3 = _mm256_unpackhi_ps(p2, p3);
-            out[0] = _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t0, t2);
-            out[1] = _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t0, t2);
-            out[2] = _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t1, t3);
-            out[3] = _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t1, t3);
-        } else if K == 8 {
-            let rows = [0, 1, 2, 3, 4, 5, 6, 7].map(|v| _mm256_loadu_ps(w.add(8 * v)));
-            out[..8].copy_from_slice(&transpose8(rows));
-        } else {
-            for (i, o) in out.iter_mut().enumerate().take(k) {
-                *o = _mm256_setr_ps(
-                    *w.add(i),
-                    *w.add(k + i),
-                    *w.add(2 * k + i),
-                    *w.add(3 * k + i),
-                    *w.add(4 * k + i),
-                    *w.add(5 * k + i),
-                    *w.add(6 * k + i),
-                    *w.add(7 * k + i),
-                );
+/// The block kernels (`load_weights`, `lbs_block`, `dqs_block`) for one feature set: invoked
+/// here for AVX2+FMA and in [`vl`] for AVX2+FMA+AVX-512F/VL, so each build inlines its own
+/// copy into its block loop (a `#[target_feature]` function called from two builds is not
+/// inlined into either).
+macro_rules! block_kernels {
+    ($feature:literal) => {
+        /// Weights of influence slot `i` for the 8 vertices of a block, for every slot.
+        ///
+        /// # Safety
+        /// `w` must be valid for reading `8 * k` floats; `k <= MAX_K`.
+        #[target_feature(enable = $feature)]
+        unsafe fn load_weights<const K: usize>(k: usize, w: *const f32) -> [__m256; MAX_K] {
+            let mut out = [_mm256_setzero_ps(); MAX_K];
+            // SAFETY: every read is below 8 * k.
+            unsafe {
+                if K == 4 {
+                    let r0 = _mm256_loadu_ps(w);
+                    let r1 = _mm256_loadu_ps(w.add(8));
+                    let r2 = _mm256_loadu_ps(w.add(16));
+                    let r3 = _mm256_loadu_ps(w.add(24));
+                    let p0 = _mm256_permute2f128_ps::<0x20>(r0, r2);
+                    let p1 = _mm256_permute2f128_ps::<0x31>(r0, r2);
+                    let p2 = _mm256_permute2f128_ps::<0x20>(r1, r3);
+                    let p3 = _mm256_permute2f128_ps::<0x31>(r1, r3);
+                    let t0 = _mm256_unpacklo_ps(p0, p1);
+                    let t1 = _mm256_unpackhi_ps(p0, p1);
+                    let t2 = _mm256_unpacklo_ps(p2, p3);
+                    let t3 = _mm256_unpackhi_ps(p2, p3);
+                    out[0] = _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t0, t2);
+                    out[1] = _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t0, t2);
+                    out[2] = _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t1, t3);
+                    out[3] = _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t1, t3);
+                } else if K == 8 {
+                    let rows = [0, 1, 2, 3, 4, 5, 6, 7].map(|v| _mm256_loadu_ps(w.add(8 * v)));
+                    out[..8].copy_from_slice(&transpose8(rows));
+                } else {
+                    for (i, o) in out.iter_mut().enumerate().take(k) {
+                        *o = _mm256_setr_ps(
+                            *w.add(i),
+                            *w.add(k + i),
+                            *w.add(2 * k + i),
+                            *w.add(3 * k + i),
+                            *w.add(4 * k + i),
+                            *w.add(5 * k + i),
+                            *w.add(6 * k + i),
+                            *w.add(7 * k + i),
+                        );
+                    }
+                }
             }
+            out
         }
-    }
-    out
+
+        /// LBS of one block.
+        ///
+        /// # Safety
+        /// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`mats` points at
+        /// the palette's `Affine3A`s, 16 floats each).
+        #[target_feature(enable = $feature)]
+        unsafe fn lbs_block<const K: usize>(
+            k: usize,
+            mats: *const f32,
+            has_n: bool,
+            has_t: bool,
+            blk: Block,
+        ) {
+            let k = if K == 0 { k } else { K };
+            let mut a = [_mm256_setzero_ps(); 8];
+            let mut b = [_mm256_setzero_ps(); 8];
+            // SAFETY: joints/weights hold 8*k entries; each joint indexes a 64-byte palette entry.
+            unsafe {
+                for v in 0..8 {
+                    let js = blk.joints.add(v * k);
+                    let ws = blk.weights.add(v * k);
+                    let mut acc_a = _mm256_setzero_ps();
+                    let mut acc_b = _mm256_setzero_ps();
+                    for i in 0..k {
+                        let m = mats.add(usize::from(*js.add(i)) * 16);
+                        let w = _mm256_broadcast_ss(&*ws.add(i));
+                        acc_a = _mm256_fmadd_ps(w, _mm256_loadu_ps(m), acc_a);
+                        acc_b = _mm256_fmadd_ps(w, _mm256_loadu_ps(m.add(8)), acc_b);
+                    }
+                    a[v] = acc_a;
+                    b[v] = acc_b;
+                }
+            }
+            let ta = transpose8(a);
+            let tb = transpose8(b);
+            let c0 = V3 {
+                x: ta[0],
+                y: ta[1],
+                z: ta[2],
+            };
+            let c1 = V3 {
+                x: ta[4],
+                y: ta[5],
+                z: ta[6],
+            };
+            let c2 = V3 {
+                x: tb[0],
+                y: tb[1],
+                z: tb[2],
+            };
+            let c3 = V3 {
+                x: tb[4],
+                y: tb[5],
+                z: tb[6],
+            };
+            crate::skin::blocks::lbs_transform!(blk, has_n, has_t, [c0, c1, c2, c3]);
+        }
+
+        /// DQS of one block (rigid palette).
+        ///
+        /// # Safety
+        /// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`dqs` points at
+        /// the palette's `DualQuat`s, 8 floats each).
+        #[target_feature(enable = $feature)]
+        unsafe fn dqs_block<const K: usize>(
+            k: usize,
+            dqs: *const f32,
+            has_n: bool,
+            has_t: bool,
+            blk: Block,
+        ) {
+            let k = if K == 0 { k } else { K };
+            // SAFETY: weights hold 8*k floats.
+            let w = unsafe { load_weights::<K>(k, blk.weights) };
+            let zero = _mm256_setzero_ps();
+            let sign = _mm256_set1_ps(-0.0);
+            let mut acc = [zero; 8];
+            let mut pivot = [zero; 4];
+            for (i, &wi) in w.iter().enumerate().take(k) {
+                // SAFETY: joints hold 8*k entries; each joint indexes a 32-byte palette entry.
+                let rows = unsafe {
+                    [0, 1, 2, 3, 4, 5, 6, 7].map(|v| {
+                        let j = usize::from(*blk.joints.add(v * k + i));
+                        _mm256_loadu_ps(dqs.add(j * 8))
+                    })
+                };
+                let t = transpose8(rows);
+                if i == 0 {
+                    pivot = [t[0], t[1], t[2], t[3]];
+                    for e in 0..8 {
+                        acc[e] = _mm256_mul_ps(wi, t[e]);
+                    }
+                } else {
+                    let d = _mm256_fmadd_ps(
+                        t[3],
+                        pivot[3],
+                        _mm256_fmadd_ps(
+                            t[2],
+                            pivot[2],
+                            _mm256_fmadd_ps(t[1], pivot[1], _mm256_mul_ps(t[0], pivot[0])),
+                        ),
+                    );
+                    let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(d, zero);
+                    let ws = _mm256_xor_ps(wi, _mm256_and_ps(neg, sign));
+                    for e in 0..8 {
+                        acc[e] = _mm256_fmadd_ps(ws, t[e], acc[e]);
+                    }
+                }
+            }
+            let b0 = V3 {
+                x: acc[0],
+                y: acc[1],
+                z: acc[2],
+            };
+            let a0 = acc[3];
+            let be = V3 {
+                x: acc[4],
+                y: acc[5],
+                z: acc[6],
+            };
+            let ae = acc[7];
+            let l2 = _mm256_fmadd_ps(a0, a0, dot(b0, b0));
+            let s = _mm256_div_ps(_mm256_set1_ps(2.0), _mm256_max_ps(l2, _mm256_set1_ps(TINY)));
+            crate::skin::blocks::dqs_transform!(blk, has_n, has_t, b0, a0, be, ae, s);
+        }
+    };
 }
 
-/// LBS of one block.
-///
-/// # Safety
-/// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`mats` points at
-/// the palette's `Affine3A`s, 16 floats each).
-#[target_feature(enable = "avx2,fma")]
-unsafe fn lbs_block<const K: usize>(
-    k: usize,
-    mats: *const f32,
-    has_n: bool,
-    has_t: bool,
-    blk: Block,
-) {
-    let k = if K == 0 { k } else { K };
-    let mut a = [_mm256_setzero_ps(); 8];
-    let mut b = [_mm256_setzero_ps(); 8];
-    // SAFETY: joints/weights hold 8*k entries; each joint indexes a 64-byte palette entry.
-    unsafe {
-        for v in 0..8 {
-            let js = blk.joints.add(v * k);
-            let ws = blk.weights.add(v * k);
-            let mut acc_a = _mm256_setzero_ps();
-            let mut acc_b = _mm256_setzero_ps();
-            for i in 0..k {
-                let m = mats.add(usize::from(*js.add(i)) * 16);
-                let w = _mm256_broadcast_ss(&*ws.add(i));
-                acc_a = _mm256_fmadd_ps(w, _mm256_loadu_ps(m), acc_a);
-                acc_b = _mm256_fmadd_ps(w, _mm256_loadu_ps(m.add(8)), acc_b);
-            }
-            a[v] = acc_a;
-            b[v] = acc_b;
-        }
-    }
-    let ta = transpose8(a);
-    let tb = transpose8(b);
-    let c0 = V3 {
-        x: ta[0],
-        y: ta[1],
-        z: ta[2],
-    };
-    let c1 = V3 {
-        x: ta[4],
-        y: ta[5],
-        z: ta[6],
-    };
-    let c2 = V3 {
-        x: tb[0],
-        y: tb[1],
-        z: tb[2],
-    };
-    let c3 = V3 {
-        x: tb[4],
-        y: tb[5],
-        z: tb[6],
-    };
-    super::blocks::lbs_transform!(blk, has_n, has_t, [c0, c1, c2, c3]);
-}
+block_kernels!("avx2,fma");
 
-/// DQS of one block (rigid palette).
-///
-/// # Safety
-/// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`dqs` points at
-/// the palette's `DualQuat`s, 8 floats each).
-#[target_feature(enable = "avx2,fma")]
-unsafe fn dqs_block<const K: usize>(
-    k: usize,
-    dqs: *const f32,
-    has_n: bool,
-    has_t: bool,
-    blk: Block,
-) {
-    let k = if K == 0 { k } else { K };
-    // SAFETY: weights hold 8*k floats.
-    let w = unsafe { load_weights::<K>(k, blk.weights) };
-    let zero = _mm256_setzero_ps();
-    let sign = _mm256_set1_ps(-0.0);
-    let mut acc = [zero; 8];
-    let mut pivot = [zero; 4];
-    for (i, &wi) in w.iter().enumerate().take(k) {
-        // SAFETY: joints hold 8*k entries; each joint indexes a 32-byte palette entry.
-        let rows = unsafe {
-            [0, 1, 2, 3, 4, 5, 6, 7].map(|v| {
-                let j = usize::from(*blk.joints.add(v * k + i));
-                _mm256_loadu_ps(dqs.add(j * 8))
-            })
-        };
-        let t = transpose8(rows);
-        if i == 0 {
-            pivot = [t[0], t[1], t[2], t[3]];
-            for e in 0..8 {
-                acc[e] = _mm256_mul_ps(wi, t[e]);
-            }
-        } else {
-            let d = _mm256_fmadd_ps(
-                t[3],
-                pivot[3],
-                _mm256_fmadd_ps(
-                    t[2],
-                    pivot[2],
-                    _mm256_fmadd_ps(t[1], pivot[1], _mm256_mul_ps(t[0], pivot[0])),
-                ),
-            );
-            let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(d, zero);
-            let ws = _mm256_xor_ps(wi, _mm256_and_ps(neg, sign));
-            for e in 0..8 {
-                acc[e] = _mm256_fmadd_ps(ws, t[e], acc[e]);
-            }
-        }
+/// The same kernels built with AVX-512F and AVX-512VL enabled as well, for CPUs that have
+/// them. Still 8 lanes and the same intrinsics — every operation and result bit is the
+/// 16-register build's — but the block code (inlined into this build's `run_blocks`) gets 32
+/// vector registers and EVEX encodings, which removes the 16-register build's spills.
+pub(crate) mod vl {
+    use super::*;
+
+    crate::skin::blocks::kernel_entry!("avx2,fma,avx512f,avx512vl", 8);
+    block_kernels!("avx2,fma,avx512f,avx512vl");
+
+    /// Whether the CPU has what this build needs (AVX2, FMA, AVX-512F and AVX-512VL).
+    pub(crate) fn available() -> bool {
+        sinew_math::simd_available()
+            && std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx512vl")
     }
-    let b0 = V3 {
-        x: acc[0],
-        y: acc[1],
-        z: acc[2],
-    };
-    let a0 = acc[3];
-    let be = V3 {
-        x: acc[4],
-        y: acc[5],
-        z: acc[6],
-    };
-    let ae = acc[7];
-    let l2 = _mm256_fmadd_ps(a0, a0, dot(b0, b0));
-    let s = _mm256_div_ps(_mm256_set1_ps(2.0), _mm256_max_ps(l2, _mm256_set1_ps(TINY)));
-    super::blocks::dqs_transform!(blk, has_n, has_t, b0, a0, be, ae, s);
 }

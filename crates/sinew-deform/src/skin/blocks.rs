@@ -213,7 +213,7 @@ macro_rules! kernel_entry {
             // are given and touch normals and tangents only when present; k ≤ MAX_K and the
             // joint indices are below the palette length (`run`'s contract).
             unsafe {
-                super::blocks::drive::<$w>(r, |first, count, has_n, has_t| {
+                crate::skin::blocks::drive::<$w>(r, |first, count, has_n, has_t| {
                     run_blocks::<K, DQS>(k, mats, dqs, has_n, has_t, first, count)
                 });
             }
@@ -232,7 +232,7 @@ macro_rules! kernel_entry {
             dqs: *const f32,
             has_n: bool,
             has_t: bool,
-            first: super::blocks::Block,
+            first: crate::skin::blocks::Block,
             count: usize,
         ) {
             let mut blk = first;

@@ -19,7 +19,9 @@
 //!   method is used: the stretches `S_j` are blended linearly on the rest vertex (normals by the
 //!   blended stretch's inverse-transpose), then DQS with the rigid parts `(R_j, t_j)`.
 //! - **Backends**: on x86-64 with AVX2 and FMA (detected at run time) eight vertices are
-//!   processed at a time with 256-bit vectors; on other x86-64 CPUs four at a time with SSE2
+//!   processed at a time with 256-bit vectors (on CPUs that also have AVX-512F/VL, the same
+//!   kernels built with those features: 32 vector registers, no spills, the same bits;
+//!   [`Backend::Avx2`] forces the 16-register build); on other x86-64 CPUs four at a time with SSE2
 //!   (part of the x86-64 baseline, so it needs no detection and no `target-cpu` flag); on
 //!   other architectures, for K above 32 and for two-phase DQS, a portable scalar path runs.
 //!   [`Backend::Sse2`] and [`Backend::Scalar`] force the narrower paths (tests, benchmarks).
@@ -280,6 +282,9 @@ enum Path {
     Scalar,
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    /// The AVX2 kernels built with AVX-512F/VL (32 registers; same bits).
+    #[cfg(target_arch = "x86_64")]
+    Avx2Vl,
     #[cfg(target_arch = "x86_64")]
     Sse2,
 }
@@ -364,8 +369,11 @@ fn choose_path(backend: Backend, method: SkinMethod, palette: &SkinPalette, k: u
     let _ = k;
     #[cfg(target_arch = "x86_64")]
     match backend {
-        Backend::Auto if simd_available() && k <= avx2::MAX_K => return Path::Avx2,
-        Backend::Auto | Backend::Sse2 if k <= sse2::MAX_K => return Path::Sse2,
+        Backend::Auto if avx2::vl::available() && k <= avx2::MAX_K => return Path::Avx2Vl,
+        Backend::Auto | Backend::Avx2 if simd_available() && k <= avx2::MAX_K => {
+            return Path::Avx2;
+        }
+        Backend::Auto | Backend::Avx2 | Backend::Sse2 if k <= sse2::MAX_K => return Path::Sse2,
         _ => {}
     }
     Path::Scalar
@@ -378,6 +386,10 @@ fn run_range(path: Path, method: SkinMethod, palette: &SkinPalette, r: Range) {
         // SAFETY: `Path::Avx2` is only chosen after run-time detection of AVX2 and FMA, and
         // every joint index in `r` was validated below the palette length.
         Path::Avx2 => unsafe { avx2::run(method, palette, r) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `Path::Avx2Vl` is only chosen after run-time detection of AVX2, FMA,
+        // AVX-512F and AVX-512VL; joints validated as for `Path::Avx2`.
+        Path::Avx2Vl => unsafe { avx2::vl::run(method, palette, r) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: SSE2 is part of the x86-64 baseline; `Path::Sse2` is only chosen for
         // `k <= sse2::MAX_K`, and every joint index in `r` was validated below the palette
