@@ -2,7 +2,8 @@
 //! and normals, on one thread and on all rayon threads, against a memcpy of the same bytes the
 //! kernels touch (72 B per vertex: position, normal, 4 weights and 4 u16 joints in; position and
 //! normal out — the memcpy copies a 72 B/vertex buffer). `lbs_1t`/`dqs_1t` run the automatic
-//! backend (AVX2+FMA where the CPU has them); `_sse2` and `_scalar` force the 4-wide SSE2 path
+//! backend (AVX2+FMA where the CPU has them, built with AVX-512F/VL too where it has those);
+//! `_avx2` forces the 16-register AVX2 build; `_sse2` and `_scalar` force the 4-wide SSE2 path
 //! (what x86-64 CPUs without AVX2 run) and the portable scalar path.
 //!
 //! `ozz_loop_lbs_1t` is the reference the issue names: ozz-animation-rs 0.11's
@@ -98,6 +99,8 @@ fn bench(c: &mut Criterion) {
     for (name, method, backend) in [
         ("lbs_1t", SkinMethod::Lbs, Backend::Auto),
         ("dqs_1t", SkinMethod::Dqs, Backend::Auto),
+        ("lbs_1t_avx2", SkinMethod::Lbs, Backend::Avx2),
+        ("dqs_1t_avx2", SkinMethod::Dqs, Backend::Avx2),
         ("lbs_1t_scalar", SkinMethod::Lbs, Backend::Scalar),
         ("dqs_1t_scalar", SkinMethod::Dqs, Backend::Scalar),
         ("lbs_1t_sse2", SkinMethod::Lbs, Backend::Sse2),

@@ -14,6 +14,7 @@ proptest! {
     fn lbs_matches_f64_reference(seed in any::<u64>(), k in prop::sample::select(vec![1usize, 4, 8]), n in 16usize..90) {
         let rig = random_rig(seed, k, k, n, 12, false);
         check_against_reference(&rig, SkinMethod::Lbs, Backend::Auto)?;
+        check_against_reference(&rig, SkinMethod::Lbs, Backend::Avx2)?;
         check_against_reference(&rig, SkinMethod::Lbs, Backend::Scalar)?;
     }
 
@@ -21,6 +22,7 @@ proptest! {
     fn dqs_matches_f64_reference(seed in any::<u64>(), k in prop::sample::select(vec![1usize, 4, 8]), n in 16usize..90) {
         let rig = random_rig(seed, k, k, n, 12, false);
         check_against_reference(&rig, SkinMethod::Dqs, Backend::Auto)?;
+        check_against_reference(&rig, SkinMethod::Dqs, Backend::Avx2)?;
         check_against_reference(&rig, SkinMethod::Dqs, Backend::Scalar)?;
     }
 
@@ -28,14 +30,18 @@ proptest! {
     fn two_phase_dqs_and_lbs_with_stretch_match_reference(seed in any::<u64>(), k in prop::sample::select(vec![1usize, 4, 8]), n in 16usize..50) {
         let rig = random_rig(seed, k, k, n, 6, true);
         check_against_reference(&rig, SkinMethod::Dqs, Backend::Auto)?;
+        check_against_reference(&rig, SkinMethod::Dqs, Backend::Avx2)?;
         check_against_reference(&rig, SkinMethod::Lbs, Backend::Auto)?;
+        check_against_reference(&rig, SkinMethod::Lbs, Backend::Avx2)?;
     }
 
     #[test]
     fn odd_influence_counts_match_reference(seed in any::<u64>(), k in prop::sample::select(vec![2usize, 3, 5, 13, 33]), n in 16usize..40) {
         let rig = random_rig(seed, k, k, n, 9, false);
         check_against_reference(&rig, SkinMethod::Lbs, Backend::Auto)?;
+        check_against_reference(&rig, SkinMethod::Lbs, Backend::Avx2)?;
         check_against_reference(&rig, SkinMethod::Dqs, Backend::Auto)?;
+        check_against_reference(&rig, SkinMethod::Dqs, Backend::Avx2)?;
     }
 
     #[test]
@@ -47,6 +53,18 @@ proptest! {
             let b = run(&rig, method, backend, true);
             prop_assert!(a.bits() == b.bits(), "{method:?} {backend:?} n={n}: parallel differs");
         }
+    }
+
+    #[test]
+    fn avx512_build_is_bit_identical_to_avx2(seed in any::<u64>(), k in prop::sample::select(vec![1usize, 3, 4, 5, 8, 13, 32]), n in 1usize..100, dqs in any::<bool>()) {
+        // `Auto` runs the AVX2 kernels built with AVX-512F/VL where the CPU has them (else the
+        // same path as `Avx2`): the same operations, so the same bits, for every K (4 and 8
+        // are specialised, the others read K at run time) and in tails.
+        let rig = random_rig(seed, k, k, n, 16, false);
+        let method = if dqs { SkinMethod::Dqs } else { SkinMethod::Lbs };
+        let a = run(&rig, method, Backend::Auto, false);
+        let b = run(&rig, method, Backend::Avx2, false);
+        prop_assert!(a.bits() == b.bits(), "{method:?} k={k} n={n}: Auto and Avx2 differ");
     }
 
     #[test]
