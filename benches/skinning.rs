@@ -12,13 +12,21 @@
 //! no longer builds on this toolchain). It does less than Sinew's LBS — normals by the blended
 //! matrix, not renormalised — and is measured in the same run, so `lbs_1t / ozz_loop_lbs_1t`
 //! is the ratio to ozz on this machine.
+//!
+//! Two modes:
+//! - `cargo bench --bench skinning` — criterion, one job after the other.
+//! - `cargo bench --bench skinning -- --interleaved [ROUNDS]` — every job once per turn, turn
+//!   after turn (ROUNDS turns of 5 calls each, default 40), then the median call of each and
+//!   the ratios. On a host whose speed drifts over minutes this keeps the ratios
+//!   honest: every job sees the same moments.
 
 use std::hint::black_box;
+use std::time::Instant;
 
-use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput};
 use glam::{Affine3A, Mat4, Quat, Vec3, Vec4};
 use sinew_deform::skin::{
-    Backend, SkinBinding, SkinInput, SkinMethod, SkinOutput, skin_par, skin_with,
+    Backend, SkinBinding, SkinInput, SkinMethod, SkinOutput, skin_par_with, skin_with,
 };
 use sinew_math::SkinPalette;
 
@@ -40,165 +48,234 @@ impl Rng {
     }
 }
 
-fn bench(c: &mut Criterion) {
-    let mut rng = Rng(0x5EED_1234_ABCD_9876);
-    let mats: Vec<Affine3A> = (0..JOINTS)
-        .map(|_| {
-            let axis = Vec3::new(rng.s(), rng.s(), rng.s()).normalize_or(Vec3::X);
-            Affine3A::from_rotation_translation(
-                Quat::from_axis_angle(axis, rng.s() * 3.0),
-                Vec3::new(rng.s(), rng.s(), rng.s()),
-            )
-        })
-        .collect();
-    let mut palette = SkinPalette::with_len(JOINTS);
-    palette.set_from_matrices(&mats);
-    let positions: Vec<Vec3> = (0..VERTICES)
-        .map(|_| Vec3::new(rng.s(), rng.s(), rng.s()))
-        .collect();
-    let normals: Vec<Vec3> = (0..VERTICES)
-        .map(|_| Vec3::new(rng.s(), rng.s(), rng.s()).normalize_or(Vec3::Y))
-        .collect();
-    let mut joints = Vec::with_capacity(VERTICES * K);
-    let mut weights = Vec::with_capacity(VERTICES * K);
-    for _ in 0..VERTICES {
-        let w: [f32; K] = [
-            0.4 + rng.f(),
-            0.1 + rng.f() * 0.3,
-            rng.f() * 0.2,
-            rng.f() * 0.1,
-        ];
-        let sum: f32 = w.iter().sum();
-        for wi in w {
-            joints.push((rng.f() * JOINTS as f32) as u16 % JOINTS as u16);
-            weights.push(wi / sum);
+/// The benchmark rig (random rigid joints, random vertices and 4 weights, heaviest first) and
+/// every buffer the jobs read and write.
+struct Bench {
+    palette: SkinPalette,
+    binding: SkinBinding,
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    out_p: Vec<Vec3>,
+    out_n: Vec<Vec3>,
+    src: Vec<u8>,
+    dst: Vec<u8>,
+    /// ozz's inputs: 4×4 matrices, and K − 1 weights per vertex (the last is 1 − their sum).
+    ozz_mats: Vec<Mat4>,
+    ozz_weights: Vec<f32>,
+}
+
+impl Bench {
+    fn new() -> Self {
+        let mut rng = Rng(0x5EED_1234_ABCD_9876);
+        let mats: Vec<Affine3A> = (0..JOINTS)
+            .map(|_| {
+                let axis = Vec3::new(rng.s(), rng.s(), rng.s()).normalize_or(Vec3::X);
+                Affine3A::from_rotation_translation(
+                    Quat::from_axis_angle(axis, rng.s() * 3.0),
+                    Vec3::new(rng.s(), rng.s(), rng.s()),
+                )
+            })
+            .collect();
+        let mut palette = SkinPalette::with_len(JOINTS);
+        palette.set_from_matrices(&mats);
+        let positions: Vec<Vec3> = (0..VERTICES)
+            .map(|_| Vec3::new(rng.s(), rng.s(), rng.s()))
+            .collect();
+        let normals: Vec<Vec3> = (0..VERTICES)
+            .map(|_| Vec3::new(rng.s(), rng.s(), rng.s()).normalize_or(Vec3::Y))
+            .collect();
+        let mut joints = Vec::with_capacity(VERTICES * K);
+        let mut weights = Vec::with_capacity(VERTICES * K);
+        for _ in 0..VERTICES {
+            let w: [f32; K] = [
+                0.4 + rng.f(),
+                0.1 + rng.f() * 0.3,
+                rng.f() * 0.2,
+                rng.f() * 0.1,
+            ];
+            let sum: f32 = w.iter().sum();
+            for wi in w {
+                joints.push((rng.f() * JOINTS as f32) as u16 % JOINTS as u16);
+                weights.push(wi / sum);
+            }
         }
+        let binding = SkinBinding::new(K, joints, weights, JOINTS).expect("valid benchmark rig");
+        let ozz_weights = binding
+            .weights()
+            .chunks(K)
+            .flat_map(|w| w[..K - 1].iter().copied())
+            .collect();
+        let mut b = Bench {
+            palette,
+            binding,
+            positions,
+            normals,
+            out_p: vec![Vec3::ZERO; VERTICES],
+            out_n: vec![Vec3::ZERO; VERTICES],
+            src: vec![1u8; 72 * VERTICES],
+            dst: vec![0u8; 72 * VERTICES],
+            ozz_mats: mats.iter().map(|m| Mat4::from(*m)).collect(),
+            ozz_weights,
+        };
+        // The ozz loop computes the same positions (its normals follow another rule).
+        b.run(Job::Ozz);
+        let ozz = b.out_p.clone();
+        b.run(Job::Skin(SkinMethod::Lbs, Backend::Auto, false));
+        let worst = ozz
+            .iter()
+            .zip(&b.out_p)
+            .map(|(a, c)| (*a - *c).abs().max_element())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst < 1e-4,
+            "ozz loop and Sinew LBS positions differ by {worst}"
+        );
+        b
     }
-    let binding = SkinBinding::new(K, joints, weights, JOINTS).expect("valid benchmark rig");
-    let mut out_p = vec![Vec3::ZERO; VERTICES];
-    let mut out_n = vec![Vec3::ZERO; VERTICES];
-    let input = SkinInput {
-        positions: &positions,
-        normals: Some(&normals),
-        tangents: None,
-    };
 
-    let bytes = 72 * VERTICES;
-    let src = vec![1u8; bytes];
-    let mut dst = vec![0u8; bytes];
-
-    let threads = rayon::current_num_threads();
-    let mut g = c.benchmark_group("skinning_100k_v_64j_4i");
-    g.throughput(Throughput::Elements(VERTICES as u64));
-    g.bench_function("memcpy_72B_per_vertex", |b| {
-        b.iter(|| {
-            dst.copy_from_slice(black_box(&src));
-            black_box(&mut dst);
-        })
-    });
-    for (name, method, backend) in [
-        ("lbs_1t", SkinMethod::Lbs, Backend::Auto),
-        ("dqs_1t", SkinMethod::Dqs, Backend::Auto),
-        ("lbs_1t_avx2", SkinMethod::Lbs, Backend::Avx2),
-        ("dqs_1t_avx2", SkinMethod::Dqs, Backend::Avx2),
-        ("lbs_1t_scalar", SkinMethod::Lbs, Backend::Scalar),
-        ("dqs_1t_scalar", SkinMethod::Dqs, Backend::Scalar),
-        ("lbs_1t_sse2", SkinMethod::Lbs, Backend::Sse2),
-        ("dqs_1t_sse2", SkinMethod::Dqs, Backend::Sse2),
-    ] {
-        g.bench_function(name, |b| {
-            b.iter(|| {
-                let mut out = SkinOutput {
-                    positions: &mut out_p,
-                    normals: Some(&mut out_n),
+    fn run(&mut self, job: Job) {
+        match job {
+            Job::Memcpy => {
+                self.dst.copy_from_slice(black_box(&self.src));
+                black_box(&mut self.dst);
+            }
+            Job::Ozz => {
+                ozz_skinning_4_pn(
+                    &self.ozz_mats,
+                    self.binding.joints(),
+                    &self.ozz_weights,
+                    black_box(&self.positions),
+                    &self.normals,
+                    &mut self.out_p,
+                    &mut self.out_n,
+                )
+                .expect("ozz loop");
+            }
+            Job::Skin(method, backend, par) => {
+                let input = SkinInput {
+                    positions: black_box(&self.positions),
+                    normals: Some(&self.normals),
                     tangents: None,
                 };
-                skin_with(
+                let mut out = SkinOutput {
+                    positions: &mut self.out_p,
+                    normals: Some(&mut self.out_n),
+                    tangents: None,
+                };
+                let f = if par { skin_par_with } else { skin_with };
+                f(
                     backend,
                     method,
-                    &binding,
-                    &palette,
-                    black_box(&input),
+                    &self.binding,
+                    &self.palette,
+                    &input,
                     &mut out,
                 )
                 .expect("skinning");
-                black_box(&mut out_p);
-            })
-        });
+            }
+        }
+        black_box(&mut self.out_p);
     }
-    // ozz's inputs: the same joints, K − 1 weights per vertex (the last is 1 − their sum), 4×4
-    // matrices.
-    let ozz_mats: Vec<Mat4> = mats.iter().map(|m| Mat4::from(*m)).collect();
-    let ozz_weights: Vec<f32> = binding
-        .weights()
-        .chunks(K)
-        .flat_map(|w| w[..K - 1].iter().copied())
-        .collect();
-    let mut ozz_p = vec![Vec3::ZERO; VERTICES];
-    let mut ozz_n = vec![Vec3::ZERO; VERTICES];
-    ozz_skinning_4_pn(
-        &ozz_mats,
-        binding.joints(),
-        &ozz_weights,
-        &positions,
-        &normals,
-        &mut ozz_p,
-        &mut ozz_n,
-    )
-    .expect("ozz loop");
-    let mut out = SkinOutput {
-        positions: &mut out_p,
-        normals: Some(&mut out_n),
-        tangents: None,
-    };
-    skin_with(
-        Backend::Auto,
-        SkinMethod::Lbs,
-        &binding,
-        &palette,
-        &input,
-        &mut out,
-    )
-    .expect("skin");
-    let worst = ozz_p
-        .iter()
-        .zip(&out_p)
-        .map(|(a, b)| (*a - *b).abs().max_element())
-        .fold(0.0f32, f32::max);
-    assert!(
-        worst < 1e-4,
-        "ozz loop and Sinew LBS positions differ by {worst}"
-    );
-    g.bench_function("ozz_loop_lbs_1t", |b| {
-        b.iter(|| {
-            ozz_skinning_4_pn(
-                &ozz_mats,
-                binding.joints(),
-                &ozz_weights,
-                black_box(&positions),
-                &normals,
-                &mut ozz_p,
-                &mut ozz_n,
-            )
-            .expect("ozz loop");
-            black_box(&mut ozz_p);
-        })
-    });
-    for (name, method) in [("lbs_par", SkinMethod::Lbs), ("dqs_par", SkinMethod::Dqs)] {
-        g.bench_function(format!("{name}_{threads}t"), |b| {
-            b.iter(|| {
-                let mut out = SkinOutput {
-                    positions: &mut out_p,
-                    normals: Some(&mut out_n),
-                    tangents: None,
-                };
-                skin_par(method, &binding, &palette, black_box(&input), &mut out)
-                    .expect("skinning");
-                black_box(&mut out_p);
-            })
-        });
+}
+
+/// One measured thing.
+#[derive(Clone, Copy)]
+enum Job {
+    Memcpy,
+    Ozz,
+    /// Method, backend, on the rayon pool.
+    Skin(SkinMethod, Backend, bool),
+}
+
+/// Every job, named as criterion reports it.
+fn jobs() -> Vec<(String, Job)> {
+    use SkinMethod::{Dqs, Lbs};
+    let threads = rayon::current_num_threads();
+    let mut v = vec![("memcpy_72B_per_vertex".to_string(), Job::Memcpy)];
+    for (name, method, backend) in [
+        ("lbs_1t", Lbs, Backend::Auto),
+        ("dqs_1t", Dqs, Backend::Auto),
+        ("lbs_1t_avx2", Lbs, Backend::Avx2),
+        ("dqs_1t_avx2", Dqs, Backend::Avx2),
+        ("lbs_1t_scalar", Lbs, Backend::Scalar),
+        ("dqs_1t_scalar", Dqs, Backend::Scalar),
+        ("lbs_1t_sse2", Lbs, Backend::Sse2),
+        ("dqs_1t_sse2", Dqs, Backend::Sse2),
+    ] {
+        v.push((name.to_string(), Job::Skin(method, backend, false)));
+    }
+    v.push(("ozz_loop_lbs_1t".to_string(), Job::Ozz));
+    for (name, method) in [("lbs_par", Lbs), ("dqs_par", Dqs)] {
+        v.push((
+            format!("{name}_{threads}t"),
+            Job::Skin(method, Backend::Auto, true),
+        ));
+    }
+    v
+}
+
+fn criterion_mode() {
+    let mut c = Criterion::default().configure_from_args();
+    let mut b = Bench::new();
+    let mut g = c.benchmark_group("skinning_100k_v_64j_4i");
+    g.throughput(Throughput::Elements(VERTICES as u64));
+    for (name, job) in jobs() {
+        g.bench_function(name, |t| t.iter(|| b.run(job)));
     }
     g.finish();
+    c.final_summary();
+}
+
+fn interleaved_mode(rounds: usize) {
+    const CALLS: usize = 5;
+    let mut b = Bench::new();
+    let jobs = jobs();
+    let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(rounds * CALLS); jobs.len()];
+    for _ in 0..rounds {
+        for ((_, job), t) in jobs.iter().zip(&mut times) {
+            for _ in 0..CALLS {
+                let start = Instant::now();
+                b.run(*job);
+                t.push(start.elapsed().as_secs_f64() * 1e6);
+            }
+        }
+    }
+    let median = |t: &mut Vec<f64>| {
+        t.sort_by(f64::total_cmp);
+        t[t.len() / 2]
+    };
+    let med: Vec<f64> = times.iter_mut().map(median).collect();
+    let of = |name: &str| med[jobs.iter().position(|(n, _)| n.starts_with(name)).unwrap()];
+    println!("skinning_100k_v_64j_4i, interleaved: {rounds} turns of {CALLS} calls, median call");
+    println!(
+        "{:24} {:>10} {:>10} {:>9} {:>9}",
+        "job", "µs", "ns/vertex", "×memcpy", "×ozz"
+    );
+    for ((name, _), m) in jobs.iter().zip(&med) {
+        println!(
+            "{name:24} {m:10.1} {:10.2} {:9.2} {:9.2}",
+            m * 1e3 / VERTICES as f64,
+            m / of("memcpy"),
+            m / of("ozz_loop"),
+        );
+    }
+    println!(
+        "DQS / LBS: {:.2} (AVX2 build {:.2}); all threads / 1 thread: LBS {:.2}×, DQS {:.2}×",
+        of("dqs_1t") / of("lbs_1t"),
+        of("dqs_1t_avx2") / of("lbs_1t_avx2"),
+        of("lbs_1t") / of("lbs_par"),
+        of("dqs_1t") / of("dqs_par"),
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--interleaved") {
+        let rounds = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(40);
+        interleaved_mode(rounds);
+    } else {
+        criterion_mode();
+    }
 }
 
 /// ozz-animation-rs 0.11.0 `SkinningJob::skinning_4_pn` (`skinning_impl!` with n = 4, no
@@ -239,6 +316,3 @@ fn ozz_skinning_4_pn(
     }
     Some(())
 }
-
-criterion_group!(benches, bench);
-criterion_main!(benches);
