@@ -89,9 +89,17 @@ fn scale(a: V3, s: __m256) -> V3 {
 
 #[target_feature(enable = "avx2,fma")]
 fn normalize_or_zero(v: V3) -> V3 {
+    scale(v, inv_len(v))
+}
+
+/// `1 / sqrt(max(|v|², TINY))`, the factor [`normalize_or_zero`] scales by.
+#[target_feature(enable = "avx2,fma")]
+fn inv_len(v: V3) -> __m256 {
     let l2 = dot(v, v);
-    let len = _mm256_sqrt_ps(_mm256_max_ps(l2, _mm256_set1_ps(TINY)));
-    scale(v, _mm256_div_ps(_mm256_set1_ps(1.0), len))
+    _mm256_div_ps(
+        _mm256_set1_ps(1.0),
+        _mm256_sqrt_ps(_mm256_max_ps(l2, _mm256_set1_ps(TINY))),
+    )
 }
 
 /// Negates `v` in the lanes where `m` is negative.

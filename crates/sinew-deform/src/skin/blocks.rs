@@ -295,8 +295,9 @@ pub(crate) use lbs_transform;
 /// The DQS transform of one block once the dual quaternions are blended (real `(b0, a0)`,
 /// dual `(be, ae)`, `s = 2 / |real|²`), written once for both SIMD kernels as
 /// [`lbs_transform`] is, with the invoking module's helpers (also `add` and `sub_scaled`,
-/// `a·s − b·t` per component): `p + s·(b0 × (b0 × p + a0 p) + a0 be − ae b0 + b0 × be)`,
-/// normals and tangents rotated and renormalised.
+/// `a·s − b·t` per component, and `inv_len`): `p + s·(b0 × (b0 × p + a0 p) + a0 be − ae b0 +
+/// b0 × be)`; normals and tangents rotated and divided by their rest length (a rotation keeps
+/// length; see the scalar path's `dq_vector`).
 macro_rules! dqs_transform {
     ($blk:expr, $has_n:expr, $has_t:expr, $b0:expr, $a0:expr, $be:expr, $ae:expr, $s:expr) => {{
         let (blk, b0, a0, be, ae, s) = ($blk, $b0, $a0, $be, $ae, $s);
@@ -310,7 +311,7 @@ macro_rules! dqs_transform {
             if $has_n {
                 let n = load3(blk.nrm_in);
                 let r = cross(b0, madd(n, a0, cross(b0, n)));
-                store3(blk.nrm_out, normalize_or_zero(madd(r, s, n)));
+                store3(blk.nrm_out, scale(madd(r, s, n), inv_len(n)));
             }
             if $has_t {
                 let t = load4(blk.tan_in);
@@ -320,7 +321,7 @@ macro_rules! dqs_transform {
                     z: t[2],
                 };
                 let r = cross(b0, madd(tv, a0, cross(b0, tv)));
-                let d = normalize_or_zero(madd(r, s, tv));
+                let d = scale(madd(r, s, tv), inv_len(tv));
                 store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
             }
         }

@@ -14,10 +14,12 @@
 //!   cofactor matrix, sign-corrected for mirrors), tangents by the blended matrix; both
 //!   renormalised.
 //! - **DQS**: dual quaternions blended with every real part sign-aligned to the pivot's, then
-//!   normalised; points by Kavan's formula, normals and tangents by the blended rotation
-//!   (renormalised). When the palette carries scale or shear (`has_stretch`), the two-phase
-//!   method is used: the stretches `S_j` are blended linearly on the rest vertex (normals by the
-//!   blended stretch's inverse-transpose), then DQS with the rigid parts `(R_j, t_j)`.
+//!   normalised; points by Kavan's formula, normals and tangents by the blended rotation,
+//!   divided by their length before it (a rotation keeps length, so they come out unit to
+//!   rounding, and the division does not wait on the blend). When the palette carries scale
+//!   or shear (`has_stretch`), the two-phase method is used: the stretches `S_j` are blended
+//!   linearly on the rest vertex (normals by the blended stretch's inverse-transpose), then
+//!   DQS with the rigid parts `(R_j, t_j)`.
 //! - **Backends**: on x86-64 with AVX2 and FMA (detected at run time) eight vertices are
 //!   processed at a time with 256-bit vectors (on CPUs that also have AVX-512F/VL, the same
 //!   kernels built with those features: 32 vector registers, no spills, the same bits;

@@ -9,11 +9,16 @@ use super::{Range, SkinMethod};
 /// Smallest squared length that is normalised; shorter vectors come out as zero.
 pub(crate) const TINY: f32 = 1e-30;
 
+/// `1 / sqrt(max(|v|², TINY))`: what [`normalize_or_zero`] scales by.
+#[inline]
+fn inv_len(v: Vec3) -> f32 {
+    let l2 = v.x * v.x + v.y * v.y + v.z * v.z;
+    1.0 / l2.max(TINY).sqrt()
+}
+
 #[inline]
 fn normalize_or_zero(v: Vec3) -> Vec3 {
-    let l2 = v.x * v.x + v.y * v.y + v.z * v.z;
-    let inv = 1.0 / l2.max(TINY).sqrt();
-    v * inv
+    v * inv_len(v)
 }
 
 /// Cofactor-based inverse-transpose direction: `n ↦ det(M)·M⁻ᵀ n` with the sign of det removed.
@@ -100,6 +105,10 @@ fn dq_point(b0: Vec3, a0: f32, be: Vec3, ae: f32, s: f32, p: Vec3) -> Vec3 {
     p + (rot + tr) * s
 }
 
+/// `v` rotated by the blended rotation (`s = 2/|b|²` folds in the normalisation). A rotation
+/// keeps length, so DQS normals and tangents are divided by their rest length ([`inv_len`],
+/// independent of the blend) instead of renormalised afterwards: unit to rounding, and the
+/// division no longer waits at the end of the blend's dependency chain.
 #[inline]
 fn dq_vector(b0: Vec3, a0: f32, s: f32, v: Vec3) -> Vec3 {
     v + b0.cross(b0.cross(v) + v * a0) * s
@@ -117,11 +126,12 @@ fn dqs(palette: &SkinPalette, r: Range) {
         let (b0, a0, be, ae, s) = dq_parts(br, bd);
         r.pos_out[v] = dq_point(b0, a0, be, ae, s, r.pos_in[v]);
         if let (Some(ni), Some(no)) = (r.nrm_in, nrm_out.as_deref_mut()) {
-            no[v] = normalize_or_zero(dq_vector(b0, a0, s, ni[v]));
+            no[v] = dq_vector(b0, a0, s, ni[v]) * inv_len(ni[v]);
         }
         if let (Some(ti), Some(to)) = (r.tan_in, tan_out.as_deref_mut()) {
             let t = ti[v];
-            to[v] = normalize_or_zero(dq_vector(b0, a0, s, t.truncate())).extend(t.w);
+            let d = t.truncate();
+            to[v] = (dq_vector(b0, a0, s, d) * inv_len(d)).extend(t.w);
         }
     }
 }
@@ -149,12 +159,12 @@ fn dqs_stretch(palette: &SkinPalette, r: Range) {
         r.pos_out[v] = dq_point(b0, a0, be, ae, s, ps);
         if let (Some(ni), Some(no)) = (r.nrm_in, nrm_out.as_deref_mut()) {
             let ns = cofactor_apply(sb.x_axis, sb.y_axis, sb.z_axis, ni[v]);
-            no[v] = normalize_or_zero(dq_vector(b0, a0, s, ns));
+            no[v] = dq_vector(b0, a0, s, ns) * inv_len(ns);
         }
         if let (Some(ti), Some(to)) = (r.tan_in, tan_out.as_deref_mut()) {
             let t = ti[v];
             let d = sb.x_axis * t.x + sb.y_axis * t.y + sb.z_axis * t.z;
-            to[v] = normalize_or_zero(dq_vector(b0, a0, s, d)).extend(t.w);
+            to[v] = (dq_vector(b0, a0, s, d) * inv_len(d)).extend(t.w);
         }
     }
 }

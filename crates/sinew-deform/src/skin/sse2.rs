@@ -116,9 +116,19 @@ fn scale(a: V3, s: __m128) -> V3 {
 #[inline]
 #[target_feature(enable = "sse2")]
 fn normalize_or_zero(v: V3) -> V3 {
+    scale(v, inv_len(v))
+}
+
+/// `1 / sqrt(max(|v|², TINY))`, the factor [`normalize_or_zero`] scales by: exact square
+/// root and division, as the scalar path.
+#[inline]
+#[target_feature(enable = "sse2")]
+fn inv_len(v: V3) -> __m128 {
     let l2 = dot(v, v);
-    let len = _mm_sqrt_ps(_mm_max_ps(l2, _mm_set1_ps(TINY)));
-    scale(v, _mm_div_ps(_mm_set1_ps(1.0), len))
+    _mm_div_ps(
+        _mm_set1_ps(1.0),
+        _mm_sqrt_ps(_mm_max_ps(l2, _mm_set1_ps(TINY))),
+    )
 }
 
 /// Negates `v` in the lanes where `m` is negative (sign-bit XOR under a compare mask).
