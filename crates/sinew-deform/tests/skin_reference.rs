@@ -86,3 +86,28 @@ proptest! {
         }
     }
 }
+
+/// The SIMD paths address the palette by `joint × 8` in `u16`: up to `MAX_SIMD_JOINTS` joints
+/// they run (and the last joints are reached), beyond it the binding runs scalar — both match
+/// the reference, and the large one gives the scalar path's bits.
+#[test]
+fn palettes_at_and_beyond_the_simd_limit() {
+    use sinew_deform::skin::MAX_SIMD_JOINTS;
+    for (joints, seed) in [(MAX_SIMD_JOINTS, 7u64), (MAX_SIMD_JOINTS + 1, 8)] {
+        let mut rig = random_rig(seed, 4, 4, 61, joints, false);
+        // Make sure the highest joints are used.
+        rig.joints[0] = (joints - 1) as u16;
+        rig.joints[5] = (joints - 1) as u16;
+        for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
+            check_against_reference(&rig, method, Backend::Auto).unwrap();
+            if joints > MAX_SIMD_JOINTS {
+                let a = run(&rig, method, Backend::Auto, false);
+                let b = run(&rig, method, Backend::Scalar, false);
+                assert!(
+                    a.bits() == b.bits(),
+                    "{method:?}: beyond the limit is not scalar"
+                );
+            }
+        }
+    }
+}

@@ -232,7 +232,7 @@ macro_rules! block_kernels {
         /// LBS of one block.
         ///
         /// # Safety
-        /// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`mats` points at
+        /// AVX2+FMA; `blk` valid for 8 vertices; joint rows (`joint × 8`) of joints below the palette length (`mats` points at
         /// the palette's `Affine3A`s, 16 floats each).
         #[target_feature(enable = $feature)]
         unsafe fn lbs_block<const K: usize>(
@@ -245,7 +245,7 @@ macro_rules! block_kernels {
             let k = if K == 0 { k } else { K };
             let mut a = [_mm256_setzero_ps(); 8];
             let mut b = [_mm256_setzero_ps(); 8];
-            // SAFETY: joints/weights hold 8*k entries; each joint indexes a 64-byte palette entry.
+            // SAFETY: joints/weights hold 8*k entries; each joint row × 2 floats is a 64-byte palette entry.
             unsafe {
                 for v in 0..8 {
                     let js = blk.joints.add(v * k);
@@ -253,7 +253,7 @@ macro_rules! block_kernels {
                     let mut acc_a = _mm256_setzero_ps();
                     let mut acc_b = _mm256_setzero_ps();
                     for i in 0..k {
-                        let m = mats.add(usize::from(*js.add(i)) * 16);
+                        let m = mats.add(usize::from(*js.add(i)) * 2);
                         let w = _mm256_broadcast_ss(&*ws.add(i));
                         acc_a = _mm256_fmadd_ps(w, _mm256_loadu_ps(m), acc_a);
                         acc_b = _mm256_fmadd_ps(w, _mm256_loadu_ps(m.add(8)), acc_b);
@@ -290,7 +290,7 @@ macro_rules! block_kernels {
         /// DQS of one block (rigid palette).
         ///
         /// # Safety
-        /// AVX2+FMA; `blk` valid for 8 vertices; joints below the palette length (`dqs` points at
+        /// AVX2+FMA; `blk` valid for 8 vertices; joint rows (`joint × 8`) of joints below the palette length (`dqs` points at
         /// the palette's `DualQuat`s, 8 floats each).
         #[target_feature(enable = $feature)]
         unsafe fn dqs_block<const K: usize>(
@@ -308,11 +308,11 @@ macro_rules! block_kernels {
             let mut acc = [zero; 8];
             let mut pivot = [zero; 4];
             for (i, &wi) in w.iter().enumerate().take(k) {
-                // SAFETY: joints hold 8*k entries; each joint indexes a 32-byte palette entry.
+                // SAFETY: joints hold 8*k entries; each joint row is a 32-byte palette entry.
                 let rows = unsafe {
                     [0, 1, 2, 3, 4, 5, 6, 7].map(|v| {
-                        let j = usize::from(*blk.joints.add(v * k + i));
-                        _mm256_loadu_ps(dqs.add(j * 8))
+                        let row = usize::from(*blk.joints.add(v * k + i));
+                        _mm256_loadu_ps(dqs.add(row))
                     })
                 };
                 let t = transpose8(rows);

@@ -182,9 +182,9 @@ macro_rules! kernel_entry {
         /// Runs `method` over the range (rigid palettes for DQS).
         ///
         /// # Safety
-        /// The CPU must have the kernel's features, every joint index in `r.joints` must be
-        /// below the palette length (guaranteed by `SkinBinding` validation and the palette
-        /// length check), and `r.k <= MAX_K`.
+        /// The CPU must have the kernel's features, every entry of `r.joints` must be a joint
+        /// row (`joint × 8`) of a joint below the palette length (guaranteed by `SkinBinding`
+        /// validation and the palette length check), and `r.k <= MAX_K`.
         pub(crate) unsafe fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
             // SAFETY: forwarded contract.
             unsafe {

@@ -112,7 +112,14 @@ pub struct SkinBinding {
     palette_len: usize,
     joints: Vec<u16>,
     weights: Vec<f32>,
+    /// `joints × 8`: the SIMD kernels' palette offsets in rows of 8 floats (a dual quaternion
+    /// is one row, an `Affine3A` two), so their loads need no shift. Empty when a palette of
+    /// more than [`MAX_SIMD_JOINTS`] joints would overflow `u16`; such bindings run scalar.
+    joint_rows: Vec<u16>,
 }
+
+/// Largest palette the SIMD paths take (their joint offsets, `joint × 8`, are `u16`).
+pub const MAX_SIMD_JOINTS: usize = 8192;
 
 /// Tolerance on the weight sum beyond which weights are renormalised.
 pub const WEIGHT_SUM_EPS: f32 = 1e-4;
@@ -210,12 +217,18 @@ impl SkinBinding {
                 "skin binding: all-zero weights; bound to joint 0 (root)"
             );
         }
+        let joint_rows = if palette_len <= MAX_SIMD_JOINTS {
+            joints.iter().map(|&j| j * 8).collect()
+        } else {
+            Vec::new()
+        };
         Ok(Self {
             k,
             vertex_count: n,
             palette_len,
             joints,
             weights,
+            joint_rows,
         })
     }
 
@@ -237,6 +250,15 @@ impl SkinBinding {
     /// Joint indices after repair and sorting (K per vertex, heaviest first).
     pub fn joints(&self) -> &[u16] {
         &self.joints
+    }
+
+    /// The joints as `path` reads them: indices (scalar) or rows (SIMD).
+    fn path_joints(&self, path: Path) -> &[u16] {
+        if path == Path::Scalar {
+            &self.joints
+        } else {
+            &self.joint_rows
+        }
     }
 
     /// Weights after repair and sorting (K per vertex, summing to 1, heaviest first).
@@ -294,6 +316,8 @@ enum Path {
 /// Borrowed view of one contiguous range of vertices, inputs and outputs aligned.
 pub(crate) struct Range<'a> {
     pub k: usize,
+    /// Joint indices for the scalar path, joint rows (`joint × 8`, see
+    /// [`SkinBinding::joint_rows`]) for the SIMD paths.
     pub joints: &'a [u16],
     pub weights: &'a [f32],
     pub pos_in: &'a [Vec3],
@@ -364,8 +388,17 @@ fn check(
     Ok(())
 }
 
-fn choose_path(backend: Backend, method: SkinMethod, palette: &SkinPalette, k: usize) -> Path {
-    if backend == Backend::Scalar || (method == SkinMethod::Dqs && palette.has_stretch) {
+fn choose_path(
+    backend: Backend,
+    method: SkinMethod,
+    palette: &SkinPalette,
+    binding: &SkinBinding,
+) -> Path {
+    let k = binding.k;
+    if backend == Backend::Scalar
+        || (method == SkinMethod::Dqs && palette.has_stretch)
+        || binding.joint_rows.is_empty()
+    {
         return Path::Scalar;
     }
     let _ = k;
@@ -386,7 +419,8 @@ fn run_range(path: Path, method: SkinMethod, palette: &SkinPalette, r: Range) {
         Path::Scalar => scalar::run(method, palette, r),
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `Path::Avx2` is only chosen after run-time detection of AVX2 and FMA, and
-        // every joint index in `r` was validated below the palette length.
+        // `r.joints` holds the binding's joint rows, of joints validated below the palette
+        // length.
         Path::Avx2 => unsafe { avx2::run(method, palette, r) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `Path::Avx2Vl` is only chosen after run-time detection of AVX2, FMA,
@@ -394,8 +428,7 @@ fn run_range(path: Path, method: SkinMethod, palette: &SkinPalette, r: Range) {
         Path::Avx2Vl => unsafe { avx2::vl::run(method, palette, r) },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: SSE2 is part of the x86-64 baseline; `Path::Sse2` is only chosen for
-        // `k <= sse2::MAX_K`, and every joint index in `r` was validated below the palette
-        // length.
+        // `k <= sse2::MAX_K`, and `r.joints` holds joint rows as for `Path::Avx2`.
         Path::Sse2 => unsafe { sse2::run(method, palette, r) },
     }
 }
@@ -422,14 +455,14 @@ pub fn skin_with(
 ) -> Result<(), SkinError> {
     check(method, binding, palette, input, output)?;
     let _span = tracing::trace_span!("skin", ?method, vertices = binding.vertex_count).entered();
-    let path = choose_path(backend, method, palette, binding.k);
+    let path = choose_path(backend, method, palette, binding);
     run_range(
         path,
         method,
         palette,
         Range {
             k: binding.k,
-            joints: &binding.joints,
+            joints: binding.path_joints(path),
             weights: &binding.weights,
             pos_in: input.positions,
             nrm_in: input.normals,
@@ -465,7 +498,7 @@ pub fn skin_par_with(
     check(method, binding, palette, input, output)?;
     let _span =
         tracing::trace_span!("skin_par", ?method, vertices = binding.vertex_count).entered();
-    let path = choose_path(backend, method, palette, binding.k);
+    let path = choose_path(backend, method, palette, binding);
     let k = binding.k;
     let n = binding.vertex_count;
     let chunks = n.div_ceil(PAR_CHUNK);
@@ -484,7 +517,7 @@ pub fn skin_par_with(
         let b = a + pos_out.len();
         tasks.push(Range {
             k,
-            joints: &binding.joints[a * k..b * k],
+            joints: &binding.path_joints(path)[a * k..b * k],
             weights: &binding.weights[a * k..b * k],
             pos_in: &input.positions[a..b],
             nrm_in: input.normals.map(|s| &s[a..b]),

@@ -292,7 +292,7 @@ unsafe fn slot_weights(k: usize, w: *const f32, i: usize) -> __m128 {
 /// LBS of one block.
 ///
 /// # Safety
-/// `blk` valid for 4 vertices; joints below the palette length (`mats` points at the
+/// `blk` valid for 4 vertices; joint rows (`joint × 8`) of joints below the palette length (`mats` points at the
 /// palette's `Affine3A`s, 16 floats each).
 #[inline]
 #[target_feature(enable = "sse2")]
@@ -306,14 +306,14 @@ unsafe fn lbs_block<const K: usize>(
     let k = if K == 0 { k } else { K };
     // cols[c][v]: column c (x axis, y axis, z axis, translation) of vertex v's blended matrix.
     let mut cols = [[_mm_setzero_ps(); W]; 4];
-    // SAFETY: joints/weights hold 4*k entries; each joint indexes a 64-byte palette entry.
+    // SAFETY: joints/weights hold 4*k entries; each joint row × 2 floats is a 64-byte palette entry.
     unsafe {
         for v in 0..W {
             let js = blk.joints.add(v * k);
             let ws = blk.weights.add(v * k);
             let mut acc = [_mm_setzero_ps(); 4];
             for i in 0..k {
-                let m = mats.add(usize::from(*js.add(i)) * 16);
+                let m = mats.add(usize::from(*js.add(i)) * 2);
                 let w = _mm_load1_ps(ws.add(i));
                 for (c, a) in acc.iter_mut().enumerate() {
                     *a = _mm_add_ps(*a, _mm_mul_ps(_mm_loadu_ps(m.add(4 * c)), w));
@@ -339,7 +339,7 @@ unsafe fn lbs_block<const K: usize>(
 /// DQS of one block (rigid palette).
 ///
 /// # Safety
-/// `blk` valid for 4 vertices; joints below the palette length (`dqs` points at the
+/// `blk` valid for 4 vertices; joint rows (`joint × 8`) of joints below the palette length (`dqs` points at the
 /// palette's `DualQuat`s, 8 floats each).
 #[inline]
 #[target_feature(enable = "sse2")]
@@ -363,9 +363,9 @@ unsafe fn dqs_block<const K: usize>(
             // SAFETY: weights hold 4*k floats and i < k.
             _ => unsafe { slot_weights(k, blk.weights, i) },
         };
-        // SAFETY: joints hold 4*k entries; each joint indexes a 32-byte palette entry.
+        // SAFETY: joints hold 4*k entries; each joint row is a 32-byte palette entry.
         let (real, dual) = unsafe {
-            let q = [0, 1, 2, 3].map(|v| dqs.add(usize::from(*blk.joints.add(v * k + i)) * 8));
+            let q = [0, 1, 2, 3].map(|v| dqs.add(usize::from(*blk.joints.add(v * k + i))));
             (
                 transpose4(q.map(|p| _mm_loadu_ps(p))),
                 transpose4(q.map(|p| _mm_loadu_ps(p.add(4)))),
