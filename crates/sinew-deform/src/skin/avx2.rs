@@ -245,7 +245,10 @@ macro_rules! block_kernels {
             let k = if K == 0 { k } else { K };
             let mut a = [_mm256_setzero_ps(); 8];
             let mut b = [_mm256_setzero_ps(); 8];
-            // SAFETY: joints/weights hold 8*k entries; each joint row × 2 floats is a 64-byte palette entry.
+            // SAFETY: joints/weights hold 8*k entries; twice a joint row is the float offset of
+            // a 64-byte palette entry. Each index is read with `read_volatile` to keep it a
+            // plain scalar load: LLVM otherwise packs a vertex's indices into a vector and
+            // extracts every lane (two µops each), which measured 5 % slower.
             unsafe {
                 for v in 0..8 {
                     let js = blk.joints.add(v * k);
@@ -253,7 +256,7 @@ macro_rules! block_kernels {
                     let mut acc_a = _mm256_setzero_ps();
                     let mut acc_b = _mm256_setzero_ps();
                     for i in 0..k {
-                        let m = mats.add(usize::from(*js.add(i)) * 2);
+                        let m = mats.add(usize::from(js.add(i).read_volatile()) * 2);
                         let w = _mm256_broadcast_ss(&*ws.add(i));
                         acc_a = _mm256_fmadd_ps(w, _mm256_loadu_ps(m), acc_a);
                         acc_b = _mm256_fmadd_ps(w, _mm256_loadu_ps(m.add(8)), acc_b);

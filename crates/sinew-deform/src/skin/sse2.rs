@@ -306,7 +306,8 @@ unsafe fn lbs_block<const K: usize>(
     let k = if K == 0 { k } else { K };
     // cols[c][v]: column c (x axis, y axis, z axis, translation) of vertex v's blended matrix.
     let mut cols = [[_mm_setzero_ps(); W]; 4];
-    // SAFETY: joints/weights hold 4*k entries; each joint row × 2 floats is a 64-byte palette entry.
+    // SAFETY: joints/weights hold 4*k entries; twice a joint row is the float offset of a
+    // 64-byte palette entry.
     unsafe {
         for v in 0..W {
             let js = blk.joints.add(v * k);
