@@ -311,7 +311,8 @@ macro_rules! block_kernels {
             let mut acc = [zero; 8];
             let mut pivot = [zero; 4];
             for (i, &wi) in w.iter().enumerate().take(k) {
-                // SAFETY: joints hold 8*k entries; each joint row is a 32-byte palette entry.
+                // SAFETY: joints hold 8*k entries; each joint row is the float offset of a
+                // 32-byte palette entry.
                 let rows = unsafe {
                     [0, 1, 2, 3, 4, 5, 6, 7].map(|v| {
                         let row = usize::from(*blk.joints.add(v * k + i));

@@ -364,7 +364,8 @@ unsafe fn dqs_block<const K: usize>(
             // SAFETY: weights hold 4*k floats and i < k.
             _ => unsafe { slot_weights(k, blk.weights, i) },
         };
-        // SAFETY: joints hold 4*k entries; each joint row is a 32-byte palette entry.
+        // SAFETY: joints hold 4*k entries; each joint row is the float offset of a 32-byte
+        // palette entry.
         let (real, dual) = unsafe {
             let q = [0, 1, 2, 3].map(|v| dqs.add(usize::from(*blk.joints.add(v * k + i))));
             (
