@@ -16,9 +16,12 @@
 //! Two modes:
 //! - `cargo bench --bench skinning` — criterion, one job after the other.
 //! - `cargo bench --bench skinning -- --interleaved [ROUNDS]` — every job once per turn, turn
-//!   after turn (ROUNDS turns of 5 calls each, default 40), then the median call of each and
-//!   the issue's ratios. On a host whose speed drifts over minutes this keeps the ratios
-//!   honest: every job sees the same moments.
+//!   after turn (ROUNDS turns of one untimed and 5 timed calls each, default 40), then the
+//!   median call of each and the issue's ratios. On a host whose speed drifts over minutes this
+//!   keeps the single-thread ratios honest: every job sees the same moments. Thread scaling is
+//!   not one of them: on the 2-vCPU VM this was written on, pool calls made right after tens
+//!   of milliseconds of single-threaded work ran 0.8–1.5× one thread here, against 1.5–1.8× in
+//!   criterion's back-to-back loop; take thread scaling from the criterion mode.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -233,6 +236,9 @@ fn interleaved_mode(rounds: usize) {
     let mut times: Vec<Vec<f64>> = vec![Vec::with_capacity(rounds * CALLS); jobs.len()];
     for _ in 0..rounds {
         for ((_, job), t) in jobs.iter().zip(&mut times) {
+            // One untimed call first: it wakes the thread pool and warms the caches with this
+            // job's data, as the calls before it do in criterion's loop.
+            b.run(*job);
             for _ in 0..CALLS {
                 let start = Instant::now();
                 b.run(*job);
@@ -260,7 +266,8 @@ fn interleaved_mode(rounds: usize) {
         );
     }
     println!(
-        "DQS / LBS: {:.2} (AVX2 build {:.2}); all threads / 1 thread: LBS {:.2}×, DQS {:.2}×",
+        "DQS / LBS: {:.2} (AVX2 build {:.2}); all threads / 1 thread (see the module doc): \
+         LBS {:.2}×, DQS {:.2}×",
         of("dqs_1t") / of("lbs_1t"),
         of("dqs_1t_avx2") / of("lbs_1t_avx2"),
         of("lbs_1t") / of("lbs_par"),
