@@ -7,7 +7,12 @@ use glam::{Affine3A, DMat4, DQuat, DVec3, Quat, Vec3};
 use sinew_anim::*;
 
 fn skeleton(scale: Vec3) -> Skeleton {
-    let joints = (0..8)
+    tree(8, scale)
+}
+
+/// A tree of `n` joints (each the child of joint `(i − 1) / 2`), joint 3 scaled by `scale`.
+fn tree(n: usize, scale: Vec3) -> Skeleton {
+    let joints = (0..n)
         .map(|i| {
             let f = i as f32;
             JointDef::new(
@@ -239,32 +244,13 @@ fn block_and_tail_palettes_match_the_per_joint_formulas() {
     }
 }
 
-/// A tree of `n` rigid joints.
-fn long_skeleton(n: usize) -> Skeleton {
-    let joints = (0..n)
-        .map(|i| {
-            let f = i as f32;
-            JointDef::new(
-                format!("j{i}"),
-                if i == 0 { None } else { Some((i - 1) / 2) },
-                Transform::new(
-                    Vec3::new(0.1 * f.cos(), 0.2, -0.05 * f),
-                    Quat::from_euler(glam::EulerRot::YXZ, 0.3 * f, 0.1 * f.sin(), -0.2),
-                    Vec3::ONE,
-                ),
-            )
-        })
-        .collect();
-    Skeleton::new(joints).unwrap().0
-}
-
 #[test]
 fn matrices_only_palettes_equal_the_whole_palettes_matrices() {
     // 19 joints: two 8-joint SIMD blocks and a scalar tail; a scaled joint in none, in the
     // second block (that block goes scalar) and in the tail (scaled in the pose, not at rest,
     // so the palette carries the stretch).
     for scaled in [None, Some(11), Some(17)] {
-        let sk = long_skeleton(19);
+        let sk = tree(19, Vec3::ONE);
         let skin = Skin::from_rest(&sk, (0..sk.len() as u16).rev().collect()).unwrap();
         let mut pose = posed(&sk);
         if let Some(j) = scaled {

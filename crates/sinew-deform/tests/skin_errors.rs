@@ -6,6 +6,26 @@ use sinew_deform::skin::{
 };
 use sinew_math::SkinPalette;
 
+/// Skins positions alone (no normal or tangent streams) on one thread.
+fn positions_only(
+    method: SkinMethod,
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    out: &mut [Vec3],
+) -> Result<(), SkinError> {
+    skin(
+        method,
+        binding,
+        palette,
+        input,
+        &mut SkinOutput {
+            positions: out,
+            normals: None,
+            tangents: None,
+        },
+    )
+}
 #[test]
 fn length_mismatch() {
     let e = SkinBinding::new(4, vec![0; 8], vec![0.25; 7], 1).unwrap_err();
@@ -134,18 +154,7 @@ fn stream_and_palette_errors() {
         normals: None,
         tangents: None,
     };
-    let e = skin(
-        SkinMethod::Dqs,
-        &b,
-        &short,
-        &input,
-        &mut SkinOutput {
-            positions: &mut out,
-            normals: None,
-            tangents: None,
-        },
-    )
-    .unwrap_err();
+    let e = positions_only(SkinMethod::Dqs, &b, &short, &input, &mut out).unwrap_err();
     assert_eq!(
         e,
         SkinError::PaletteTooShort {
@@ -179,33 +188,11 @@ fn stream_and_palette_errors() {
         normals: Some(&nrm),
         tangents: None,
     };
-    let e = skin(
-        SkinMethod::Lbs,
-        &b,
-        &pal,
-        &with_normals,
-        &mut SkinOutput {
-            positions: &mut out,
-            normals: None,
-            tangents: None,
-        },
-    )
-    .unwrap_err();
+    let e = positions_only(SkinMethod::Lbs, &b, &pal, &with_normals, &mut out).unwrap_err();
     assert_eq!(e, SkinError::StreamMismatch { stream: "normals" });
     let mut broken = SkinPalette::with_len(2);
     broken.dual_quats.pop();
-    let e = skin(
-        SkinMethod::Dqs,
-        &b,
-        &broken,
-        &input,
-        &mut SkinOutput {
-            positions: &mut out,
-            normals: None,
-            tangents: None,
-        },
-    )
-    .unwrap_err();
+    let e = positions_only(SkinMethod::Dqs, &b, &broken, &input, &mut out).unwrap_err();
     assert!(matches!(
         e,
         SkinError::LengthMismatch {
@@ -219,31 +206,9 @@ fn stream_and_palette_errors() {
     matrices_only.dual_quats.clear();
     matrices_only.stretch.clear();
     let mut lbs_out = vec![Vec3::ZERO; out.len()];
-    skin(
-        SkinMethod::Lbs,
-        &b,
-        &matrices_only,
-        &input,
-        &mut SkinOutput {
-            positions: &mut lbs_out,
-            normals: None,
-            tangents: None,
-        },
-    )
-    .unwrap();
+    positions_only(SkinMethod::Lbs, &b, &matrices_only, &input, &mut lbs_out).unwrap();
     assert_eq!(lbs_out, input.positions, "identity palette");
-    let e = skin(
-        SkinMethod::Dqs,
-        &b,
-        &matrices_only,
-        &input,
-        &mut SkinOutput {
-            positions: &mut out,
-            normals: None,
-            tangents: None,
-        },
-    )
-    .unwrap_err();
+    let e = positions_only(SkinMethod::Dqs, &b, &matrices_only, &input, &mut out).unwrap_err();
     assert!(matches!(
         e,
         SkinError::LengthMismatch {

@@ -28,6 +28,14 @@ fn held_and_direct(rt: &Runtime, ch: sinew_ecs::Entity) -> (SkinPalette, SkinPal
     (held, direct)
 }
 
+/// Switches a mesh's skin stage to `method` (taking effect on the next frame).
+fn set_method(rt: &mut Runtime, mesh: sinew_ecs::Entity, method: SkinMethod) {
+    rt.world_mut()
+        .get_mut::<DeformerStack>(mesh)
+        .unwrap()
+        .set_skin_method(method);
+}
+
 #[test]
 fn palettes_carry_dual_quaternions_only_when_read() {
     let model = common::chain_model();
@@ -88,19 +96,13 @@ fn palettes_carry_dual_quaternions_only_when_read() {
 
         // Switching to DQS takes effect on the next frame: the palette is whole and the mesh
         // is deformed (no length error).
-        rt.world_mut()
-            .get_mut::<DeformerStack>(lbs_mesh)
-            .unwrap()
-            .set_skin_method(SkinMethod::Dqs);
+        set_method(&mut rt, lbs_mesh, SkinMethod::Dqs);
         rt.run_frame();
         let (held, direct) = held_and_direct(&rt, lbs);
         assert_eq!(held, direct);
         assert!(rt.deformed(lbs_mesh).unwrap().updated);
         // And back to LBS: matrices only again.
-        rt.world_mut()
-            .get_mut::<DeformerStack>(lbs_mesh)
-            .unwrap()
-            .set_skin_method(SkinMethod::Lbs);
+        set_method(&mut rt, lbs_mesh, SkinMethod::Lbs);
         rt.run_frame();
         let (held, _) = held_and_direct(&rt, lbs);
         assert!(held.dual_quats.is_empty());

@@ -58,6 +58,27 @@ fn add(a: V3, b: V3) -> V3 {
     }
 }
 
+/// Rows `i`, `i + 1`, `i + 2` of a set of SoA rows as a 3-vector (a blended column, or the
+/// vector part of a blended quaternion).
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn v3_at(rows: &[__m256], i: usize) -> V3 {
+    V3 {
+        x: rows[i],
+        y: rows[i + 1],
+        z: rows[i + 2],
+    }
+}
+
+/// `2 / max(|b0|² + a0², TINY)`: the DQS transform's scale for a blended, unnormalised real
+/// part `(b0, a0)`.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn dq_scale(b0: V3, a0: __m256) -> __m256 {
+    let l2 = _mm256_fmadd_ps(a0, a0, dot(b0, b0));
+    _mm256_div_ps(_mm256_set1_ps(2.0), _mm256_max_ps(l2, _mm256_set1_ps(TINY)))
+}
+
 /// `a * s + b` per component.
 #[target_feature(enable = "avx2,fma")]
 fn madd(a: V3, s: __m256, b: V3) -> V3 {
@@ -232,8 +253,9 @@ macro_rules! block_kernels {
         /// LBS of one block.
         ///
         /// # Safety
-        /// AVX2+FMA; `blk` valid for 8 vertices; joint rows (`joint × 8`) of joints below the palette length (`mats` points at
-        /// the palette's `Affine3A`s, 16 floats each).
+        /// AVX2+FMA; `blk` valid for 8 vertices; its joints are joint rows (`joint × 8`) of
+        /// joints below the palette length (`mats` points at the palette's `Affine3A`s, 16
+        /// floats each).
         #[target_feature(enable = $feature)]
         unsafe fn lbs_block<const K: usize>(
             k: usize,
@@ -267,34 +289,16 @@ macro_rules! block_kernels {
             }
             let ta = transpose8(a);
             let tb = transpose8(b);
-            let c0 = V3 {
-                x: ta[0],
-                y: ta[1],
-                z: ta[2],
-            };
-            let c1 = V3 {
-                x: ta[4],
-                y: ta[5],
-                z: ta[6],
-            };
-            let c2 = V3 {
-                x: tb[0],
-                y: tb[1],
-                z: tb[2],
-            };
-            let c3 = V3 {
-                x: tb[4],
-                y: tb[5],
-                z: tb[6],
-            };
+            let (c0, c1, c2, c3) = (v3_at(&ta, 0), v3_at(&ta, 4), v3_at(&tb, 0), v3_at(&tb, 4));
             crate::skin::blocks::lbs_transform!(blk, has_n, has_t, [c0, c1, c2, c3]);
         }
 
         /// DQS of one block (rigid palette).
         ///
         /// # Safety
-        /// AVX2+FMA; `blk` valid for 8 vertices; joint rows (`joint × 8`) of joints below the palette length (`dqs` points at
-        /// the palette's `DualQuat`s, 8 floats each).
+        /// AVX2+FMA; `blk` valid for 8 vertices; its joints are joint rows (`joint × 8`) of
+        /// joints below the palette length (`dqs` points at the palette's `DualQuat`s, 8 floats
+        /// each).
         #[target_feature(enable = $feature)]
         unsafe fn dqs_block<const K: usize>(
             k: usize,
@@ -342,21 +346,7 @@ macro_rules! block_kernels {
                     }
                 }
             }
-            let b0 = V3 {
-                x: acc[0],
-                y: acc[1],
-                z: acc[2],
-            };
-            let a0 = acc[3];
-            let be = V3 {
-                x: acc[4],
-                y: acc[5],
-                z: acc[6],
-            };
-            let ae = acc[7];
-            let l2 = _mm256_fmadd_ps(a0, a0, dot(b0, b0));
-            let s = _mm256_div_ps(_mm256_set1_ps(2.0), _mm256_max_ps(l2, _mm256_set1_ps(TINY)));
-            crate::skin::blocks::dqs_transform!(blk, has_n, has_t, b0, a0, be, ae, s);
+            crate::skin::blocks::dqs_transform!(blk, has_n, has_t, acc);
         }
     };
 }

@@ -35,33 +35,21 @@ impl Block {
     /// arithmetic only: nothing is read).
     #[inline(always)]
     pub unsafe fn advance(self, w: usize, k: usize, has_n: bool, has_t: bool) -> Block {
-        // SAFETY: offsets within the streams (the caller's contract).
+        // SAFETY: offsets within the streams (the caller's contract); absent streams (null)
+        // are not offset.
         unsafe {
+            let opt = |p: *const f32, on: bool, width: usize| if on { p.add(w * width) } else { p };
+            let opt_mut =
+                |p: *mut f32, on: bool, width: usize| if on { p.add(w * width) } else { p };
             Block {
                 joints: self.joints.add(w * k),
                 weights: self.weights.add(w * k),
                 pos_in: self.pos_in.add(w * 3),
-                nrm_in: if has_n {
-                    self.nrm_in.add(w * 3)
-                } else {
-                    self.nrm_in
-                },
-                tan_in: if has_t {
-                    self.tan_in.add(w * 4)
-                } else {
-                    self.tan_in
-                },
+                nrm_in: opt(self.nrm_in, has_n, 3),
+                tan_in: opt(self.tan_in, has_t, 4),
                 pos_out: self.pos_out.add(w * 3),
-                nrm_out: if has_n {
-                    self.nrm_out.add(w * 3)
-                } else {
-                    self.nrm_out
-                },
-                tan_out: if has_t {
-                    self.tan_out.add(w * 4)
-                } else {
-                    self.tan_out
-                },
+                nrm_out: opt_mut(self.nrm_out, has_n, 3),
+                tan_out: opt_mut(self.tan_out, has_t, 4),
             }
         }
     }
@@ -224,7 +212,8 @@ macro_rules! kernel_entry {
         ///
         /// # Safety
         /// The CPU has the module's features; the streams hold `count` blocks from `first`
-        /// (normals and tangents when their flags are set); joints below the palette length.
+        /// (normals and tangents when their flags are set); joint rows of joints below the palette
+        /// length.
         #[target_feature(enable = $feature)]
         unsafe fn run_blocks<const K: usize, const DQS: bool>(
             k: usize,
@@ -292,15 +281,18 @@ macro_rules! lbs_transform {
 }
 pub(crate) use lbs_transform;
 
-/// The DQS transform of one block once the dual quaternions are blended (real `(b0, a0)`,
-/// dual `(be, ae)`, `s = 2 / |real|²`), written once for both SIMD kernels as
-/// [`lbs_transform`] is, with the invoking module's helpers (also `add` and `sub_scaled`,
-/// `a·s − b·t` per component, and `inv_len`): `p + s·(b0 × (b0 × p + a0 p) + a0 be − ae b0 +
-/// b0 × be)`; normals and tangents rotated and divided by their rest length (a rotation keeps
-/// length; see the scalar path's `dq_vector`).
+/// The DQS transform of one block once the dual quaternions are blended: `acc` holds the 8
+/// SoA rows of the blended dual quaternion, real `(b0, a0)` then dual `(be, ae)`. Written once
+/// for both SIMD kernels as [`lbs_transform`] is, with the invoking module's helpers (also
+/// `v3_at`, `dq_scale` for `s = 2 / |real|²`, `add`, `sub_scaled` (`a·s − b·t` per
+/// component) and `inv_len`): `p + s·(b0 × (b0 × p + a0 p) + a0 be − ae b0 + b0 × be)`;
+/// normals and tangents rotated and divided by their rest length (a rotation keeps length; see
+/// the scalar path's `dq_vector`).
 macro_rules! dqs_transform {
-    ($blk:expr, $has_n:expr, $has_t:expr, $b0:expr, $a0:expr, $be:expr, $ae:expr, $s:expr) => {{
-        let (blk, b0, a0, be, ae, s) = ($blk, $b0, $a0, $be, $ae, $s);
+    ($blk:expr, $has_n:expr, $has_t:expr, $acc:expr) => {{
+        let (blk, acc) = ($blk, $acc);
+        let (b0, a0, be, ae) = (v3_at(&acc, 0), acc[3], v3_at(&acc, 4), acc[7]);
+        let s = dq_scale(b0, a0);
         // SAFETY: the stream pointers are valid for one block when present (the caller's
         // contract).
         unsafe {

@@ -113,8 +113,9 @@ pub struct SkinBinding {
     joints: Vec<u16>,
     weights: Vec<f32>,
     /// `joints × 8`: the SIMD kernels' palette offsets in rows of 8 floats (a dual quaternion
-    /// is one row, an `Affine3A` two), so their loads need no shift. Empty when a palette of
-    /// more than [`MAX_SIMD_JOINTS`] joints would overflow `u16`; such bindings run scalar.
+    /// is one row, an `Affine3A` two), so their loads need no shift. Empty off x86-64 and when
+    /// a palette of more than [`MAX_SIMD_JOINTS`] joints would overflow `u16` (such bindings
+    /// run scalar).
     joint_rows: Vec<u16>,
 }
 
@@ -217,7 +218,8 @@ impl SkinBinding {
                 "skin binding: all-zero weights; bound to joint 0 (root)"
             );
         }
-        let joint_rows = if palette_len <= MAX_SIMD_JOINTS {
+        // Only the x86-64 SIMD paths read them.
+        let joint_rows = if cfg!(target_arch = "x86_64") && palette_len <= MAX_SIMD_JOINTS {
             joints.iter().map(|&j| j * 8).collect()
         } else {
             Vec::new()
@@ -394,14 +396,14 @@ fn choose_path(
     palette: &SkinPalette,
     binding: &SkinBinding,
 ) -> Path {
-    let k = binding.k;
     if backend == Backend::Scalar
         || (method == SkinMethod::Dqs && palette.has_stretch)
-        || binding.joint_rows.is_empty()
+        || binding.palette_len > MAX_SIMD_JOINTS
     {
         return Path::Scalar;
     }
-    let _ = k;
+    #[cfg(target_arch = "x86_64")]
+    let k = binding.k;
     #[cfg(target_arch = "x86_64")]
     match backend {
         Backend::Auto if avx2::vl::available() && k <= avx2::MAX_K => return Path::Avx2Vl,

@@ -112,6 +112,27 @@ fn scale(a: V3, s: __m128) -> V3 {
     }
 }
 
+/// Rows `i`, `i + 1`, `i + 2` of a set of SoA rows as a 3-vector (the vector part of a
+/// blended quaternion).
+#[inline]
+#[target_feature(enable = "sse2")]
+fn v3_at(rows: &[__m128], i: usize) -> V3 {
+    V3 {
+        x: rows[i],
+        y: rows[i + 1],
+        z: rows[i + 2],
+    }
+}
+
+/// `2 / max(|b0|² + a0², TINY)`: the DQS transform's scale for a blended, unnormalised real
+/// part `(b0, a0)` (separate products, as the scalar path).
+#[inline]
+#[target_feature(enable = "sse2")]
+fn dq_scale(b0: V3, a0: __m128) -> __m128 {
+    let l2 = _mm_add_ps(dot(b0, b0), _mm_mul_ps(a0, a0));
+    _mm_div_ps(_mm_set1_ps(2.0), _mm_max_ps(l2, _mm_set1_ps(TINY)))
+}
+
 /// `v / sqrt(max(|v|², TINY))`: exact square root and division, as the scalar path.
 #[inline]
 #[target_feature(enable = "sse2")]
@@ -292,8 +313,8 @@ unsafe fn slot_weights(k: usize, w: *const f32, i: usize) -> __m128 {
 /// LBS of one block.
 ///
 /// # Safety
-/// `blk` valid for 4 vertices; joint rows (`joint × 8`) of joints below the palette length (`mats` points at the
-/// palette's `Affine3A`s, 16 floats each).
+/// `blk` valid for 4 vertices; its joints are joint rows (`joint × 8`) of joints below the
+/// palette length (`mats` points at the palette's `Affine3A`s, 16 floats each).
 #[inline]
 #[target_feature(enable = "sse2")]
 unsafe fn lbs_block<const K: usize>(
@@ -328,11 +349,7 @@ unsafe fn lbs_block<const K: usize>(
     let [c0, c1, c2, c3] = cols.map(|c| {
         // Lane v of t[e] is component e of vertex v's column; t[3] is the padding.
         let t = transpose4(c);
-        V3 {
-            x: t[0],
-            y: t[1],
-            z: t[2],
-        }
+        v3_at(&t, 0)
     });
     super::blocks::lbs_transform!(blk, has_n, has_t, [c0, c1, c2, c3]);
 }
@@ -340,8 +357,8 @@ unsafe fn lbs_block<const K: usize>(
 /// DQS of one block (rigid palette).
 ///
 /// # Safety
-/// `blk` valid for 4 vertices; joint rows (`joint × 8`) of joints below the palette length (`dqs` points at the
-/// palette's `DualQuat`s, 8 floats each).
+/// `blk` valid for 4 vertices; its joints are joint rows (`joint × 8`) of joints below the
+/// palette length (`dqs` points at the palette's `DualQuat`s, 8 floats each).
 #[inline]
 #[target_feature(enable = "sse2")]
 unsafe fn dqs_block<const K: usize>(
@@ -394,19 +411,5 @@ unsafe fn dqs_block<const K: usize>(
             acc[e + 4] = _mm_add_ps(acc[e + 4], _mm_mul_ps(dual[e], ws));
         }
     }
-    let b0 = V3 {
-        x: acc[0],
-        y: acc[1],
-        z: acc[2],
-    };
-    let a0 = acc[3];
-    let be = V3 {
-        x: acc[4],
-        y: acc[5],
-        z: acc[6],
-    };
-    let ae = acc[7];
-    let l2 = _mm_add_ps(dot(b0, b0), _mm_mul_ps(a0, a0));
-    let s = _mm_div_ps(_mm_set1_ps(2.0), _mm_max_ps(l2, _mm_set1_ps(TINY)));
-    super::blocks::dqs_transform!(blk, has_n, has_t, b0, a0, be, ae, s);
+    super::blocks::dqs_transform!(blk, has_n, has_t, acc);
 }
