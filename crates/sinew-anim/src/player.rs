@@ -118,6 +118,16 @@ impl Player {
         self.current.time as f32
     }
 
+    /// Clip time of the clip being faded out, if a cross-fade is running.
+    pub fn fading_time(&self) -> Option<f32> {
+        self.fade.as_ref().map(|f| f.from.time as f32)
+    }
+
+    /// The joint root motion is extracted from ([`Player::set_root_motion`]), if any.
+    pub fn root_motion_joint(&self) -> Option<usize> {
+        self.root_joint
+    }
+
     /// Playback speed (1 = real time; negative = backwards).
     pub fn speed(&self) -> f32 {
         self.speed
@@ -327,7 +337,12 @@ impl Player {
         Ok(())
     }
 
-    fn hold_root(&self, clip: &Clip, pose: &mut LocalPose) {
+    /// With root motion on, holds the root joint of `pose` (sampled from `clip`, the current
+    /// or the fading clip) at the clip's start horizontal position and yaw, as
+    /// [`Player::evaluate`] does; the motion itself is reported by [`Player::advance`]. A no-op
+    /// without root motion. For hosts that sample the player's clips themselves (one pose per
+    /// layer, blended later).
+    pub fn hold_root(&self, clip: &Clip, pose: &mut LocalPose) {
         let Some(j) = self.root_joint else { return };
         if j >= pose.len() {
             return;

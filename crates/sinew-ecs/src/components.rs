@@ -5,12 +5,9 @@
 use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
-use glam::Affine3A;
-use sinew_anim::LocalPose;
-use sinew_math::SkinPalette;
-
-use crate::deformer::Streams;
-use crate::model::{Aabb, CharacterModel, MeshAsset};
+use glam::{Affine3A, Quat};
+use sinew_anim::RootMotion;
+use sinew_character::{Aabb, CharacterModel, MeshAsset, Streams};
 
 /// A character instance: the shared model it animates and a stable id (spawn order), used to
 /// order results independently of storage layout.
@@ -27,34 +24,25 @@ pub struct Character {
 #[derive(Component, Clone, Copy, Debug, Default)]
 pub struct CharacterTransform(pub Affine3A);
 
-/// The clip poses sampled this frame, one per active player layer (Sample writes, Blend reads).
-/// Not written when [`SinewSettings::fuse_pose_stages`](crate::SinewSettings::fuse_pose_stages)
-/// is on (the fused path samples into a per-thread scratch).
-#[derive(Component, Debug, Default)]
-pub struct SampledLayers {
-    /// One pose per layer; only the first `active` are meaningful this frame.
-    pub poses: Vec<LocalPose>,
-    /// Blend weight of each pose.
-    pub weights: Vec<f32>,
-    /// Number of layers sampled this frame.
-    pub active: usize,
+/// Root motion of a character whose player extracts it
+/// ([`AnimationPlayer::set_root_motion`](crate::AnimationPlayer::set_root_motion)): Advance
+/// writes the motion of each evaluated frame here and, with `apply`, moves the
+/// [`CharacterTransform`] by it (translation in the character's space, then yaw about +Y).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct RootMotionDelta {
+    /// This frame's root motion (zero on frames the character is not evaluated).
+    pub delta: RootMotion,
+    /// Whether Advance applies it to the character's [`CharacterTransform`].
+    pub apply: bool,
 }
 
-/// The character's blended local pose (Blend writes).
-#[derive(Component, Debug, Default)]
-pub struct CharacterPose(pub LocalPose);
-
-/// Model-space joint matrices (Pose writes).
-#[derive(Component, Debug, Default)]
-pub struct ModelPose(pub Vec<Affine3A>);
-
-/// One skinning palette per skin of the model (Palette writes). Its dual quaternions and
-/// stretches are computed only on frames where [`FrameState::full_palette`] is set (a mesh
-/// skins with DQS, runs a custom deformer or an external backend, or the character has
-/// [`FullPalettes`]); otherwise they are empty and only the matrices (what LBS reads) are
-/// current.
-#[derive(Component, Debug, Default)]
-pub struct SkinPalettes(pub Vec<SkinPalette>);
+impl RootMotionDelta {
+    /// `transform` moved by `delta`: `transform · (T(translation) · R_y(yaw))`.
+    pub fn moved(transform: Affine3A, delta: RootMotion) -> Affine3A {
+        transform
+            * Affine3A::from_rotation_translation(Quat::from_rotation_y(delta.yaw), delta.translation)
+    }
+}
 
 /// Marker: always compute the character's whole palettes (matrices, dual quaternions and
 /// stretches), for a host that reads [`SkinPalettes`] itself rather than through a mesh.

@@ -7,7 +7,8 @@
 //! parallelism (`par_iter_mut` over characters or meshes, one item per task, so results are
 //! bit-identical for any thread count). It knows nothing of files or the GPU: importers build a
 //! [`CharacterModel`] (with the `gltf` feature, [`CharacterModel::from_gltf`] converts a
-//! `sinew-gltf` model); a GPU backend marks meshes [`DeformBackend::External`] and reads
+//! `sinew-gltf` model). The per-character work is `sinew-character`'s (re-exported here): the
+//! systems call its stages character by character, exactly as a [`CharacterInstance`] does; a GPU backend marks meshes [`DeformBackend::External`] and reads
 //! [`ExtractedFrame`].
 //!
 //! # Entities
@@ -31,10 +32,6 @@
 //! characters with [`spawn_character`], and run your schedule.
 
 mod components;
-mod deformer;
-#[cfg(feature = "gltf")]
-mod gltf;
-mod model;
 mod playback;
 mod runtime;
 mod sprite;
@@ -47,99 +44,31 @@ pub use bevy_ecs;
 pub use bevy_ecs::entity::Entity;
 
 pub use components::{
-    AttachmentTransform, Character, CharacterMesh, CharacterPose, CharacterTransform, DeformedMesh,
-    ExtractedFrame, FrameState, FullPalettes, JointAttachment, ModelPose, SampledLayers,
-    SinewClock, SkinPalettes, SkipAnimation, UpdateRate,
+    AttachmentTransform, Character, CharacterMesh, CharacterTransform, DeformedMesh,
+    ExtractedFrame, FrameState, FullPalettes, JointAttachment, RootMotionDelta, SinewClock,
+    SkipAnimation, UpdateRate,
 };
-pub use deformer::{
+pub use playback::{AnimationEvent, PlayerCommand};
+/// The one evaluation path this crate schedules (models, player, per-character stages,
+/// deformer chain, instance), re-exported so ECS users need one dependency.
+pub use sinew_character::{
+    self as character, Aabb, AnimationPlayer, CharacterInstance, CharacterModel, CharacterPose,
     DeformBackend, DeformContext, Deformer, DeformerError, DeformerStack, LatticeBind,
-    LatticeShapeKeys, LatticeStage, MeshDeformer, Streams, StreamsMut, StreamsRef,
+    LatticeShapeKeys, LatticeStage, MeshAsset, MeshDeformer, MeshSource, ModelPose, PlayParams,
+    PlayerAction, SampledLayers, SkinPalettes, Streams, StreamsMut, StreamsRef, Topology,
+    WarpStage,
 };
-pub use model::{Aabb, CharacterModel, MeshAsset};
-pub use playback::{
-    AnimationEvent, AnimationPlayer, Fade, FiredEvent, LoopMode, PlayLayer, PlayerAction,
-    PlayerCommand,
-};
+pub use sinew_anim::{FiredEvent, LoopMode, RootMotion};
+/// Errors of the ECS runtime (those of building characters, plus runtime settings).
+pub use sinew_character::CharacterError as EcsError;
 pub use runtime::{
     CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes,
     spawn_character,
 };
 pub use sprite::{
-    HandleAnimation, HandleAnimationError, HandleTargets, Sprite, SpriteImage, WarpStage,
-    spawn_sprite,
+    HandleAnimation, HandleAnimationError, HandleTargets, Sprite, SpriteImage, spawn_sprite,
 };
 pub use systems::SinewSettings;
-
-/// Errors of this crate; each names the model, mesh and index at fault.
-#[derive(Debug, thiserror::Error)]
-pub enum EcsError {
-    /// A mesh stream does not have one entry per vertex.
-    #[error("mesh `{mesh}`: {stream} has {found} entries, expected {expected} (one per vertex)")]
-    MeshStream {
-        mesh: String,
-        stream: &'static str,
-        expected: usize,
-        found: usize,
-    },
-    /// A triangle index is past the vertex count.
-    #[error("mesh `{mesh}`: index {index} is {value}, but the mesh has {vertices} vertices")]
-    MeshIndex {
-        mesh: String,
-        index: usize,
-        value: u32,
-        vertices: usize,
-    },
-    /// A non-finite bind-pose position.
-    #[error("mesh `{mesh}`: position {index} is not finite")]
-    NonFinite { mesh: String, index: usize },
-    /// A mesh names a skin the model does not have.
-    #[error("model `{model}`: mesh {mesh} uses skin {skin}, but the model has {skins} skins")]
-    SkinIndex {
-        model: String,
-        mesh: usize,
-        skin: usize,
-        skins: usize,
-    },
-    /// A mesh's binding was made for another palette size than its skin's joint count.
-    #[error(
-        "model `{model}`: mesh {mesh} is bound to {binding} palette joints, but its skin has {skin}"
-    )]
-    PaletteSize {
-        model: String,
-        mesh: usize,
-        binding: usize,
-        skin: usize,
-    },
-    /// A skin joint outside the skeleton.
-    #[error(
-        "model `{model}`: skin {skin} joint {index} is {joint}, but the skeleton has {joints} joints"
-    )]
-    SkinJoint {
-        model: String,
-        skin: usize,
-        index: usize,
-        joint: u16,
-        joints: usize,
-    },
-    /// A clip index past the model's clips.
-    #[error("model `{model}`: clip {clip} requested, but the model has {clips} clips")]
-    ClipIndex {
-        model: String,
-        clip: usize,
-        clips: usize,
-    },
-    /// A bad runtime setting.
-    #[error("runtime: {0}")]
-    Config(String),
-    /// A glTF model that cannot become a character model.
-    #[cfg(feature = "gltf")]
-    #[error("model `{model}`: {what}: {error}")]
-    Gltf {
-        model: String,
-        what: String,
-        error: String,
-    },
-}
 
 /// The stages, in the order they run. Systems of each set run after every system of the
 /// previous set.

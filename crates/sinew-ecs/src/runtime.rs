@@ -9,13 +9,15 @@ use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::SingleThreadedExecutor;
 use glam::Affine3A;
 use sinew_anim::LocalPose;
+use sinew_character::{
+    AnimationPlayer, CharacterModel, CharacterPose, CharacterState, DeformerStack, ModelPose,
+    SkinPalettes,
+};
 use sinew_deform::skin::SkinMethod;
 use sinew_math::SkinPalette;
 
 use crate::components::*;
-use crate::deformer::{Deformer, DeformerStack};
-use crate::model::CharacterModel;
-use crate::playback::{AnimationEvent, AnimationPlayer, PlayerCommand};
+use crate::playback::{AnimationEvent, PlayerCommand};
 use crate::{EcsError, SinewSet, install};
 
 /// Stage names in order (the [`SinewSet`]s).
@@ -82,8 +84,9 @@ impl Default for RuntimeConfig {
 pub enum MeshMode {
     /// No mesh entities (animation only, up to the palettes).
     None,
-    /// One mesh entity per model mesh, deformed on the CPU: morph targets when the mesh has
-    /// them, then skinning with this method (a mesh with neither is copied as is).
+    /// One mesh entity per model mesh, deformed on the CPU by its default chain
+    /// ([`DeformerStack::for_mesh`]: morph targets when the mesh has them, then skinning with
+    /// this method or rigid placement by its joint).
     Cpu(SkinMethod),
 }
 
@@ -134,43 +137,18 @@ pub fn spawn_character(
     id: u64,
     p: &SpawnParams,
 ) -> Result<Entity, EcsError> {
-    if let Some(c) = p.clip
-        && c >= model.clips.len()
-    {
-        return Err(EcsError::ClipIndex {
-            model: model.name.clone(),
-            clip: c,
-            clips: model.clips.len(),
-        });
-    }
-    let skel = &model.skeleton;
-    let rest = LocalPose::rest(skel, model.morph_count);
-    let mut player = p.clip.map_or_else(AnimationPlayer::default, |c| {
-        AnimationPlayer::new(c, p.time)
-    });
-    player.set_speed(p.speed);
-    // Empty until the unfused path first samples into it (the fused path never does), so a
-    // crowd's touched arrays lie close together instead of between unused layer poses.
-    let layers = SampledLayers::default();
-    let mut model_pose = vec![Affine3A::IDENTITY; skel.len()];
-    if let Err(e) = sinew_anim::local_to_model(skel, &rest, None, &mut model_pose) {
-        tracing::warn!(model = model.name, error = %e, "rest pose could not be evaluated; identity used");
-    }
     // Dual quaternions and stretches only where a DQS mesh will read them from the first
     // frame (a later switch to DQS allocates them once): a crowd without meshes keeps its
-    // palettes to the matrices, contiguous with the rest of its state.
+    // palettes to the matrices, contiguous with the rest of its state. The layer poses stay
+    // empty until the unfused path first samples into them (the fused path never does).
     let whole = matches!(p.meshes, MeshMode::Cpu(SkinMethod::Dqs));
-    let palettes = model
-        .skins
-        .iter()
-        .map(|s| {
-            if whole {
-                SkinPalette::with_len(s.len())
-            } else {
-                SkinPalette::matrices_only(s.len())
-            }
-        })
-        .collect();
+    let CharacterState {
+        player,
+        layers,
+        pose,
+        model_pose,
+        palettes,
+    } = CharacterState::new(model, p.clip, p.time, p.speed, whole)?;
     let ch = world
         .spawn((
             Character {
@@ -179,9 +157,9 @@ pub fn spawn_character(
             },
             player,
             layers,
-            CharacterPose(rest),
-            ModelPose(model_pose),
-            SkinPalettes(palettes),
+            pose,
+            model_pose,
+            palettes,
             FrameState::default(),
             p.update_rate,
             CharacterTransform(p.transform),
@@ -190,20 +168,13 @@ pub fn spawn_character(
     let mut meshes = Vec::new();
     if let MeshMode::Cpu(method) = p.meshes {
         for mesh in &model.meshes {
-            let mut stages = Vec::with_capacity(2);
-            if mesh.morph.is_some() {
-                stages.push(Deformer::Morph);
-            }
-            if mesh.skin.is_some() {
-                stages.push(Deformer::Skin(method));
-            }
             let e = world
                 .spawn((
                     CharacterMesh {
                         character: ch,
                         mesh: mesh.clone(),
                     },
-                    DeformerStack::new(stages),
+                    DeformerStack::for_mesh(mesh, method),
                     DeformedMesh::default(),
                 ))
                 .id();
@@ -461,9 +432,9 @@ impl Runtime {
         let mut h = Fnv::new();
         for (ch, player, pose, model, palettes, meshes) in items {
             h.u64(ch.id);
-            if let Some(c) = player.current() {
-                h.u64(c.clip as u64);
-                h.f32s(&[c.time]);
+            if let Some(c) = player.clip() {
+                h.u64(c as u64);
+                h.f32s(&[player.time()]);
             }
             h.f32s(bytemuck_f32(&pose.0.translations));
             h.f32s(bytemuck_f32(&pose.0.rotations));

@@ -4,12 +4,15 @@
 //! thread count).
 
 use bevy_ecs::prelude::*;
-use sinew_anim::{Layer, PaletteParts, RotationMode};
+use sinew_anim::RotationMode;
+use sinew_character::state::{self, EvalSettings};
+use sinew_character::{
+    Aabb, AnimationPlayer, CharacterPose, DeformBackend, DeformContext, DeformerStack, ModelPose,
+    SampledLayers, SkinPalettes,
+};
 
 use crate::components::*;
-use crate::deformer::{DeformBackend, DeformContext, DeformerStack};
-use crate::model::Aabb;
-use crate::playback::{AnimationEvent, AnimationPlayer, PlayerCommand};
+use crate::playback::{AnimationEvent, PlayerCommand};
 
 /// Settings every set reads.
 #[derive(Resource, Clone, Copy, Debug)]
@@ -28,6 +31,16 @@ pub struct SinewSettings {
     /// palette and cannot change it: leave this off (the default for [`crate::install`]) when
     /// you add such systems. The headless [`crate::Runtime`] turns it on.
     pub fuse_pose_stages: bool,
+}
+
+impl SinewSettings {
+    /// The settings of the per-character stages.
+    pub fn eval(&self) -> EvalSettings {
+        EvalSettings {
+            rotation_mode: self.rotation_mode,
+            blend_threshold: self.blend_threshold,
+        }
+    }
 }
 
 impl Default for SinewSettings {
@@ -73,17 +86,18 @@ pub(crate) fn apply_commands(
     }
 }
 
-/// Advance: LOD / skip decision, then the clocks of every evaluated character.
+/// Advance: LOD / skip decision, then the clocks of every evaluated character, and their root
+/// motion.
 #[allow(clippy::type_complexity)]
 pub(crate) fn advance_players(
     clock: Res<SinewClock>,
     mut q: Query<
         (
-            &Character,
             &mut AnimationPlayer,
             &mut FrameState,
             Option<&UpdateRate>,
             Has<FullPalettes>,
+            Option<(&mut RootMotionDelta, &mut CharacterTransform)>,
         ),
         Without<SkipAnimation>,
     >,
@@ -91,7 +105,7 @@ pub(crate) fn advance_players(
     let _span = tracing::trace_span!("sinew::advance_players").entered();
     let (frame, dt) = (clock.frame, clock.dt);
     q.par_iter_mut()
-        .for_each(|(ch, mut player, mut fs, rate, full)| {
+        .for_each(|(mut player, mut fs, rate, full, root)| {
             fs.pending_dt += dt;
             fs.full_palette = full;
             let rate = rate.copied().unwrap_or_default();
@@ -101,11 +115,22 @@ pub(crate) fn advance_players(
                 || !fs.evaluated_once
                 || (frame + u64::from(rate.offset)) % interval == 0;
             if fs.evaluate {
-                player.advance(fs.pending_dt, &ch.model.clips);
+                player.advance(f64::from(fs.pending_dt));
                 fs.pending_dt = 0.0;
                 fs.evaluated_once = true;
             } else {
-                player.fired.clear();
+                player.clear_fired();
+            }
+            if let Some((mut rm, mut placement)) = root {
+                let delta = if fs.evaluate {
+                    player.take_root_motion()
+                } else {
+                    sinew_anim::RootMotion::default()
+                };
+                rm.delta = delta;
+                if rm.apply && fs.evaluate {
+                    placement.0 = RootMotionDelta::moved(placement.0, delta);
+                }
             }
         });
 }
@@ -147,79 +172,15 @@ pub(crate) fn emit_events(
         if !fs.evaluate {
             continue;
         }
-        for f in &p.fired {
+        for (clip, f) in p.fired() {
             writer.write(AnimationEvent {
                 character: e,
-                clip: f.clip,
+                clip,
                 name: f.name.clone(),
                 time: f.time,
+                fading_out: f.fading_out,
             });
         }
-    }
-}
-
-/// Sample one character: each layer's clip at its time into the layer's pose.
-fn sample_character(
-    ch: &Character,
-    player: &mut AnimationPlayer,
-    layers: &mut SampledLayers,
-    mode: RotationMode,
-) {
-    let model = &ch.model;
-    layers.active = 0;
-    for (layer, weight) in player.layers_mut().into_iter().flatten() {
-        let Some(clip) = model.clips.get(layer.clip) else {
-            tracing::warn!(
-                character = ch.id,
-                clip = layer.clip,
-                clips = model.clips.len(),
-                "clip index out of range; layer skipped"
-            );
-            continue;
-        };
-        let i = layers.active;
-        if layers.poses.len() <= i {
-            layers.poses.push(sinew_anim::LocalPose::rest(
-                &model.skeleton,
-                model.morph_count,
-            ));
-            layers.weights.push(0.0);
-        }
-        fit_pose(
-            &mut layers.poses[i],
-            model.skeleton.len(),
-            model.morph_count,
-        );
-        match sinew_anim::sample(
-            clip,
-            &model.skeleton,
-            &mut layer.context,
-            layer.time,
-            mode,
-            &mut layers.poses[i],
-        ) {
-            Ok(()) => {
-                layers.weights[i] = weight;
-                layers.active += 1;
-            }
-            Err(e) => {
-                tracing::warn!(character = ch.id, clip = clip.name(), error = %e, "sampling failed; layer skipped")
-            }
-        }
-    }
-}
-
-/// Sizes a layer pose for a model (a no-op for a character's own layers; the per-thread
-/// scratch of the fused path is reused across models). Sampling overwrites every value, so
-/// the contents left here do not matter; growing allocates only past the largest model seen.
-fn fit_pose(pose: &mut sinew_anim::LocalPose, joints: usize, morphs: usize) {
-    if pose.translations.len() != joints {
-        pose.translations.resize(joints, glam::Vec3::ZERO);
-        pose.rotations.resize(joints, glam::Quat::IDENTITY);
-        pose.scales.resize(joints, glam::Vec3::ONE);
-    }
-    if pose.morph_weights.len() != morphs {
-        pose.morph_weights.resize(morphs, 0.0);
     }
 }
 
@@ -227,58 +188,6 @@ thread_local! {
     /// Layer poses of the fused path: sampled and blended within one character, so one set
     /// per thread (hot in cache) replaces each character's [`SampledLayers`].
     static FUSED_LAYERS: std::cell::RefCell<SampledLayers> = std::cell::RefCell::default();
-}
-
-/// Blend one character's sampled layers into its pose.
-fn blend_character(
-    ch: &Character,
-    layers: &SampledLayers,
-    threshold: f32,
-    pose: &mut CharacterPose,
-) {
-    if layers.active == 0 {
-        return;
-    }
-    let p = &layers.poses;
-    let w = &layers.weights;
-    let result = match layers.active {
-        1 => sinew_anim::blend(
-            &ch.model.skeleton,
-            &[Layer::new(&p[0], w[0])],
-            threshold,
-            &mut pose.0,
-        ),
-        _ => sinew_anim::blend(
-            &ch.model.skeleton,
-            &[Layer::new(&p[0], w[0]), Layer::new(&p[1], w[1])],
-            threshold,
-            &mut pose.0,
-        ),
-    };
-    if let Err(e) = result {
-        tracing::warn!(character = ch.id, error = %e, "blend failed; pose kept");
-    }
-}
-
-/// One character's local → model matrices.
-fn pose_character(ch: &Character, pose: &CharacterPose, model: &mut ModelPose) {
-    if let Err(e) = sinew_anim::local_to_model(&ch.model.skeleton, &pose.0, None, &mut model.0) {
-        tracing::warn!(character = ch.id, error = %e, "local_to_model failed; model pose kept");
-    }
-}
-
-/// One character's palettes, one per skin: whole when `full`, else matrices only.
-fn palette_character(ch: &Character, model: &ModelPose, full: bool, palettes: &mut SkinPalettes) {
-    let parts = if full {
-        PaletteParts::All
-    } else {
-        PaletteParts::Matrices
-    };
-    for (skin, palette) in ch.model.skins.iter().zip(palettes.0.iter_mut()) {
-        if let Err(e) = sinew_anim::compute_palette_parts(skin, &model.0, parts, palette) {
-            tracing::warn!(character = ch.id, error = %e, "palette failed; previous palette kept");
-        }
-    }
 }
 
 /// Sample: each layer's clip at its time into the layer's pose (`sinew_anim::sample`); with
@@ -306,11 +215,7 @@ pub(crate) fn sample_layers(
 ) {
     let _span =
         tracing::trace_span!("sinew::sample_layers", fused = settings.fuse_pose_stages).entered();
-    let (mode, threshold, fused) = (
-        settings.rotation_mode,
-        settings.blend_threshold,
-        settings.fuse_pose_stages,
-    );
+    let (eval, fused) = (settings.eval(), settings.fuse_pose_stages);
     if fused && let Ok(tables) = q.contiguous_iter_mut() {
         let pool = bevy_tasks::ComputeTaskPool::get();
         let threads = pool.thread_num().max(1);
@@ -331,12 +236,12 @@ pub(crate) fn sample_layers(
             };
             let size = b.chs.len().div_ceil(threads * 4).max(16);
             if threads == 1 || b.chs.len() <= size {
-                fused_batch(b, mode, threshold);
+                fused_batch(b, eval);
                 continue;
             }
             pool.scope(|s| {
                 for part in b.chunks(size) {
-                    s.spawn(async move { fused_batch(part, mode, threshold) });
+                    s.spawn(async move { fused_batch(part, eval) });
                 }
             });
         }
@@ -355,11 +260,10 @@ pub(crate) fn sample_layers(
                     &mut pose,
                     &mut model,
                     (fs.full_palette, &mut palettes),
-                    mode,
-                    threshold,
+                    eval,
                 );
             } else {
-                sample_character(ch, &mut player, &mut layers, mode);
+                state::sample(&ch.model, ch.id, &mut player, &mut layers, eval.rotation_mode);
             }
         },
     );
@@ -411,7 +315,7 @@ impl<'a> FusedBatch<'a> {
 }
 
 /// Runs the fused stages over a batch, prefetching one character ahead.
-fn fused_batch(b: FusedBatch<'_>, mode: RotationMode, threshold: f32) {
+fn fused_batch(b: FusedBatch<'_>, eval: EvalSettings) {
     if let Some(p) = b.palettes.first() {
         prefetch(&p.0);
     }
@@ -425,8 +329,7 @@ fn fused_batch(b: FusedBatch<'_>, mode: RotationMode, threshold: f32) {
                 &mut b.poses[i],
                 &mut b.models[i],
                 (b.fss[i].full_palette, &mut b.palettes[i]),
-                mode,
-                threshold,
+                eval,
             );
         }
     }
@@ -439,16 +342,14 @@ fn fused_character(
     player: &mut AnimationPlayer,
     pose: &mut CharacterPose,
     model: &mut ModelPose,
-    (full, palettes): (bool, &mut SkinPalettes),
-    mode: RotationMode,
-    threshold: f32,
+    palettes: (bool, &mut SkinPalettes),
+    settings: EvalSettings,
 ) {
     FUSED_LAYERS.with_borrow_mut(|scratch| {
-        sample_character(ch, player, scratch, mode);
-        blend_character(ch, scratch, threshold, pose);
+        state::evaluate(
+            &ch.model, ch.id, player, scratch, pose, model, palettes, settings,
+        );
     });
-    pose_character(ch, pose, model);
-    palette_character(ch, model, full, palettes);
 }
 
 /// Prefetches what sampling a character reads besides the shared clips: its cursors.
@@ -499,7 +400,7 @@ pub(crate) fn blend_layers(
     let threshold = settings.blend_threshold;
     q.par_iter_mut().for_each(|(ch, layers, mut pose, fs)| {
         if fs.evaluate {
-            blend_character(ch, layers, threshold, &mut pose);
+            state::blend(&ch.model, ch.id, layers, threshold, &mut pose);
         }
     });
 }
@@ -515,7 +416,7 @@ pub(crate) fn compute_model_pose(
     }
     q.par_iter_mut().for_each(|(ch, pose, mut model, fs)| {
         if fs.evaluate {
-            pose_character(ch, pose, &mut model);
+            state::model_pose(&ch.model, ch.id, pose, &mut model);
         }
     });
 }
@@ -550,7 +451,7 @@ pub(crate) fn compute_palettes(
     }
     q.par_iter_mut().for_each(|(ch, model, mut palettes, fs)| {
         if fs.evaluate {
-            palette_character(ch, model, fs.full_palette, &mut palettes);
+            state::palettes(&ch.model, ch.id, model, fs.full_palette, &mut palettes);
         }
     });
 }

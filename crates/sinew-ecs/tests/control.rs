@@ -77,12 +77,10 @@ fn events_fire_backwards_and_in_clamp_mode() {
         .world()
         .get::<AnimationPlayer>(a)
         .unwrap()
-        .current()
-        .unwrap()
-        .time;
+        .time();
     assert!((t - 0.9).abs() < 1e-4, "clock {t}");
 
-    rt.player_mut(a).unwrap().loop_mode = sinew_ecs::LoopMode::Clamp;
+    rt.player_mut(a).unwrap().set_loop_mode(sinew_ecs::LoopMode::Clamp);
     rt.player_mut(a).unwrap().set_speed(1.0);
     events.clear();
     for _ in 0..30 {
@@ -97,9 +95,7 @@ fn events_fire_backwards_and_in_clamp_mode() {
         rt.world()
             .get::<AnimationPlayer>(a)
             .unwrap()
-            .current()
-            .unwrap()
-            .time,
+            .time(),
         1.0
     );
 }
@@ -139,9 +135,7 @@ fn update_rate_lod_evaluates_every_nth_frame_and_keeps_time() {
                 rt.world()
                     .get::<AnimationPlayer>(e)
                     .unwrap()
-                    .current()
-                    .unwrap()
-                    .time
+                    .time()
             };
             assert!(
                 (t(every) - t(lod)).abs() < 1e-5,
@@ -166,9 +160,7 @@ fn skipped_characters_keep_everything() {
         .world()
         .get::<AnimationPlayer>(a)
         .unwrap()
-        .current()
-        .unwrap()
-        .time;
+        .time();
     let mesh = rt.meshes(a)[0];
     let gen0 = rt.deformed(mesh).unwrap().generation;
     for _ in 0..5 {
@@ -180,9 +172,7 @@ fn skipped_characters_keep_everything() {
         rt.world()
             .get::<AnimationPlayer>(a)
             .unwrap()
-            .current()
-            .unwrap()
-            .time,
+            .time(),
         clock
     );
     assert_eq!(rt.deformed(mesh).unwrap().generation, gen0);

@@ -124,14 +124,14 @@ fn runtime_matches_direct_calls_frame_by_frame() {
             .get::<sinew_ecs::AnimationPlayer>(ch)
             .unwrap()
             .clone();
-        let cur = player.current().unwrap();
-        assert_eq!(cur.clip, ref_clip, "frame {frame}");
+        let (cur_clip, cur_time) = (player.clip().unwrap(), player.time());
+        assert_eq!(cur_clip, ref_clip, "frame {frame}");
         let dur = f64::from(model.clips[ref_clip].duration());
-        let diff = (f64::from(cur.time) - ref_t).abs();
+        let diff = (f64::from(cur_time) - ref_t).abs();
         assert!(
             diff.min(dur - diff) < 1e-4,
             "frame {frame}: clock {} vs reference {ref_t}",
-            cur.time
+            cur_time
         );
         let expect_w = match fade_start {
             Some((f0, d)) if f64::from(frame - f0 + 1) * dt < d - 1e-6 => {
@@ -146,9 +146,9 @@ fn runtime_matches_direct_calls_frame_by_frame() {
         );
 
         // The pipeline on the same clip times, called directly.
-        let mut specs = vec![(cur.clip, cur.time, player.current_weight())];
-        if let Some(f) = player.fade() {
-            specs.push((f.from.clip, f.from.time, 1.0 - player.current_weight()));
+        let mut specs = vec![(cur_clip, cur_time, player.current_weight())];
+        if let Some((clip, time)) = player.fading() {
+            specs.push((clip, time, 1.0 - player.current_weight()));
         }
         for (i, (c, t, _)) in specs.iter().enumerate() {
             sample_uncached(

@@ -24,6 +24,9 @@ pub struct AnimModel {
     pub morph_offsets: Vec<Option<usize>>,
     /// Total morph-weight slots.
     pub morph_count: usize,
+    /// Default weight of each slot: the node's `weights`, else its mesh's (glTF's rule for a
+    /// node no animation drives). Every clip holds these for the nodes it does not animate.
+    pub rest_morph_weights: Vec<f32>,
 }
 
 fn interp(i: Interpolation) -> sinew_anim::Interpolation {
@@ -96,12 +99,19 @@ pub fn to_anim(model: &Model) -> Result<AnimModel> {
         .collect::<Result<Vec<_>>>()?;
     let mut morph_offsets = vec![None; model.nodes.len()];
     let mut morph_count = 0;
+    let mut rest_morph_weights = Vec::new();
     for (i, n) in model.nodes.iter().enumerate() {
         if let Some(m) = n.mesh.and_then(|m| model.meshes.get(m))
             && !m.weights.is_empty()
         {
             morph_offsets[i] = Some(morph_count);
             morph_count += m.weights.len();
+            let w = n
+                .weights
+                .as_deref()
+                .filter(|w| w.len() == m.weights.len())
+                .unwrap_or(&m.weights);
+            rest_morph_weights.extend_from_slice(w);
         }
     }
     let clips = model
@@ -130,6 +140,27 @@ pub fn to_anim(model: &Model) -> Result<AnimModel> {
                     },
                 };
             }
+            // Morphed nodes this animation does not drive keep their default weights.
+            for (node, first) in morph_offsets.iter().enumerate() {
+                let Some(first) = *first else { continue };
+                let driven = a
+                    .channels
+                    .iter()
+                    .any(|c| c.node == node && c.property == Property::Weights);
+                if !driven {
+                    let width = model.nodes[node]
+                        .mesh
+                        .and_then(|m| model.meshes.get(m))
+                        .map_or(0, |m| m.weights.len());
+                    b = b.morph_weights(
+                        first,
+                        width,
+                        sinew_anim::Interpolation::Step,
+                        &[0.0],
+                        &rest_morph_weights[first..first + width],
+                    );
+                }
+            }
             if a.end > 0.0 {
                 b = b.duration(a.end);
             }
@@ -144,6 +175,7 @@ pub fn to_anim(model: &Model) -> Result<AnimModel> {
         clips,
         morph_offsets,
         morph_count,
+        rest_morph_weights,
     })
 }
 

@@ -1,17 +1,20 @@
-//! The per-mesh deformer stack: an ordered list of stages run by the Deform set, each reading
-//! the previous stage's streams and writing the next (ping-pong buffers, sized once).
+//! The deformer chain, defined once: a mesh's ordered stages (morph → skin or rigid placement
+//! → lattice → warp, or any custom stage), each reading the previous stage's streams and
+//! writing the next (ping-pong buffers, sized once). The ECS Deform set, the
+//! [`CharacterInstance`](crate::CharacterInstance), `sinew bake` and the GPU backend all run
+//! meshes through [`DeformerStack`].
 //!
-//! Built-in stages are variants of [`Deformer`]; anything else (lattice, image warp, a user
-//! deformer) plugs in through [`MeshDeformer`] as [`Deformer::Custom`] without touching the
-//! skinning code. A mesh can also hand its whole stack to another backend (the GPU) with
-//! [`DeformBackend::External`]: the CPU Deform set then skips it and Extract still lists it.
+//! Built-in stages are variants of [`Deformer`]; anything else plugs in through
+//! [`MeshDeformer`] as [`Deformer::Custom`] without touching the skinning code. A mesh can
+//! also hand its whole stack to another backend (the GPU) with [`DeformBackend::External`]:
+//! the CPU Deform set then skips it and Extract still lists it.
 
-use glam::{Affine3A, Vec3, Vec4};
-use sinew_deform::lattice::{self, Lattice, LatticeBinding, LatticeInput, LatticeOutput};
+use glam::{Affine3A, Mat3, Vec3, Vec4};
 use sinew_deform::morph::{self, MorphInput, MorphOutput};
 use sinew_deform::skin::{self, SkinInput, SkinMethod, SkinOutput};
 use sinew_math::SkinPalette;
 
+use crate::lattice_stage::LatticeStage;
 use crate::model::MeshAsset;
 
 /// Read-only vertex streams handed to a stage.
@@ -51,7 +54,7 @@ pub struct DeformContext<'a> {
     pub time: f64,
 }
 
-/// Error reported by a stage; the Deform set logs it (naming the mesh) and keeps the previous
+/// Error reported by a stage; the ECS Deform set logs it (naming the mesh) and keeps the previous
 /// frame's output for that mesh.
 #[derive(Debug, thiserror::Error)]
 #[error("deformer `{stage}`: {message}")]
@@ -81,180 +84,43 @@ pub trait MeshDeformer: Send + Sync + 'static {
     ) -> Result<(), DeformerError>;
 }
 
-/// When a [`LatticeStage`] binds its vertices to the lattice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LatticeBind {
-    /// Once, to the first input seen: right when the stage's input does not change from frame
-    /// to frame (the lattice alone, or before skinning).
-    Once,
-    /// Every frame, to that frame's input (after skinning, in the character's model space);
-    /// the rebind reuses its storage.
-    EachFrame,
-}
-
-/// A free-form lattice stage (`sinew_deform::lattice`). Move its control points between
-/// frames through [`LatticeStage::lattice`] (from a system or from outside), or drive them from
-/// clip tracks with [`LatticeShapeKeys`].
-pub struct LatticeStage {
-    /// The lattice (placement, resolution, basis, displacements).
-    pub lattice: Lattice,
-    /// When to bind.
-    pub bind: LatticeBind,
-    /// Shape keys that set the displacements each frame from the character's morph weights.
-    pub shape_keys: Option<LatticeShapeKeys>,
-    binding: Option<LatticeBinding>,
-}
-
-/// Lattice shape keys (as Blender animates lattices): each frame the stage sets every control
-/// point's displacement to `base + Σ_k w[first_weight + k] · keys[k]`, where `w` are the
-/// character's morph weights. Clips drive them with ordinary morph-weight tracks
-/// (`ClipBuilder::morph_weights`), so lattice animation blends and cross-fades like the rest of
-/// the pose.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LatticeShapeKeys {
-    /// Displacements with every weight at zero (flat lattice order).
-    pub base: Vec<Vec3>,
-    /// Morph weight that drives key 0; key `k` reads weight `first_weight + k`.
-    pub first_weight: usize,
-    keys: Vec<Vec<Vec3>>,
-}
-
-impl LatticeShapeKeys {
-    /// Shape keys for `lattice` (each key one displacement per control point, flat order),
-    /// with the lattice's current displacements as the base.
-    ///
-    /// # Errors
-    /// A [`DeformerError`] naming the key whose length differs from the control point count or
-    /// that holds a non-finite value.
-    pub fn new(
-        lattice: &Lattice,
-        first_weight: usize,
-        keys: Vec<Vec<Vec3>>,
-    ) -> Result<Self, DeformerError> {
-        for (k, key) in keys.iter().enumerate() {
-            if key.len() != lattice.len() || key.iter().any(|v| !v.is_finite()) {
-                return Err(DeformerError {
-                    stage: "lattice".into(),
-                    message: format!(
-                        "shape key {k}: {} displacements (finite ones needed), the lattice has {} control points",
-                        key.len(),
-                        lattice.len()
-                    ),
-                });
-            }
-        }
-        Ok(Self {
-            base: lattice
-                .displacements()
-                .iter()
-                .map(|v| Vec3::from(*v))
-                .collect(),
-            first_weight,
-            keys,
-        })
+/// [`Deformer::Rigid`]: the mesh's joint matrix applied to every stream.
+fn rigid(
+    ctx: &DeformContext<'_>,
+    input: StreamsRef<'_>,
+    output: StreamsMut<'_>,
+) -> Result<(), DeformerError> {
+    let m = ctx
+        .mesh
+        .joint
+        .and_then(|j| ctx.model_pose.get(j as usize))
+        .ok_or_else(|| DeformerError {
+            stage: "rigid".into(),
+            message: format!(
+                "mesh `{}`: joint {:?} is not in the model pose ({} joints)",
+                ctx.mesh.name,
+                ctx.mesh.joint,
+                ctx.model_pose.len()
+            ),
+        })?;
+    for (o, v) in output.positions.iter_mut().zip(input.positions) {
+        *o = m.transform_point3(*v);
     }
-
-    /// Number of keys (weights read).
-    pub fn len(&self) -> usize {
-        self.keys.len()
-    }
-
-    /// Whether there are no keys.
-    pub fn is_empty(&self) -> bool {
-        self.keys.is_empty()
-    }
-
-    fn apply(&self, weights: &[f32], lattice: &mut Lattice) -> Result<(), DeformerError> {
-        let end = self.first_weight + self.keys.len();
-        let Some(w) = weights.get(self.first_weight..end) else {
-            return Err(DeformerError {
-                stage: "lattice".into(),
-                message: format!(
-                    "shape keys read morph weights {}..{end}, the character has {}",
-                    self.first_weight,
-                    weights.len()
-                ),
-            });
-        };
-        let d = lattice.displacements_mut();
-        if self.base.len() != d.len() {
-            return Err(DeformerError {
-                stage: "lattice".into(),
-                message: format!(
-                    "shape key base has {} displacements, the lattice has {} control points",
-                    self.base.len(),
-                    d.len()
-                ),
-            });
-        }
-        for (i, out) in d.iter_mut().enumerate() {
-            let mut v = self.base[i];
-            for (key, &wk) in self.keys.iter().zip(w) {
-                if wk != 0.0 {
-                    v += key[i] * wk;
-                }
-            }
-            *out = v.into();
-        }
-        Ok(())
-    }
-}
-
-impl LatticeStage {
-    /// A lattice stage.
-    pub fn new(lattice: Lattice, bind: LatticeBind) -> Self {
-        Self {
-            lattice,
-            bind,
-            shape_keys: None,
-            binding: None,
+    if let (Some(on), Some(n)) = (output.normals, input.normals) {
+        let normal_m = Mat3::from(m.matrix3).inverse().transpose();
+        for (o, v) in on.iter_mut().zip(n) {
+            *o = (normal_m * *v).normalize_or_zero();
         }
     }
-
-    /// The stage with `keys` driving its displacements.
-    pub fn with_shape_keys(mut self, keys: LatticeShapeKeys) -> Self {
-        self.shape_keys = Some(keys);
-        self
-    }
-
-    fn run(
-        &mut self,
-        ctx: &DeformContext<'_>,
-        input: StreamsRef<'_>,
-        output: StreamsMut<'_>,
-    ) -> Result<(), DeformerError> {
-        if let Some(keys) = &self.shape_keys {
-            keys.apply(ctx.morph_weights, &mut self.lattice)?;
+    if let (Some(ot), Some(t)) = (output.tangents, input.tangents) {
+        for (o, v) in ot.iter_mut().zip(t) {
+            *o = m
+                .transform_vector3(v.truncate())
+                .normalize_or_zero()
+                .extend(v.w);
         }
-        let err = |e: lattice::LatticeError| DeformerError {
-            stage: "lattice".into(),
-            message: e.to_string(),
-        };
-        match &mut self.binding {
-            Some(b) if self.bind == LatticeBind::EachFrame || !b.matches(&self.lattice) => {
-                b.rebind(&self.lattice, input.positions).map_err(err)?;
-            }
-            Some(_) => {}
-            None => {
-                self.binding =
-                    Some(LatticeBinding::bind(&self.lattice, input.positions).map_err(err)?)
-            }
-        }
-        let Some(binding) = &self.binding else {
-            return Ok(());
-        };
-        let inp = LatticeInput {
-            positions: input.positions,
-            normals: input.normals,
-            tangents: input.tangents,
-        };
-        let mut out = LatticeOutput {
-            positions: output.positions,
-            normals: output.normals,
-            tangents: output.tangents,
-        };
-        lattice::deform(&self.lattice, binding, &inp, &mut out).map_err(err)
     }
+    Ok(())
 }
 
 /// One stage of a [`DeformerStack`].
@@ -267,8 +133,12 @@ pub enum Deformer {
     Skin(SkinMethod),
     /// A free-form lattice.
     Lattice(Box<LatticeStage>),
+    /// Places an unskinned mesh by its joint's model matrix ([`MeshAsset::joint`]): the glTF
+    /// rule for a mesh node without a skin. Normals by the inverse transpose, renormalised;
+    /// tangents by the linear part, renormalised, handedness kept.
+    Rigid,
     /// A 2D moving-least-squares warp of the mesh's xy (sprites; see [`crate::WarpStage`]).
-    Warp(Box<crate::sprite::WarpStage>),
+    Warp(Box<crate::warp_stage::WarpStage>),
     /// Any other deformer.
     Custom(Box<dyn MeshDeformer>),
 }
@@ -280,6 +150,7 @@ impl Deformer {
             Self::Morph => "morph",
             Self::Skin(SkinMethod::Lbs) => "skin (LBS)",
             Self::Skin(SkinMethod::Dqs) => "skin (DQS)",
+            Self::Rigid => "rigid",
             Self::Lattice(_) => "lattice",
             Self::Warp(_) => "warp",
             Self::Custom(d) => d.name(),
@@ -326,6 +197,7 @@ impl Deformer {
                 morph::morph(targets, weights, &inp, &mut out).map_err(|e| err(e.to_string()))
             }
             Self::Lattice(l) => l.run(ctx, input, output),
+            Self::Rigid => rigid(ctx, input, output),
             Self::Warp(w) => w.run(input, output),
             Self::Skin(method) => {
                 let err = |message: String| DeformerError {
@@ -365,7 +237,7 @@ pub enum DeformBackend {
 }
 
 /// The ordered stages of one mesh, plus the buffers they ping-pong through.
-#[derive(bevy_ecs::component::Component)]
+#[cfg_attr(feature = "bevy", derive(bevy_ecs::component::Component))]
 pub struct DeformerStack {
     /// Stages in order (e.g. skin, then lattice, then warp).
     pub stages: Vec<Deformer>,
@@ -382,6 +254,22 @@ impl DeformerStack {
             backend: DeformBackend::Cpu,
             scratch: Streams::default(),
         }
+    }
+
+    /// The default chain of `mesh`: its morph targets when it has them, then skinning with
+    /// `method` when it is skinned, or rigid placement by its joint when it has one (a mesh
+    /// with none of these is copied as is).
+    pub fn for_mesh(mesh: &MeshAsset, method: SkinMethod) -> Self {
+        let mut stages = Vec::with_capacity(2);
+        if mesh.morph.is_some() {
+            stages.push(Deformer::Morph);
+        }
+        if mesh.skin.is_some() {
+            stages.push(Deformer::Skin(method));
+        } else if mesh.joint.is_some() {
+            stages.push(Deformer::Rigid);
+        }
+        Self::new(stages)
     }
 
     /// Switches every skinning stage to `method` (no reallocation).
@@ -415,8 +303,8 @@ impl DeformerStack {
     ///
     /// # Errors
     /// The first stage error, with the stage's name; `out` may then hold a partial result, which
-    /// the Deform set marks as not updated.
-    pub(crate) fn run(
+    /// the ECS Deform set marks as not updated.
+    pub fn run(
         &mut self,
         ctx: &DeformContext<'_>,
         out: &mut Streams,
@@ -493,7 +381,8 @@ impl Streams {
         }
     }
 
-    fn as_mut(&mut self) -> StreamsMut<'_> {
+    /// Mutable view.
+    pub fn as_mut(&mut self) -> StreamsMut<'_> {
         StreamsMut {
             positions: &mut self.positions,
             normals: (!self.normals.is_empty()).then_some(&mut self.normals[..]),

@@ -8,7 +8,7 @@ use sinew_anim::{Clip, Skeleton, Skin};
 use sinew_deform::morph::MorphTargets;
 use sinew_deform::skin::SkinBinding;
 
-use crate::EcsError;
+use crate::error::CharacterError;
 
 /// An axis-aligned bounding box (model space of the character).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,8 +75,32 @@ impl Aabb {
     }
 }
 
+/// How a mesh's indices (or, without indices, its vertices) form primitives (glTF's modes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Topology {
+    /// Triangle list (what renderers and the GPU backend draw).
+    #[default]
+    Triangles,
+    /// Any other glTF primitive mode (points, lines, strips, fans), by its glTF number; deformed
+    /// like any mesh, not drawn by Sinew's renderer.
+    Other(u32),
+}
+
+/// Where a mesh came from in its source file, so results can be reported per file object
+/// (`sinew bake` writes node, mesh and primitive).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MeshSource {
+    /// glTF node that instances the mesh.
+    pub node: usize,
+    /// glTF mesh index.
+    pub mesh: usize,
+    /// Primitive index within the mesh.
+    pub primitive: usize,
+}
+
 /// One mesh of a character: bind-pose vertex streams (structure of arrays) and, when skinned,
-/// the validated binding to one of the character's skins.
+/// the validated binding to one of the character's skins; an unskinned mesh may instead follow
+/// one joint rigidly ([`MeshAsset::joint`]).
 #[derive(Debug)]
 pub struct MeshAsset {
     /// Name used in messages.
@@ -98,15 +122,22 @@ pub struct MeshAsset {
     pub morph_offset: usize,
     /// Bounds of the bind pose.
     pub rest_bounds: Aabb,
+    /// For an unskinned mesh: the skeleton joint whose model matrix places it
+    /// ([`Deformer::Rigid`](crate::Deformer::Rigid)); a glTF mesh node is its own joint.
+    pub joint: Option<u16>,
+    /// Where the mesh came from (node, mesh, primitive of a glTF file).
+    pub source: Option<MeshSource>,
+    /// The primitive topology of `indices`.
+    pub topology: Topology,
 }
 
 impl MeshAsset {
     /// A validated mesh.
     ///
     /// # Errors
-    /// [`EcsError::MeshStream`] when normals, tangents or the skin binding do not have one entry
-    /// per position, [`EcsError::MeshIndex`] for an index past the vertex count,
-    /// [`EcsError::NonFinite`] for a non-finite position.
+    /// [`CharacterError::MeshStream`] when normals, tangents or the skin binding do not have one entry
+    /// per position, [`CharacterError::MeshIndex`] for an index past the vertex count,
+    /// [`CharacterError::NonFinite`] for a non-finite position.
     pub fn new(
         name: impl Into<String>,
         positions: Vec<Vec3>,
@@ -114,14 +145,14 @@ impl MeshAsset {
         tangents: Option<Vec<Vec4>>,
         indices: Vec<u32>,
         skin: Option<(usize, SkinBinding)>,
-    ) -> Result<Self, EcsError> {
+    ) -> Result<Self, CharacterError> {
         let name = name.into();
         let n = positions.len();
         let check = |stream: &'static str, len: usize| {
             if len == n {
                 Ok(())
             } else {
-                Err(EcsError::MeshStream {
+                Err(CharacterError::MeshStream {
                     mesh: name.clone(),
                     stream,
                     expected: n,
@@ -139,10 +170,10 @@ impl MeshAsset {
             check("skin binding", b.vertex_count())?;
         }
         if let Some(index) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(EcsError::NonFinite { mesh: name, index });
+            return Err(CharacterError::NonFinite { mesh: name, index });
         }
         if let Some((index, &value)) = indices.iter().enumerate().find(|(_, i)| **i as usize >= n) {
-            return Err(EcsError::MeshIndex {
+            return Err(CharacterError::MeshIndex {
                 mesh: name,
                 index,
                 value,
@@ -160,14 +191,31 @@ impl MeshAsset {
             morph: None,
             morph_offset: 0,
             rest_bounds,
+            joint: None,
+            source: None,
+            topology: Topology::Triangles,
         })
+    }
+
+    /// The mesh placed rigidly by skeleton joint `joint` (checked against the skeleton by
+    /// [`CharacterModel::new`]).
+    pub fn with_joint(mut self, joint: u16) -> Self {
+        self.joint = Some(joint);
+        self
+    }
+
+    /// The mesh with its source provenance and topology.
+    pub fn with_source(mut self, source: MeshSource, topology: Topology) -> Self {
+        self.source = Some(source);
+        self.topology = topology;
+        self
     }
 
     /// Adds morph targets.
     ///
     /// # Errors
-    /// [`EcsError::MeshStream`] when the targets are not for this mesh's vertex count.
-    pub fn with_morph(self, targets: MorphTargets) -> Result<Self, EcsError> {
+    /// [`CharacterError::MeshStream`] when the targets are not for this mesh's vertex count.
+    pub fn with_morph(self, targets: MorphTargets) -> Result<Self, CharacterError> {
         self.with_morph_at(targets, 0)
     }
 
@@ -175,9 +223,9 @@ impl MeshAsset {
     ///
     /// # Errors
     /// As [`Self::with_morph`].
-    pub fn with_morph_at(mut self, targets: MorphTargets, first: usize) -> Result<Self, EcsError> {
+    pub fn with_morph_at(mut self, targets: MorphTargets, first: usize) -> Result<Self, CharacterError> {
         if targets.vertex_count() != self.vertex_count() {
-            return Err(EcsError::MeshStream {
+            return Err(CharacterError::MeshStream {
                 mesh: self.name,
                 stream: "morph targets",
                 expected: self.positions.len(),
@@ -204,21 +252,24 @@ pub struct CharacterModel {
     pub skeleton: Arc<Skeleton>,
     /// Skins over the skeleton (one palette each per instance).
     pub skins: Vec<Arc<Skin>>,
-    /// Clips, played by index.
-    pub clips: Vec<Arc<Clip>>,
+    /// Clips, played by index (shared with every player of the model).
+    pub clips: Arc<[Arc<Clip>]>,
     /// Meshes; each instance spawns one mesh entity per mesh.
     pub meshes: Vec<Arc<MeshAsset>>,
     /// Size of each pose's morph weight array: the most weights any clip drives or any mesh
     /// has targets for.
     pub morph_count: usize,
+    /// Morph weights of the rest pose (what a character playing no clip shows), zero past
+    /// their end.
+    pub rest_morph_weights: Vec<f32>,
 }
 
 impl CharacterModel {
     /// A validated model, ready to be shared.
     ///
     /// # Errors
-    /// [`EcsError::SkinIndex`] for a mesh naming a skin that does not exist,
-    /// [`EcsError::SkinJoint`] for a skin joint outside the skeleton, [`EcsError::PaletteSize`]
+    /// [`CharacterError::SkinIndex`] for a mesh naming a skin that does not exist,
+    /// [`CharacterError::SkinJoint`] for a skin joint outside the skeleton, [`CharacterError::PaletteSize`]
     /// for a mesh bound to a palette of another size than its skin.
     pub fn new(
         name: impl Into<String>,
@@ -226,7 +277,22 @@ impl CharacterModel {
         skins: Vec<Skin>,
         clips: Vec<Clip>,
         meshes: Vec<MeshAsset>,
-    ) -> Result<Arc<Self>, EcsError> {
+    ) -> Result<Arc<Self>, CharacterError> {
+        Self::with_rest_morphs(name, skeleton, skins, clips, meshes, Vec::new())
+    }
+
+    /// As [`CharacterModel::new`], with the rest pose's morph weights (glTF's default weights).
+    ///
+    /// # Errors
+    /// As [`CharacterModel::new`].
+    pub fn with_rest_morphs(
+        name: impl Into<String>,
+        skeleton: Skeleton,
+        skins: Vec<Skin>,
+        clips: Vec<Clip>,
+        meshes: Vec<MeshAsset>,
+        rest_morph_weights: Vec<f32>,
+    ) -> Result<Arc<Self>, CharacterError> {
         let name = name.into();
         for (s, skin) in skins.iter().enumerate() {
             if let Some((index, &joint)) = skin
@@ -235,7 +301,7 @@ impl CharacterModel {
                 .enumerate()
                 .find(|(_, j)| **j as usize >= skeleton.len())
             {
-                return Err(EcsError::SkinJoint {
+                return Err(CharacterError::SkinJoint {
                     model: name,
                     skin: s,
                     index,
@@ -245,9 +311,19 @@ impl CharacterModel {
             }
         }
         for (m, mesh) in meshes.iter().enumerate() {
+            if let Some(joint) = mesh.joint
+                && joint as usize >= skeleton.len()
+            {
+                return Err(CharacterError::MeshJoint {
+                    model: name,
+                    mesh: m,
+                    joint,
+                    joints: skeleton.len(),
+                });
+            }
             if let Some((skin, binding)) = &mesh.skin {
                 let Some(s) = skins.get(*skin) else {
-                    return Err(EcsError::SkinIndex {
+                    return Err(CharacterError::SkinIndex {
                         model: name,
                         mesh: m,
                         skin: *skin,
@@ -255,7 +331,7 @@ impl CharacterModel {
                     });
                 };
                 if binding.palette_len() != s.len() {
-                    return Err(EcsError::PaletteSize {
+                    return Err(CharacterError::PaletteSize {
                         model: name,
                         mesh: m,
                         binding: binding.palette_len(),
@@ -272,13 +348,15 @@ impl CharacterModel {
                     .iter()
                     .map(|m| m.morph.as_ref().map_or(0, |t| m.morph_offset + t.len())),
             )
+            .chain([rest_morph_weights.len()])
             .max()
             .unwrap_or(0);
         Ok(Arc::new(Self {
+            rest_morph_weights,
             name,
             skeleton: Arc::new(skeleton),
             skins: skins.into_iter().map(Arc::new).collect(),
-            clips: clips.into_iter().map(Arc::new).collect(),
+            clips: clips.into_iter().map(Arc::new).collect::<Vec<_>>().into(),
             meshes: meshes.into_iter().map(Arc::new).collect(),
             morph_count,
         }))
