@@ -1,6 +1,7 @@
 //! `sinew bake MODEL [--clip NAME|INDEX] [--times T1,T2,...|--fps F] [--skin lbs|dqs]
-//! [--format json|glb] -o OUT`: samples a clip, applies morph targets then skinning, and writes
-//! the deformed meshes in world space.
+//! [--format json|glb] -o OUT`: plays a clip on a [`CharacterInstance`] (the one evaluation
+//! path: sample, blend, local → model, palettes, then each mesh's chain — morph targets, then
+//! skinning or rigid placement) and writes the deformed meshes in world space.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -8,8 +9,9 @@ use std::path::PathBuf;
 use anyhow::{Context, bail};
 use serde_json::json;
 use sinew_deform::skin::SkinMethod;
+use sinew_anim::LoopMode;
+use sinew_character::{CharacterInstance, CharacterModel, PlayParams};
 use sinew_gltf::Model;
-use sinew_gltf::deform::Deformer;
 use sinew_gltf::export::{BakedFrame, BakedPrimitive, baked_glb};
 
 /// Skinning method on the command line.
@@ -121,7 +123,19 @@ pub fn bake(
     method: SkinMethod,
 ) -> anyhow::Result<Vec<BakedFrame>> {
     let _span = tracing::info_span!("bake", model = %model.name, frames = times.len()).entered();
-    let mut deformer = Deformer::new(model)?;
+    let character = CharacterModel::from_gltf(model, &model.name)?;
+    let mut instance = CharacterInstance::new(
+        &character,
+        0,
+        &PlayParams {
+            clip,
+            time: 0.0,
+            speed: 1.0,
+            meshes: Some(method),
+        },
+    )?;
+    // Times are absolute clip times: clamp instead of wrapping at the clip's end.
+    instance.player_mut().set_loop_mode(LoopMode::Clamp);
     let bar = indicatif::ProgressBar::new(times.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len}")
@@ -130,24 +144,28 @@ pub fn bake(
     bar.set_message("baking");
     let mut frames = Vec::with_capacity(times.len());
     for &t in times {
-        let prims = deformer.evaluate(clip, t, method)?;
+        instance.player_mut().seek(t);
+        instance.evaluate();
+        instance.deform()?;
+        let mut primitives = Vec::with_capacity(instance.meshes().len());
+        for m in instance.meshes() {
+            let Some(source) = m.mesh.source else {
+                continue;
+            };
+            let src = &model.meshes[source.mesh].primitives[source.primitive];
+            primitives.push(BakedPrimitive {
+                node: source.node,
+                mesh: source.mesh,
+                primitive: source.primitive,
+                mode: src.mode,
+                positions: m.streams.positions.clone(),
+                normals: (!m.streams.normals.is_empty()).then(|| m.streams.normals.clone()),
+                indices: src.indices.clone(),
+            });
+        }
         frames.push(BakedFrame {
             time: t,
-            primitives: prims
-                .iter()
-                .map(|p| {
-                    let src = &model.meshes[p.mesh].primitives[p.primitive];
-                    BakedPrimitive {
-                        node: p.node,
-                        mesh: p.mesh,
-                        primitive: p.primitive,
-                        mode: src.mode,
-                        positions: p.positions.clone(),
-                        normals: p.normals.clone(),
-                        indices: src.indices.clone(),
-                    }
-                })
-                .collect(),
+            primitives,
         });
         bar.inc(1);
     }
