@@ -40,7 +40,10 @@ impl RootMotionDelta {
     /// `transform` moved by `delta`: `transform · (T(translation) · R_y(yaw))`.
     pub fn moved(transform: Affine3A, delta: RootMotion) -> Affine3A {
         transform
-            * Affine3A::from_rotation_translation(Quat::from_rotation_y(delta.yaw), delta.translation)
+            * Affine3A::from_rotation_translation(
+                Quat::from_rotation_y(delta.yaw),
+                delta.translation,
+            )
     }
 }
 

@@ -49,6 +49,13 @@ pub use components::{
     SkipAnimation, UpdateRate,
 };
 pub use playback::{AnimationEvent, PlayerCommand};
+pub use runtime::{
+    CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes,
+    spawn_character,
+};
+pub use sinew_anim::{FiredEvent, LoopMode, RootMotion};
+/// Errors of the ECS runtime (those of building characters, plus runtime settings).
+pub use sinew_character::CharacterError as EcsError;
 /// The one evaluation path this crate schedules (models, player, per-character stages,
 /// deformer chain, instance), re-exported so ECS users need one dependency.
 pub use sinew_character::{
@@ -57,13 +64,6 @@ pub use sinew_character::{
     LatticeShapeKeys, LatticeStage, MeshAsset, MeshDeformer, MeshSource, ModelPose, PlayParams,
     PlayerAction, SampledLayers, SkinPalettes, Streams, StreamsMut, StreamsRef, Topology,
     WarpStage,
-};
-pub use sinew_anim::{FiredEvent, LoopMode, RootMotion};
-/// Errors of the ECS runtime (those of building characters, plus runtime settings).
-pub use sinew_character::CharacterError as EcsError;
-pub use runtime::{
-    CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes,
-    spawn_character,
 };
 pub use sprite::{
     HandleAnimation, HandleAnimationError, HandleTargets, Sprite, SpriteImage, spawn_sprite,

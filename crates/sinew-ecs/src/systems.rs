@@ -263,7 +263,13 @@ pub(crate) fn sample_layers(
                     eval,
                 );
             } else {
-                state::sample(&ch.model, ch.id, &mut player, &mut layers, eval.rotation_mode);
+                state::sample(
+                    &ch.model,
+                    ch.id,
+                    &mut player,
+                    &mut layers,
+                    eval.rotation_mode,
+                );
             }
         },
     );

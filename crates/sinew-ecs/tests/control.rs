@@ -73,14 +73,12 @@ fn events_fire_backwards_and_in_clamp_mode() {
         ["lift", "step"],
         "backwards from 0.9 to -0.1 (wrapping to 0.9)"
     );
-    let t = rt
-        .world()
-        .get::<AnimationPlayer>(a)
-        .unwrap()
-        .time();
+    let t = rt.world().get::<AnimationPlayer>(a).unwrap().time();
     assert!((t - 0.9).abs() < 1e-4, "clock {t}");
 
-    rt.player_mut(a).unwrap().set_loop_mode(sinew_ecs::LoopMode::Clamp);
+    rt.player_mut(a)
+        .unwrap()
+        .set_loop_mode(sinew_ecs::LoopMode::Clamp);
     rt.player_mut(a).unwrap().set_speed(1.0);
     events.clear();
     for _ in 0..30 {
@@ -91,13 +89,7 @@ fn events_fire_backwards_and_in_clamp_mode() {
         events.is_empty(),
         "clamped at the end after passing no event: {events:?}"
     );
-    assert_eq!(
-        rt.world()
-            .get::<AnimationPlayer>(a)
-            .unwrap()
-            .time(),
-        1.0
-    );
+    assert_eq!(rt.world().get::<AnimationPlayer>(a).unwrap().time(), 1.0);
 }
 
 #[test]
@@ -131,12 +123,7 @@ fn update_rate_lod_evaluates_every_nth_frame_and_keeps_time() {
             "frame {frame}"
         );
         if frame.is_multiple_of(3) {
-            let t = |e| {
-                rt.world()
-                    .get::<AnimationPlayer>(e)
-                    .unwrap()
-                    .time()
-            };
+            let t = |e| rt.world().get::<AnimationPlayer>(e).unwrap().time();
             assert!(
                 (t(every) - t(lod)).abs() < 1e-5,
                 "frame {frame}: {} vs {}",
@@ -156,11 +143,7 @@ fn skipped_characters_keep_everything() {
     rt.run_frame();
     rt.world_mut().entity_mut(a).insert(SkipAnimation);
     let pose = rt.pose(a).unwrap().clone();
-    let clock = rt
-        .world()
-        .get::<AnimationPlayer>(a)
-        .unwrap()
-        .time();
+    let clock = rt.world().get::<AnimationPlayer>(a).unwrap().time();
     let mesh = rt.meshes(a)[0];
     let gen0 = rt.deformed(mesh).unwrap().generation;
     for _ in 0..5 {
@@ -168,13 +151,7 @@ fn skipped_characters_keep_everything() {
         assert_eq!(rt.extracted().characters, 0);
     }
     assert_eq!(rt.pose(a).unwrap(), &pose);
-    assert_eq!(
-        rt.world()
-            .get::<AnimationPlayer>(a)
-            .unwrap()
-            .time(),
-        clock
-    );
+    assert_eq!(rt.world().get::<AnimationPlayer>(a).unwrap().time(), clock);
     assert_eq!(rt.deformed(mesh).unwrap().generation, gen0);
     rt.world_mut().entity_mut(a).remove::<SkipAnimation>();
     rt.run_frame();

@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod parity;
+
 use std::sync::Arc;
 
 use glam::{Quat, Vec3};
