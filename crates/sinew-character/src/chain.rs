@@ -304,11 +304,7 @@ impl DeformerStack {
     /// # Errors
     /// The first stage error, with the stage's name; `out` may then hold a partial result, which
     /// the ECS Deform set marks as not updated.
-    pub fn run(
-        &mut self,
-        ctx: &DeformContext<'_>,
-        out: &mut Streams,
-    ) -> Result<(), DeformerError> {
+    pub fn run(&mut self, ctx: &DeformContext<'_>, out: &mut Streams) -> Result<(), DeformerError> {
         let mesh = ctx.mesh;
         out.size_like(mesh);
         self.scratch.size_like(mesh);

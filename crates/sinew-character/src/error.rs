@@ -31,7 +31,9 @@ pub enum CharacterError {
         skins: usize,
     },
     /// An unskinned mesh follows a joint outside the skeleton.
-    #[error("model `{model}`: mesh {mesh} follows joint {joint}, but the skeleton has {joints} joints")]
+    #[error(
+        "model `{model}`: mesh {mesh} follows joint {joint}, but the skeleton has {joints} joints"
+    )]
     MeshJoint {
         model: String,
         mesh: usize,
@@ -81,4 +83,3 @@ pub enum CharacterError {
         error: String,
     },
 }
-

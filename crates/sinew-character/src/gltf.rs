@@ -71,8 +71,13 @@ impl CharacterModel {
                 let binding = match skin {
                     Some((si, s)) if p.influences > 0 => Some((
                         si,
-                        SkinBinding::new(p.influences, p.joints.clone(), p.weights.clone(), s.len())
-                            .map_err(|e| gltf_err(what(), e.to_string()))?,
+                        SkinBinding::new(
+                            p.influences,
+                            p.joints.clone(),
+                            p.weights.clone(),
+                            s.len(),
+                        )
+                        .map_err(|e| gltf_err(what(), e.to_string()))?,
                     )),
                     _ => None,
                 };

@@ -181,4 +181,3 @@ impl LatticeStage {
         lattice::deform(&self.lattice, binding, &inp, &mut out).map_err(err)
     }
 }
-

@@ -47,5 +47,7 @@ pub use instance::{CharacterInstance, MeshInstance, PlayParams};
 pub use lattice_stage::{LatticeBind, LatticeShapeKeys, LatticeStage};
 pub use model::{Aabb, CharacterModel, MeshAsset, MeshSource, Topology};
 pub use player::{AnimationPlayer, PlayerAction};
-pub use state::{CharacterPose, CharacterState, EvalSettings, ModelPose, SampledLayers, SkinPalettes};
+pub use state::{
+    CharacterPose, CharacterState, EvalSettings, ModelPose, SampledLayers, SkinPalettes,
+};
 pub use warp_stage::WarpStage;

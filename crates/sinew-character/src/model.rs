@@ -223,7 +223,11 @@ impl MeshAsset {
     ///
     /// # Errors
     /// As [`Self::with_morph`].
-    pub fn with_morph_at(mut self, targets: MorphTargets, first: usize) -> Result<Self, CharacterError> {
+    pub fn with_morph_at(
+        mut self,
+        targets: MorphTargets,
+        first: usize,
+    ) -> Result<Self, CharacterError> {
         if targets.vertex_count() != self.vertex_count() {
             return Err(CharacterError::MeshStream {
                 mesh: self.name,

@@ -148,7 +148,9 @@ impl AnimationPlayer {
 
     /// End-of-clip behaviour.
     pub fn loop_mode(&self) -> LoopMode {
-        self.player.as_ref().map_or_else(LoopMode::default, Player::loop_mode)
+        self.player
+            .as_ref()
+            .map_or_else(LoopMode::default, Player::loop_mode)
     }
 
     /// Sets the end-of-clip behaviour.
@@ -247,9 +249,16 @@ impl AnimationPlayer {
     /// clip in the model.
     pub fn fired(&self) -> impl ExactSizeIterator<Item = (usize, &FiredEvent)> {
         let (cur, fading) = self.fired_clips;
-        self.fired
-            .iter()
-            .map(move |e| (if e.fading_out { fading.unwrap_or(cur) } else { cur }, e))
+        self.fired.iter().map(move |e| {
+            (
+                if e.fading_out {
+                    fading.unwrap_or(cur)
+                } else {
+                    cur
+                },
+                e,
+            )
+        })
     }
 
     /// The layers to sample this frame, current first: `(clip, time, weight)` with the
@@ -261,12 +270,11 @@ impl AnimationPlayer {
         let cur = p.clip().id();
         let old = p.fading_clip().map(|c| c.id());
         let [c0, c1] = &mut self.contexts;
-        let (ctx_cur, ctx_old) =
-            if c1.clip_id() == cur || old.is_some_and(|o| c0.clip_id() == o) {
-                (c1, c0)
-            } else {
-                (c0, c1)
-            };
+        let (ctx_cur, ctx_old) = if c1.clip_id() == cur || old.is_some_and(|o| c0.clip_id() == o) {
+            (c1, c0)
+        } else {
+            (c0, c1)
+        };
         let w = p.fade_weight();
         let current = Layer {
             clip: p.clip(),

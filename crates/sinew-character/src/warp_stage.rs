@@ -90,4 +90,3 @@ impl Deformer {
         Self::Warp(Box::new(stage))
     }
 }
-

@@ -8,9 +8,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use serde_json::json;
-use sinew_deform::skin::SkinMethod;
 use sinew_anim::LoopMode;
 use sinew_character::{CharacterInstance, CharacterModel, PlayParams};
+use sinew_deform::skin::SkinMethod;
 use sinew_gltf::Model;
 use sinew_gltf::export::{BakedFrame, BakedPrimitive, baked_glb};
 
