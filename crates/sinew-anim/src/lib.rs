@@ -75,4 +75,6 @@ pub use player::{FiredEvent, LoopMode, MAX_LOOPS_PER_STEP, Player, PlayerBuffers
 pub use pose::LocalPose;
 pub use sample::{RotationMode, SamplingContext, sample, sample_uncached};
 pub use sinew_math::{DualQuat, SkinPalette};
-pub use skeleton::{JointDef, JointRemap, MAX_JOINTS, NO_PARENT, Skeleton, Skin, Transform};
+pub use skeleton::{
+    JointDef, JointRemap, MAX_JOINTS, NO_PARENT, Skeleton, Skin, Transform, topological_order,
+};

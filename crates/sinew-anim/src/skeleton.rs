@@ -1,6 +1,9 @@
 //! Skeletons (joint hierarchy in topological order with a rest pose) and skins (a subset of a
 //! skeleton's joints with inverse bind matrices).
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
 use glam::{Affine3A, Quat, Vec3};
 
 use crate::error::AnimError;
@@ -103,6 +106,83 @@ impl JointRemap {
     }
 }
 
+/// The one parents-first order of a forest given by parent links (`parents[j]` is joint `j`'s
+/// parent, `None` for a root), as input indices: `order[k]` is the input joint placed k-th.
+///
+/// Rule (Kahn's algorithm with a min-heap): of the joints whose parent is already placed
+/// (roots from the start), the one with the smallest input index comes next. So every parent
+/// comes before its children, an input that is already topological keeps its order exactly,
+/// siblings (and roots) keep their input order, and the result is deterministic: it is the
+/// lexicographically smallest topological order. O(n log n); allocates (set-up code).
+///
+/// [`Skeleton::new`], glTF import (its node order) and `sinew weights` (its rig joints) all
+/// order joints with this function.
+///
+/// # Errors
+/// [`AnimError::ParentOutOfRange`] for a parent `≥ parents.len()` (the first such joint), and
+/// [`AnimError::Cycle`] when some joints are their own ancestors, naming the smallest index on
+/// the cycle that the smallest unplaced joint leads to. Both leave `name` empty (this function
+/// sees no names; [`Skeleton::new`] fills it in).
+pub fn topological_order(parents: &[Option<usize>]) -> Result<Vec<usize>, AnimError> {
+    let n = parents.len();
+    // Children of each joint in input order, as one list with per-joint starts.
+    let mut start = vec![0usize; n + 1];
+    for (joint, p) in parents.iter().enumerate() {
+        if let Some(p) = *p {
+            if p >= n {
+                return Err(AnimError::ParentOutOfRange {
+                    joint,
+                    name: String::new(),
+                    parent: p,
+                    count: n,
+                });
+            }
+            start[p + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut children = vec![0usize; start[n]];
+    for (j, p) in parents.iter().enumerate() {
+        if let Some(p) = *p {
+            children[fill[p]] = j;
+            fill[p] += 1;
+        }
+    }
+    let mut ready: BinaryHeap<Reverse<usize>> = parents
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.is_none())
+        .map(|(j, _)| Reverse(j))
+        .collect();
+    let mut order = Vec::with_capacity(n);
+    let mut placed = vec![false; n];
+    while let Some(Reverse(j)) = ready.pop() {
+        order.push(j);
+        placed[j] = true;
+        ready.extend(children[start[j]..start[j + 1]].iter().map(|&c| Reverse(c)));
+    }
+    if order.len() < n {
+        // Every unplaced joint's parent is unplaced, so n parent steps from one land on a cycle.
+        let mut j = placed.iter().position(|&p| !p).unwrap_or(0);
+        for _ in 0..n {
+            j = parents[j].unwrap_or(j);
+        }
+        let (mut smallest, mut k) = (j, parents[j].unwrap_or(j));
+        while k != j {
+            smallest = smallest.min(k);
+            k = parents[k].unwrap_or(j);
+        }
+        return Err(AnimError::Cycle {
+            joint: smallest,
+            name: String::new(),
+        });
+    }
+    Ok(order)
+}
+
 /// A joint hierarchy: names, parents (every parent index is smaller than its child's, so one
 /// forward pass computes model transforms) and the rest pose. Immutable once built; share it
 /// between instances behind an `Arc`.
@@ -114,15 +194,16 @@ pub struct Skeleton {
 }
 
 impl Skeleton {
-    /// Builds a skeleton from joints in any order. Joints are reordered (stably: an input that is
-    /// already topological keeps its order) so that parents come before children; the returned
-    /// [`JointRemap`] says where each input joint went.
+    /// Builds a skeleton from joints in any order. Joints are reordered by [`topological_order`]
+    /// (parents before children; an input that is already topological keeps its order, siblings
+    /// keep their input order); the returned [`JointRemap`] says where each input joint went.
     ///
     /// Rest rotations that are not unit length are normalised (with a `tracing` warning).
     ///
     /// # Errors
     /// [`AnimError::TooManyJoints`] above 65535 joints, [`AnimError::ParentOutOfRange`],
-    /// [`AnimError::Cycle`] (a joint that is its own ancestor, including its own parent),
+    /// [`AnimError::Cycle`] (a joint that is its own ancestor, including its own parent; the
+    /// smallest input index on the cycle is named),
     /// [`AnimError::BadRestTransform`] for non-finite values or a zero rotation.
     pub fn new(joints: Vec<JointDef>) -> Result<(Skeleton, JointRemap), AnimError> {
         let n = joints.len();
@@ -150,38 +231,14 @@ impl Skeleton {
                 });
             }
         }
-        // Stable topological order: visit joints in input order, placing each joint's unplaced
-        // ancestors first. State: 0 = unplaced, 1 = on the current chain, 2 = placed.
-        let mut state = vec![0u8; n];
-        let mut order: Vec<usize> = Vec::with_capacity(n);
-        let mut chain: Vec<usize> = Vec::new();
-        for start in 0..n {
-            let mut j = start;
-            chain.clear();
-            while state[j] == 0 {
-                state[j] = 1;
-                chain.push(j);
-                match joints[j].parent {
-                    Some(p) => j = p,
-                    None => break,
-                }
-            }
-            // If we stopped on a joint that is on the current chain (not because we reached a
-            // root), there is a cycle.
-            if let Some(&last) = chain.last()
-                && let Some(p) = joints[last].parent
-                && state[p] == 1
-            {
-                return Err(AnimError::Cycle {
-                    joint: p,
-                    name: joints[p].name.clone(),
-                });
-            }
-            for &c in chain.iter().rev() {
-                state[c] = 2;
-                order.push(c);
-            }
-        }
+        let parents: Vec<Option<usize>> = joints.iter().map(|j| j.parent).collect();
+        let order = topological_order(&parents).map_err(|e| match e {
+            AnimError::Cycle { joint, .. } => AnimError::Cycle {
+                joint,
+                name: joints[joint].name.clone(),
+            },
+            e => e,
+        })?;
         let mut old_to_new = vec![0u16; n];
         for (new, &old) in order.iter().enumerate() {
             old_to_new[old] = new as u16;

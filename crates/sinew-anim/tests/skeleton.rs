@@ -153,3 +153,119 @@ fn skins_validate_and_default_to_identity() {
             .abs_diff_eq((-Vec3::X - Vec3::Y).into(), 1e-6)
     );
 }
+
+/// O(n²) reference for [`topological_order`]'s rule: repeatedly place the smallest unplaced
+/// joint whose parent is placed.
+fn reference_order(parents: &[Option<usize>]) -> Option<Vec<usize>> {
+    let n = parents.len();
+    let mut placed = vec![false; n];
+    let mut order = Vec::new();
+    while order.len() < n {
+        let next = (0..n).find(|&j| !placed[j] && parents[j].is_none_or(|p| placed[p]))?;
+        placed[next] = true;
+        order.push(next);
+    }
+    Some(order)
+}
+
+#[test]
+fn topological_order_keeps_siblings_and_roots_in_input_order() {
+    // 0 = child of 2, 1 = root, 2 = root: roots keep their order, the child follows its parent.
+    assert_eq!(
+        topological_order(&[Some(2), None, None]).unwrap(),
+        [1, 2, 0]
+    );
+    // The skeleton test's input: root, arm, hand, head.
+    assert_eq!(
+        topological_order(&[Some(2), None, Some(1), Some(1)]).unwrap(),
+        [1, 2, 0, 3]
+    );
+    // Already topological: unchanged.
+    assert_eq!(
+        topological_order(&[None, Some(0), Some(0), Some(1)]).unwrap(),
+        [0, 1, 2, 3]
+    );
+    assert_eq!(topological_order(&[]).unwrap(), Vec::<usize>::new());
+}
+
+#[test]
+fn topological_order_names_the_cycle_and_bad_parents() {
+    // 0 is a root, 1 → 3 → 2 → 1 is a cycle, 4 hangs below it: the smallest on the cycle is 1.
+    assert_eq!(
+        topological_order(&[None, Some(3), Some(1), Some(2), Some(2)]).unwrap_err(),
+        AnimError::Cycle {
+            joint: 1,
+            name: String::new()
+        }
+    );
+    assert_eq!(
+        topological_order(&[Some(0)]).unwrap_err(),
+        AnimError::Cycle {
+            joint: 0,
+            name: String::new()
+        }
+    );
+    assert_eq!(
+        topological_order(&[None, Some(5)]).unwrap_err(),
+        AnimError::ParentOutOfRange {
+            joint: 1,
+            name: String::new(),
+            parent: 5,
+            count: 2
+        }
+    );
+    // Skeleton::new names the joint.
+    let cyc = vec![
+        JointDef::new("root", None, Transform::IDENTITY),
+        JointDef::new("a", Some(2), Transform::IDENTITY),
+        JointDef::new("b", Some(1), Transform::IDENTITY),
+    ];
+    assert_eq!(
+        Skeleton::new(cyc).unwrap_err(),
+        AnimError::Cycle {
+            joint: 1,
+            name: "a".into()
+        }
+    );
+}
+
+proptest::proptest! {
+    /// Random forests in random input order: the order is the reference rule's, every parent
+    /// comes first, and the skeleton's remap agrees with it.
+    #[test]
+    fn topological_order_matches_the_reference(
+        links in proptest::collection::vec(proptest::option::weighted(0.8, 0usize..1000), 1..60),
+        perm_seed in 0u64..1000,
+    ) {
+        // Joint i's parent is a joint before it in a hidden order, then the labels are shuffled.
+        let n = links.len();
+        let mut label: Vec<usize> = (0..n).collect();
+        let mut s = perm_seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        for i in (1..n).rev() {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            label.swap(i, (s >> 33) as usize % (i + 1));
+        }
+        let mut parents = vec![None; n];
+        for (i, l) in links.iter().enumerate() {
+            parents[label[i]] = if i == 0 { None } else { l.map(|p| label[p % i]) };
+        }
+        let order = topological_order(&parents).unwrap();
+        proptest::prop_assert_eq!(Some(order.clone()), reference_order(&parents));
+        let mut pos = vec![0; n];
+        for (k, &j) in order.iter().enumerate() {
+            pos[j] = k;
+        }
+        for j in 0..n {
+            if let Some(p) = parents[j] {
+                proptest::prop_assert!(pos[p] < pos[j]);
+            }
+        }
+        let defs = parents
+            .iter()
+            .map(|&p| JointDef::new("", p, Transform::IDENTITY))
+            .collect();
+        let (_, remap) = Skeleton::new(defs).unwrap();
+        let expect: Vec<u16> = order.iter().map(|&j| j as u16).collect();
+        proptest::prop_assert_eq!(remap.new_to_old, expect);
+    }
+}
