@@ -72,6 +72,62 @@ fn skin_all(
     (po, no)
 }
 
+/// Each group of K weights normalised in f32, then multiplied by `f`.
+fn normalised_times(w: &[f32], f: f32) -> Vec<f32> {
+    w.chunks_exact(K)
+        .flat_map(|g| {
+            let s: f32 = g.iter().sum();
+            g.iter().map(move |x| x / s * f)
+        })
+        .collect()
+}
+
+/// The weights of a fresh `lbs_equals_dqs_for_translations` failure: they sum to 0.999985 in
+/// f32, inside the old renormalisation tolerance, and LBS gave x = 0.91512126 for 0.9151353
+/// under identity joints. Every vertex is now renormalised at bind time.
+#[test]
+fn lbs_equals_dqs_for_weights_summing_to_0_99998() {
+    let w = [0.1603281f32, 0.5375561, 0.13712546, 0.16497491];
+    let off = (w.iter().sum::<f32>() - 1.0).abs();
+    assert!(off > 1e-5 && off < 1e-4, "sum off 1 by {off}: inside the old tolerance");
+    let p = [Vec3::new(0.9151353, -0.25, 0.5)];
+    let n = [Vec3::Y];
+    let joints = [0u16, 1, 2, 3];
+    for ts in [
+        [Vec3::ZERO; 4],
+        [
+            Vec3::X,
+            Vec3::new(0.0, -2.0, 1.0),
+            Vec3::new(0.5, 0.5, -3.0),
+            Vec3::Z,
+        ],
+    ] {
+        let mats: Vec<Affine3A> = ts.iter().map(|&t| Affine3A::from_translation(t)).collect();
+        let pal = palette(&mats);
+        let (a, _) = skin_all(SkinMethod::Lbs, &pal, &joints, &w, &p, &n);
+        let (b, _) = skin_all(SkinMethod::Dqs, &pal, &joints, &w, &p, &n);
+        // f64 reference: the position plus the normalised blend of the translations.
+        let sum: f64 = w.iter().map(|&x| f64::from(x)).sum();
+        let t: glam::DVec3 = ts
+            .iter()
+            .zip(&w)
+            .map(|(t, &x)| t.as_dvec3() * (f64::from(x) / sum))
+            .sum();
+        let e = p[0].as_dvec3() + t;
+        assert!(
+            (a[0] - b[0]).length() < 1e-6,
+            "LBS {} vs DQS {}",
+            a[0],
+            b[0]
+        );
+        assert!(
+            (a[0].as_dvec3() - e).length() < 1e-6,
+            "LBS {} vs f64 {e}",
+            a[0]
+        );
+    }
+}
+
 fn palette(m: &[Affine3A]) -> SkinPalette {
     let mut p = SkinPalette::with_len(m.len());
     p.set_from_matrices(m);
@@ -112,8 +168,19 @@ proptest! {
         }
     }
 
+    /// Random weights are rescaled by one random factor close to 1 per case (sums within the
+    /// warning tolerance, as the weights that once failed here); every vertex is renormalised
+    /// at bind time, so LBS and DQS agree to rounding either way.
     #[test]
-    fn lbs_equals_dqs_for_translations(ts in prop::collection::vec(vec3(3.0), 6), (_m, p, n, joints, w) in rig(6)) {
+    fn lbs_equals_dqs_for_translations(
+        ts in prop::collection::vec(vec3(3.0), 6),
+        (_m, p, n, joints, w) in rig(6),
+        near_one in prop::option::of(0.9999f32..1.0001),
+    ) {
+        let w = match near_one {
+            Some(f) => normalised_times(&w, f),
+            None => w,
+        };
         let mats: Vec<Affine3A> = ts.iter().map(|&t| Affine3A::from_translation(t)).collect();
         let pal = palette(&mats);
         let (a, an) = skin_all(SkinMethod::Lbs, &pal, &joints, &w, &p, &n);

@@ -6,7 +6,8 @@
 //! weights (`f32`) in fixed groups of K per vertex (any K ≥ 1; zero-weight padding is fine).
 //!
 //! - **Validation once**: [`SkinBinding::new`] checks lengths, joint indices and weights,
-//!   renormalises weights (with a `tracing` warning) and sorts each vertex's influences by
+//!   repairs weights by the one rule of [`repair_influences`] (which glTF import and
+//!   `sinew weights` run too) and sorts each vertex's influences by
 //!   decreasing weight (stable), so the DQS pivot — the heaviest influence, first on ties — is
 //!   always slot 0. [`skin`] then only checks stream lengths and the palette length; the inner
 //!   loop runs on validated data without bounds checks and allocates nothing.
@@ -35,6 +36,7 @@
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod blocks;
+mod repair;
 mod scalar;
 #[cfg(target_arch = "x86_64")]
 mod sse2;
@@ -42,6 +44,8 @@ mod sse2;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use sinew_math::SkinPalette;
+
+pub use repair::{RepairReport, WEIGHT_SUM_EPS, repair_influences};
 
 /// Vertices per rayon task in [`skin_par`]; a multiple of the SIMD widths (8 and 4).
 pub const PAR_CHUNK: usize = 4096;
@@ -122,19 +126,16 @@ pub struct SkinBinding {
 /// Largest palette the SIMD paths take (their joint offsets, `joint × 8`, are `u16`).
 pub const MAX_SIMD_JOINTS: usize = 8192;
 
-/// Tolerance on the weight sum beyond which weights are renormalised.
-pub const WEIGHT_SUM_EPS: f32 = 1e-4;
-
 impl SkinBinding {
     /// Validates and prepares `K = influences_per_vertex` joints and weights per vertex.
     ///
     /// Errors: `K = 0`, lengths not equal or not a multiple of K, a joint `≥ palette_len`, a
     /// weight that is NaN, infinite or negative (each naming the vertex and slot).
-    /// Repairs (each reported once with a `tracing` warning giving the count and first vertex):
-    /// weights whose sum differs from 1 by more than [`WEIGHT_SUM_EPS`] are divided by their
-    /// sum; all-zero weights are bound to joint 0 (the skin's root) with weight 1. Each vertex's
-    /// influences are then sorted by decreasing weight (stable), which leaves the results
-    /// unchanged and puts the DQS pivot in slot 0.
+    /// Repairs: [`repair_influences`] (every vertex rescaled to sum to 1 as exactly as `f32`
+    /// allows; all-zero weights bound to joint 0, the skin's root, with weight 1; a `tracing`
+    /// warning with the count and first vertex for sums off by more than [`WEIGHT_SUM_EPS`]
+    /// and for all-zero vertices). Each vertex's influences are then sorted by decreasing
+    /// weight (stable), which leaves the results unchanged and puts the DQS pivot in slot 0.
     pub fn new(
         influences_per_vertex: usize,
         mut joints: Vec<u16>,
@@ -145,56 +146,24 @@ impl SkinBinding {
         if k == 0 {
             return Err(SkinError::NoInfluences);
         }
-        if !joints.len().is_multiple_of(k) {
-            return Err(SkinError::LengthMismatch {
-                what: "joints (not a multiple of influences per vertex)",
-                expected: joints.len().div_ceil(k) * k,
-                found: joints.len(),
+        if let Some((idx, &joint)) = joints
+            .iter()
+            .enumerate()
+            .find(|(_, j)| usize::from(**j) >= palette_len)
+        {
+            return Err(SkinError::JointOutOfRange {
+                vertex: idx / k,
+                slot: idx % k,
+                joint,
+                palette_len,
             });
         }
-        if weights.len() != joints.len() {
-            return Err(SkinError::LengthMismatch {
-                what: "weights",
-                expected: joints.len(),
-                found: weights.len(),
-            });
-        }
+        repair_influences(&mut joints, &mut weights, k)?;
         let n = joints.len() / k;
-        for (idx, (&j, &w)) in joints.iter().zip(&weights).enumerate() {
-            if usize::from(j) >= palette_len {
-                return Err(SkinError::JointOutOfRange {
-                    vertex: idx / k,
-                    slot: idx % k,
-                    joint: j,
-                    palette_len,
-                });
-            }
-            if !w.is_finite() || w < 0.0 {
-                return Err(SkinError::BadWeight {
-                    vertex: idx / k,
-                    slot: idx % k,
-                    weight: w,
-                });
-            }
-        }
-        let mut renormalised = (0usize, usize::MAX);
-        let mut zeroed = (0usize, usize::MAX);
         let mut order: Vec<(u16, f32)> = Vec::with_capacity(k);
         for v in 0..n {
             let js = &mut joints[v * k..(v + 1) * k];
             let ws = &mut weights[v * k..(v + 1) * k];
-            let sum: f32 = ws.iter().sum();
-            if sum <= 0.0 {
-                ws.fill(0.0);
-                js.fill(0);
-                ws[0] = 1.0;
-                zeroed.0 += 1;
-                zeroed.1 = zeroed.1.min(v);
-            } else if (sum - 1.0).abs() > WEIGHT_SUM_EPS {
-                ws.iter_mut().for_each(|w| *w /= sum);
-                renormalised.0 += 1;
-                renormalised.1 = renormalised.1.min(v);
-            }
             order.clear();
             order.extend(js.iter().copied().zip(ws.iter().copied()));
             // Stable: equal weights keep their order, so "first on ties" is preserved.
@@ -203,20 +172,6 @@ impl SkinBinding {
                 js[slot] = *j;
                 ws[slot] = *w;
             }
-        }
-        if renormalised.0 > 0 {
-            tracing::warn!(
-                count = renormalised.0,
-                first_vertex = renormalised.1,
-                "skin binding: weights did not sum to 1; renormalised"
-            );
-        }
-        if zeroed.0 > 0 {
-            tracing::warn!(
-                count = zeroed.0,
-                first_vertex = zeroed.1,
-                "skin binding: all-zero weights; bound to joint 0 (root)"
-            );
         }
         // Only the x86-64 SIMD paths read them.
         let joint_rows = if cfg!(target_arch = "x86_64") && palette_len <= MAX_SIMD_JOINTS {
