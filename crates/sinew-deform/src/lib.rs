@@ -8,12 +8,14 @@
 //! - [`warp`]: 2D moving-least-squares warps and image resampling.
 //! - [`cage`]: cage deformation by mean value or harmonic coordinates.
 //! - [`skin2d`]: 2D skinned image warps (handles with transforms blended by weights).
+//! - [`raster`]: the one triangle rasteriser (half-open coverage) both image warps use.
 //!
 //! This crate knows nothing of ECS, glTF or the GPU.
 
 pub mod cage;
 pub mod lattice;
 pub mod morph;
+pub mod raster;
 pub mod skin;
 pub mod skin2d;
 pub mod warp;

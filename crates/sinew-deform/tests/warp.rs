@@ -438,3 +438,89 @@ fn astronaut_pixels_at_targets_match_source_at_handles() {
         }
     }
 }
+
+mod raster_rule {
+    //! The one rasteriser's coverage rule: two triangles sharing an edge cover every pixel of
+    //! their union exactly once.
+
+    use glam::{DVec2, Vec2};
+    use proptest::prelude::*;
+    use sinew_deform::raster::{Triangle, for_each_span};
+
+    const W: usize = 16;
+    const H: usize = 16;
+
+    /// A point on a quarter-pixel lattice (so pixel centres often lie exactly on edges and
+    /// vertices), partly outside the image so clipping is exercised.
+    fn point() -> impl Strategy<Value = Vec2> {
+        (-8i32..72, -8i32..72).prop_map(|(x, y)| Vec2::new(x as f32 * 0.25, y as f32 * 0.25))
+    }
+
+    fn orient(a: DVec2, b: DVec2, p: DVec2) -> f64 {
+        (b - a).perp_dot(p - a)
+    }
+
+    fn in_closed(t: [DVec2; 3], p: DVec2) -> bool {
+        let e = [
+            orient(t[0], t[1], p),
+            orient(t[1], t[2], p),
+            orient(t[2], t[0], p),
+        ];
+        e.iter().all(|&x| x >= 0.0) || e.iter().all(|&x| x <= 0.0)
+    }
+
+    fn dist_to_segment(a: DVec2, b: DVec2, p: DVec2) -> f64 {
+        let ab = b - a;
+        let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+        (a + ab * t - p).length()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        /// Random quads `a c b d` split along `a b`: no pixel is covered twice, every pixel
+        /// centre inside the union (off its outer boundary) is covered once, centres on the
+        /// shared diagonal included, and none outside is covered.
+        #[test]
+        fn shared_edge_covers_the_union_exactly_once(
+            a in point(), b in point(), c in point(), d in point(), flip in any::<bool>()
+        ) {
+            let (ad, bd) = (a.as_dvec2(), b.as_dvec2());
+            // c left of a → b, d right of it (reflected through the edge's midpoint when on the
+            // same side, which stays on the lattice): the triangles do not overlap and their
+            // union is the quad a c b d.
+            let (c, d) = if orient(ad, bd, c.as_dvec2()) < 0.0 { (d, c) } else { (c, d) };
+            let d = if orient(ad, bd, d.as_dvec2()) > 0.0 { a + b - d } else { d };
+            let (cd, dd) = (c.as_dvec2(), d.as_dvec2());
+            prop_assume!(orient(ad, bd, cd) > 0.5 && orient(ad, bd, dd) < -0.5);
+            let t1 = Triangle::new([a, b, c], [a, b, c]);
+            // The second triangle listed from another vertex and winding (order must not
+            // matter).
+            let t2 = if flip {
+                Triangle::new([d, b, a], [d, b, a])
+            } else {
+                Triangle::new([b, a, d], [b, a, d])
+            };
+            let mut count = vec![0u8; W * H];
+            for_each_span(&[t1, t2], W, H, |y, xs, xe, _| {
+                for x in xs..=xe {
+                    count[y * W + x] += 1;
+                }
+            });
+            let outer = [(ad, cd), (cd, bd), (bd, dd), (dd, ad)];
+            for y in 0..H {
+                for x in 0..W {
+                    let p = DVec2::new(x as f64, y as f64);
+                    let n = count[y * W + x];
+                    prop_assert!(n <= 1, "pixel ({x}, {y}) covered {n} times");
+                    let near_outer = outer.iter().any(|&(u, v)| dist_to_segment(u, v, p) < 1e-3);
+                    if near_outer {
+                        continue;
+                    }
+                    let inside = in_closed([ad, bd, cd], p) || in_closed([ad, bd, dd], p);
+                    prop_assert_eq!(n, inside as u8, "pixel ({}, {}) inside = {}", x, y, inside);
+                }
+            }
+        }
+    }
+}

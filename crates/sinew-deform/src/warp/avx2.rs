@@ -3,7 +3,7 @@
 //! Per lane it computes the same source position as the scalar loop (`m0·x + m1·y + m2`,
 //! multiply then add, no fusing), the same clamp and truncations, gathers the four RGBA8 taps,
 //! and blends each channel in f32. Every intermediate is an integer below 2²⁴, so the f32
-//! arithmetic is exact and the pixels equal the scalar [`super::bilinear`] bit for bit.
+//! arithmetic is exact and the pixels equal the scalar [`super::resample::bilinear`] bit for bit.
 //! Helpers carry `#[target_feature]` and no closure is used (a closure would not inherit the
 //! features and its intrinsics would become calls).
 
