@@ -12,12 +12,15 @@
 //!   the polar stretch `S_j` (`A_j = R_j S_j`) is blended linearly on the rest vertex, then the
 //!   rigid parts by DCS.
 //! - [`warp_image_mesh`]: resamples an image through a deformed triangle mesh (each deformed
-//!   triangle is rasterised and sampled bilinearly at the matching rest position).
+//!   triangle is rasterised by [`crate::raster`] and sampled bilinearly at the matching rest
+//!   position).
 //!
 //! Kernels are plain functions over slices: validated once, allocation-free, deterministic.
 
 use glam::{Affine2, Mat2, Vec2};
-use tracing::warn;
+
+use crate::raster::{Triangle, for_each_span};
+use crate::skin::SkinError;
 
 /// Errors of the 2D skinning kernels.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -77,14 +80,17 @@ pub struct Skin2dBinding {
 }
 
 impl Skin2dBinding {
-    /// Validates and stores influences. Rows that do not sum to 1 are renormalised (warning
-    /// with the count); an all-zero row is bound to its first handle slot (warning).
+    /// Validates and stores influences, repaired by the one rule of
+    /// [`crate::skin::repair_influences`]: every row is rescaled to sum to 1 (a `tracing`
+    /// warning with the count when some were off by more than
+    /// [`crate::skin::WEIGHT_SUM_EPS`]); an all-zero row is bound to handle 0 with weight 1
+    /// (warning).
     ///
     /// # Errors
     /// Zero K, length mismatch, out-of-range handle, negative or non-finite weight.
     pub fn new(
         influences: usize,
-        handles: Vec<u16>,
+        mut handles: Vec<u16>,
         mut weights: Vec<f32>,
         handle_count: usize,
     ) -> Result<Self, Skin2dError> {
@@ -98,51 +104,37 @@ impl Skin2dBinding {
                 got: handles.len(),
             });
         }
-        let n = handles.len() / influences;
-        let (mut renorm, mut zero) = (0usize, 0usize);
-        for v in 0..n {
-            let g = v * influences..(v + 1) * influences;
-            for (s, (&h, &w)) in handles[g.clone()]
-                .iter()
-                .zip(&weights[g.clone()])
-                .enumerate()
-            {
-                if h as usize >= handle_count {
-                    return Err(Skin2dError::HandleOutOfRange {
-                        vertex: v,
-                        handle: h,
-                        count: handle_count,
-                    });
-                }
-                if !w.is_finite() || w < 0.0 {
-                    return Err(Skin2dError::BadWeight {
-                        vertex: v,
-                        slot: s,
-                        value: w,
-                    });
-                }
-            }
-            let sum: f32 = weights[g.clone()].iter().sum();
-            if sum <= 0.0 {
-                weights[g.start] = 1.0;
-                zero += 1;
-            } else if (sum - 1.0).abs() > 1e-5 {
-                weights[g].iter_mut().for_each(|w| *w /= sum);
-                renorm += 1;
-            }
+        if let Some(i) = handles.iter().position(|&h| h as usize >= handle_count) {
+            return Err(Skin2dError::HandleOutOfRange {
+                vertex: i / influences,
+                handle: handles[i],
+                count: handle_count,
+            });
         }
-        if renorm > 0 {
-            warn!(
-                vertices = renorm,
-                "skin2d: weights renormalised to sum to 1"
-            );
-        }
-        if zero > 0 {
-            warn!(
-                vertices = zero,
-                "skin2d: all-zero weights bound to the first handle slot"
-            );
-        }
+        crate::skin::repair_influences(&mut handles, &mut weights, influences).map_err(
+            |e| match e {
+                SkinError::BadWeight {
+                    vertex,
+                    slot,
+                    weight,
+                } => Skin2dError::BadWeight {
+                    vertex,
+                    slot,
+                    value: weight,
+                },
+                SkinError::LengthMismatch {
+                    what,
+                    expected,
+                    found,
+                } => Skin2dError::LengthMismatch {
+                    what,
+                    expected,
+                    got: found,
+                },
+                // NoInfluences (checked above; repair_influences returns no other error).
+                _ => Skin2dError::ZeroInfluences,
+            },
+        )?;
         Ok(Self {
             k: influences,
             handles,
@@ -324,9 +316,12 @@ pub fn skin2d(
 }
 
 /// Resamples `src` (RGBA8, `src_w × src_h`) into `dst` (`dst_w × dst_h`) through a deformed
-/// triangle mesh: every pixel centre covered by a deformed triangle takes the bilinear sample of
-/// `src` at the corresponding rest position; uncovered pixels are left untouched (callers clear
-/// `dst` first). Triangles are drawn in order (later ones win where a fold overlaps).
+/// triangle mesh. Positions are in pixels with pixel `(x, y)` centred at `(x + ½, y + ½)`.
+/// Every pixel centre a deformed triangle covers by [`crate::raster`]'s half-open rule (so a
+/// centre on an edge two triangles share is written once, by one of them) takes the bilinear
+/// sample of `src` at the same barycentric point of the rest triangle; uncovered pixels are
+/// left untouched (callers clear `dst` first). Triangles are drawn in order (later ones win
+/// where a fold overlaps).
 ///
 /// # Errors
 /// Length mismatches, out-of-range triangle indices.
@@ -378,8 +373,8 @@ pub fn warp_image_mesh(
         return Ok(());
     }
     let sample = |p: Vec2, out: &mut [u8]| {
-        let x = (p.x - 0.5).clamp(0.0, (src_w - 1) as f32);
-        let y = (p.y - 0.5).clamp(0.0, (src_h - 1) as f32);
+        let x = p.x.clamp(0.0, (src_w - 1) as f32);
+        let y = p.y.clamp(0.0, (src_h - 1) as f32);
         let (x0, y0) = (x.floor() as usize, y.floor() as usize);
         let (x1, y1) = ((x0 + 1).min(src_w - 1), (y0 + 1).min(src_h - 1));
         let (fx, fy) = (x - x0 as f32, y - y0 as f32);
@@ -392,36 +387,20 @@ pub fn warp_image_mesh(
             out[c] = v.round().clamp(0.0, 255.0) as u8;
         }
     };
+    // This function's pixel centres are at +½; the rasteriser's at integers.
+    let half = Vec2::splat(0.5);
     for tri in triangles {
-        let [a, b, c] = tri.map(|v| deformed[v as usize]);
-        let [ra, rb, rc] = tri.map(|v| rest[v as usize]);
-        let d = (b - a).perp_dot(c - a);
-        if d.abs() < 1e-12 || !d.is_finite() {
-            continue;
-        }
-        let lo = a.min(b).min(c);
-        let hi = a.max(b).max(c);
-        let x0 = (lo.x - 0.5).ceil().max(0.0) as usize;
-        let y0 = (lo.y - 0.5).ceil().max(0.0) as usize;
-        let x1 = ((hi.x - 0.5).floor().min(dst_w as f32 - 1.0)).max(-1.0);
-        let y1 = ((hi.y - 0.5).floor().min(dst_h as f32 - 1.0)).max(-1.0);
-        if x1 < 0.0 || y1 < 0.0 {
-            continue;
-        }
-        for y in y0..=(y1 as usize) {
-            for x in x0..=(x1 as usize) {
-                let p = Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
-                let l1 = (b - p).perp_dot(c - p) / d;
-                let l2 = (c - p).perp_dot(a - p) / d;
-                let l3 = 1.0 - l1 - l2;
-                if l1 < -1e-6 || l2 < -1e-6 || l3 < -1e-6 {
-                    continue;
-                }
-                let q = ra * l1 + rb * l2 + rc * l3;
+        let t = Triangle::new(
+            tri.map(|v| deformed[v as usize] - half),
+            tri.map(|v| rest[v as usize] - half),
+        );
+        for_each_span(std::slice::from_ref(&t), dst_w, dst_h, |y, xs, xe, t| {
+            for x in xs..=xe {
+                let q = t.rest_of(Vec2::new(x as f32, y as f32));
                 let o = (y * dst_w + x) * 4;
                 sample(q, &mut dst[o..o + 4]);
             }
-        }
+        });
     }
     Ok(())
 }

@@ -162,3 +162,70 @@ fn image_warp_identity_and_shift() {
         })
     ));
 }
+
+#[test]
+fn image_warp_writes_shared_edge_pixels_once() {
+    // An 8x8 output split along its diagonal; the upper-right triangle samples the red half of
+    // a 16x8 source, the lower-left one (rest moved 8 pixels right) the blue half. Centres on
+    // the diagonal lie on both triangles: the half-open rule gives them to the triangle that
+    // has the edge on its left (the upper-right one), whatever the drawing order.
+    let (sw, sh, w) = (16usize, 8usize, 8usize);
+    let mut src = vec![0u8; sw * sh * 4];
+    for (i, px) in src.chunks_exact_mut(4).enumerate() {
+        px.copy_from_slice(if i % sw < 8 {
+            &[255, 0, 0, 255]
+        } else {
+            &[0, 0, 255, 255]
+        });
+    }
+    let s = w as f32;
+    let deformed = [
+        Vec2::ZERO,
+        Vec2::new(s, 0.0),
+        Vec2::new(s, s),
+        Vec2::ZERO,
+        Vec2::new(s, s),
+        Vec2::new(0.0, s),
+    ];
+    let shift = Vec2::new(8.0, 0.0);
+    let rest = [
+        deformed[0],
+        deformed[1],
+        deformed[2],
+        deformed[3] + shift,
+        deformed[4] + shift,
+        deformed[5] + shift,
+    ];
+    for tris in [[[0u32, 1, 2], [3, 4, 5]], [[3, 4, 5], [0, 1, 2]]] {
+        let mut dst = vec![0u8; w * w * 4];
+        warp_image_mesh(&src, sw, sh, &rest, &deformed, &tris, &mut dst, w, w).unwrap();
+        for y in 0..w {
+            for x in 0..w {
+                let px = &dst[(y * w + x) * 4..][..4];
+                let expect: &[u8] = if x >= y {
+                    &[255, 0, 0, 255]
+                } else {
+                    &[0, 0, 255, 255]
+                };
+                assert_eq!(px, expect, "pixel ({x}, {y}), triangles {tris:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn binding_repairs_by_the_skin_rule() {
+    // All-zero row: bound to handle 0 (not its first slot's handle 1), as 3D skin bindings.
+    let b = Skin2dBinding::new(2, vec![1, 1], vec![0.0, 0.0], 2).unwrap();
+    let mut out = [Vec2::ZERO];
+    let xf = [
+        Affine2::from_translation(Vec2::X),
+        Affine2::from_translation(Vec2::Y),
+    ];
+    skin2d(Skin2dMethod::Lbs, &b, &xf, &[Vec2::ZERO], &mut out).unwrap();
+    assert_eq!(out[0], Vec2::X);
+    // Weights summing to 0.99998 are rescaled, so the translation blend sums to 1.
+    let b = Skin2dBinding::new(2, vec![0, 1], vec![0.29999, 0.69999], 2).unwrap();
+    skin2d(Skin2dMethod::Lbs, &b, &xf, &[Vec2::ZERO], &mut out).unwrap();
+    assert!((out[0].x + out[0].y - 1.0).abs() < 1e-6, "{}", out[0]);
+}
