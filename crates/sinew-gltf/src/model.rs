@@ -10,7 +10,10 @@ pub struct Model {
     pub name: String,
     /// Every node of the file; each is a joint of the model's skeleton.
     pub nodes: Vec<Node>,
-    /// Node indices in topological order: a parent always comes before its children.
+    /// Node indices in topological order: a parent always comes before its children. It is
+    /// [`sinew_anim::topological_order`] of the nodes' parents (the order the skeleton of
+    /// [`crate::anim::to_anim`] has too): the smallest ready index first, so a file already in
+    /// parents-first order keeps it, and siblings and roots keep their file order.
     pub order: Vec<usize>,
     /// Root nodes of the default scene (all parentless nodes when the file has no scene).
     pub scene_roots: Vec<usize>,

@@ -456,3 +456,38 @@ fn weights_are_renormalised() {
         &[0.5, 0.5, 0.0, 0.0]
     );
 }
+
+#[test]
+fn weights_follow_the_one_repair_rule() {
+    let d = Dir::new("weight_rule");
+    // Vertex 1 slot 1 (bytes 76..80): a negative weight is an error naming the WEIGHTS
+    // accessor (3) and the vertex; a NaN one is refused by the accessor reader already.
+    for (name, bad, needle) in [
+        ("neg", -0.5f32, "accessor 3: vertex 1 has weight -0.5"),
+        (
+            "nan",
+            f32::NAN,
+            "accessor 3: WEIGHTS element 1 component 1 is not finite",
+        ),
+    ] {
+        gltf_case(
+            &d,
+            name,
+            |_, b| b[76..80].copy_from_slice(&f32s(&[bad])),
+            ErrorKind::Invalid,
+            needle,
+        );
+    }
+    // All-zero vertex 0: bound to joint 0 with weight 1.
+    let mut b = base_bin();
+    b[56..72].copy_from_slice(&f32s(&[0.0; 4]));
+    d.write("z.bin", &b);
+    let p = d.write(
+        "z.gltf",
+        &serde_json::to_vec(&base_json(Some("z.bin"))).unwrap(),
+    );
+    let m = sinew_gltf::load(&p).unwrap();
+    let prim = &m.meshes[0].primitives[0];
+    assert_eq!(&prim.joints[..4], &[0, 0, 0, 0]);
+    assert_eq!(&prim.weights[..4], &[1.0, 0.0, 0.0, 0.0]);
+}
