@@ -185,28 +185,28 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         inf.influences = k;
     }
 
-    // Rig joints in topological order (parents first).
-    let mut order: Vec<usize> = Vec::with_capacity(nj);
-    let mut placed = vec![false; nj];
-    while order.len() < nj {
-        let before = order.len();
-        for j in 0..nj {
-            if !placed[j] && parent_in_skin[j].is_none_or(|p| placed[p]) {
-                placed[j] = true;
-                order.push(j);
-            }
-        }
-        if order.len() == before {
-            bail!("skin {skin_idx}: joint hierarchy has a cycle");
-        }
-    }
+    // The one weight repair (a no-op on bone heat's groups, which sum to 1 to f32 precision).
+    sinew_deform::skin::repair_influences(&mut inf.joints, &mut inf.weights, k)
+        .context("skin weights")?;
+
+    // Rig joints in the one parents-first order.
+    let order = sinew_anim::topological_order(&parent_in_skin)
+        .with_context(|| format!("skin {skin_idx}: joint hierarchy"))?;
     let mut new_of = vec![0usize; nj];
     for (n, &o) in order.iter().enumerate() {
         new_of[o] = n;
     }
-    let pose = sinew_gltf::sample::Pose::rest(&model);
-    let mut globals = vec![Mat4::IDENTITY; model.nodes.len()];
-    sinew_gltf::sample::globals(&model, &pose, &mut globals);
+    // Rest globals by the sinew-anim jobs: every node is a joint of the model's skeleton.
+    let anim = sinew_gltf::anim::to_anim(&model).context("building the skeleton")?;
+    let pose = sinew_anim::LocalPose::rest(&anim.skeleton, 0);
+    let mut model_space = vec![glam::Affine3A::IDENTITY; anim.skeleton.len()];
+    sinew_anim::local_to_model(&anim.skeleton, &pose, None, &mut model_space)
+        .context("rest pose")?;
+    let globals: Vec<Mat4> = anim
+        .node_to_joint
+        .iter()
+        .map(|&j| Mat4::from(model_space[j as usize]))
+        .collect();
     let joints: Vec<RigJoint> = order
         .iter()
         .map(|&j| {
