@@ -86,10 +86,13 @@ fn normalised_times(w: &[f32], f: f32) -> Vec<f32> {
 /// f32, inside the old renormalisation tolerance, and LBS gave x = 0.91512126 for 0.9151353
 /// under identity joints. Every vertex is now renormalised at bind time.
 #[test]
-fn lbs_equals_dqs_for_weights_summing_to_0_99998() {
+fn lbs_equals_dqs_for_weights_summing_to_0_999985() {
     let w = [0.1603281f32, 0.5375561, 0.13712546, 0.16497491];
     let off = (w.iter().sum::<f32>() - 1.0).abs();
-    assert!(off > 1e-5 && off < 1e-4, "sum off 1 by {off}: inside the old tolerance");
+    assert!(
+        off > 1e-5 && off < 1e-4,
+        "sum off 1 by {off}: inside the old tolerance"
+    );
     let p = [Vec3::new(0.9151353, -0.25, 0.5)];
     let n = [Vec3::Y];
     let joints = [0u16, 1, 2, 3];
