@@ -30,30 +30,21 @@ impl Rng {
     fn range(&mut self, a: f32, b: f32) -> f32 {
         a + (b - a) * self.f()
     }
-    fn unit(&mut self) -> Vec3 {
+    /// A point of the unit N-ball outside radius 0.1 (rejection sampling).
+    fn ball<const N: usize>(&mut self) -> [f32; N] {
         loop {
-            let v = Vec3::new(
-                self.range(-1., 1.),
-                self.range(-1., 1.),
-                self.range(-1., 1.),
-            );
-            if v.length_squared() > 0.01 && v.length_squared() <= 1.0 {
-                return v.normalize();
+            let a: [f32; N] = std::array::from_fn(|_| self.range(-1., 1.));
+            let l2: f32 = a.iter().map(|x| x * x).sum();
+            if l2 > 0.01 && l2 <= 1.0 {
+                return a;
             }
         }
     }
+    fn unit(&mut self) -> Vec3 {
+        Vec3::from_array(self.ball()).normalize()
+    }
     fn quat(&mut self) -> Quat {
-        loop {
-            let q = Vec4::new(
-                self.range(-1., 1.),
-                self.range(-1., 1.),
-                self.range(-1., 1.),
-                self.range(-1., 1.),
-            );
-            if q.length_squared() > 0.01 && q.length_squared() <= 1.0 {
-                return Quat::from_vec4(q.normalize());
-            }
-        }
+        Quat::from_vec4(Vec4::from_array(self.ball()).normalize())
     }
 }
 
