@@ -48,7 +48,7 @@ impl RootMotionDelta {
 }
 
 /// Marker: always compute the character's whole palettes (matrices, dual quaternions and
-/// stretches), for a host that reads [`SkinPalettes`] itself rather than through a mesh.
+/// stretches), for a host that reads [`SkinPalettes`](crate::SkinPalettes) itself rather than through a mesh.
 #[derive(Component, Clone, Copy, Debug, Default)]
 pub struct FullPalettes;
 

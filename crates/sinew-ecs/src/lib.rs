@@ -1,21 +1,24 @@
-//! Sinew's ECS runtime on bevy_ecs: components, ordered system sets, the per-mesh deformer
-//! stack and a headless driver ([`Runtime`]) with a fixed time step.
+//! Sinew's ECS runtime on bevy_ecs: components, ordered system sets and a headless driver
+//! ([`Runtime`]) with a fixed time step, for many characters at once.
 //!
-//! This crate only orchestrates. Every computation is a job of `sinew-anim` (sampling, blending,
-//! local→model, palettes) or `sinew-deform` (skinning and the other deformers), called on the
-//! arrays held in components; this crate decides the order (the [`SinewSet`]s, chained) and the
-//! parallelism (`par_iter_mut` over characters or meshes, one item per task, so results are
-//! bit-identical for any thread count). It knows nothing of files or the GPU: importers build a
+//! This crate only orchestrates. The per-character work is `sinew-character`'s one evaluation
+//! path (re-exported here): the components are its types ([`AnimationPlayer`],
+//! [`SampledLayers`], [`CharacterPose`], [`ModelPose`], [`SkinPalettes`], [`DeformerStack`]),
+//! and the systems call its stages (`sinew_character::state`, [`DeformerStack::run`]) character
+//! by character, exactly as a [`CharacterInstance`] does, so both give bit-identical results.
+//! This crate decides the order (the [`SinewSet`]s, chained) and the parallelism
+//! (`par_iter_mut` over characters or meshes, one item per task, so results are bit-identical
+//! for any thread count). It knows nothing of files or the GPU: importers build a
 //! [`CharacterModel`] (with the `gltf` feature, [`CharacterModel::from_gltf`] converts a
-//! `sinew-gltf` model). The per-character work is `sinew-character`'s (re-exported here): the
-//! systems call its stages character by character, exactly as a [`CharacterInstance`] does; a GPU backend marks meshes [`DeformBackend::External`] and reads
+//! `sinew-gltf` model); a GPU backend marks meshes [`DeformBackend::External`] and reads
 //! [`ExtractedFrame`].
 //!
 //! # Entities
 //! - A **character** per skeleton instance: [`Character`] (the shared [`CharacterModel`] behind an
 //!   `Arc`), [`AnimationPlayer`], [`SampledLayers`], [`CharacterPose`], [`ModelPose`],
 //!   [`SkinPalettes`], [`FrameState`], optionally [`UpdateRate`] (update-rate LOD),
-//!   [`SkipAnimation`] (skip entirely) and [`CharacterTransform`].
+//!   [`SkipAnimation`] (skip entirely), [`CharacterTransform`] and [`RootMotionDelta`] (this
+//!   frame's root motion, optionally applied to the transform).
 //! - A **mesh** per mesh of the model: [`CharacterMesh`] (its character and the shared
 //!   [`MeshAsset`]), [`DeformerStack`], [`DeformedMesh`] (streams + deformed bounds).
 //! - Optional **attachments** following a joint: [`JointAttachment`] → [`AttachmentTransform`].
@@ -24,8 +27,9 @@
 //!   optionally [`HandleAnimation`] and [`SpriteImage`]; see [`spawn_sprite`].
 //!
 //! # Control
-//! [`AnimationPlayer`] methods (play, cross-fade, speed, pause, seek) from systems or from
-//! outside, or [`PlayerCommand`] messages; clips' events arrive as [`AnimationEvent`] messages.
+//! [`AnimationPlayer`] methods (play, cross-fade, speed, loop mode, pause, seek, root motion)
+//! from systems or from outside, or [`PlayerCommand`] messages carrying a [`PlayerAction`];
+//! clips' events (of the current and the fading clip) arrive as [`AnimationEvent`] messages.
 //!
 //! # Use in an existing bevy_ecs application
 //! Call [`install`] on your `World` and `Schedule`, set [`SinewClock::dt`] each frame, spawn
