@@ -89,7 +89,14 @@ impl LatticeShapeKeys {
         self.keys.is_empty()
     }
 
-    fn apply(&self, weights: &[f32], lattice: &mut Lattice) -> Result<(), DeformerError> {
+    /// Sets `lattice`'s displacements from the character's morph `weights` (the rule above);
+    /// what the stage does before each run, public so another backend (the GPU) can do the
+    /// same before uploading the lattice.
+    ///
+    /// # Errors
+    /// A [`DeformerError`] when the weights this reads are missing or the base's length
+    /// differs from the lattice's control points.
+    pub fn apply(&self, weights: &[f32], lattice: &mut Lattice) -> Result<(), DeformerError> {
         let end = self.first_weight + self.keys.len();
         let Some(w) = weights.get(self.first_weight..end) else {
             return Err(DeformerError {

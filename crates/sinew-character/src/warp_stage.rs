@@ -15,7 +15,7 @@ pub struct WarpStage {
     /// Rest handle positions (the coordinates of the mesh's xy).
     pub rest_handles: Vec<Vec2>,
     /// Handle targets this frame (same length); sprite entities copy them from their
-    /// [`HandleTargets`] before the stack runs.
+    /// `HandleTargets` (sinew-ecs) before the stack runs.
     pub targets: Vec<Vec2>,
     method: MlsMethod,
     alpha: f32,
