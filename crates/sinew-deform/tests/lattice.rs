@@ -4,8 +4,8 @@
 use glam::{DMat3, DVec3, Quat, Vec3, Vec4};
 use proptest::prelude::*;
 use sinew_deform::lattice::{
-    Lattice, LatticeBasis, LatticeBinding, LatticeError, LatticeInput, LatticeOutput, deform,
-    deform_par,
+    INSIDE_TOLERANCE, Lattice, LatticeBasis, LatticeBinding, LatticeError, LatticeInput,
+    LatticeOutput, deform, deform_par,
 };
 
 /// Small deterministic generator (xorshift), so failures reproduce.
@@ -394,6 +394,95 @@ fn outside_points_are_unchanged_and_several_meshes_share_a_lattice() {
     );
     let binding = LatticeBinding::bind(&lattice, &mesh_b).unwrap();
     assert_eq!(binding.inside(), &[false, true, true]);
+}
+
+/// The binding rule: inside within `INSIDE_TOLERANCE` of the faces (coordinates clamped into
+/// the box), outside beyond it and then unchanged — positions, normals and tangents — for
+/// both bases, with every control point displaced (so the box faces themselves move).
+#[test]
+fn binding_rule_tolerance_band_and_outside_points_unchanged() {
+    let mut rng = Rng(4242);
+    let eps = INSIDE_TOLERANCE;
+    for (basis, res) in [
+        (LatticeBasis::Bernstein, [3, 2, 4]),
+        (LatticeBasis::Bernstein, [4, 4, 4]),
+        (LatticeBasis::BSpline, [5, 4, 4]),
+    ] {
+        let place = glam::Affine3A::from_scale_rotation_translation(
+            Vec3::new(2.0, 1.0, 4.0),
+            Quat::IDENTITY,
+            Vec3::new(-1.0, 0.5, 2.0),
+        );
+        let mut lattice = Lattice::new(place, res, basis).unwrap();
+        for d in lattice.displacements_mut() {
+            *d = rng.vec(-0.3, 0.3).into();
+        }
+        // Box coordinates: (s, inside?) with s on x; y, z mid-box.
+        let cases = [
+            (0.5, true),
+            (0.0, true),
+            (1.0, true),
+            (-0.5 * eps, true),
+            (1.0 + 0.5 * eps, true),
+            (-3.0 * eps, false),
+            (1.0 + 3.0 * eps, false),
+            (-0.25, false),
+            (7.0, false),
+        ];
+        let pts: Vec<Vec3> = cases
+            .iter()
+            .map(|(s, _)| place.transform_point3(Vec3::new(*s, 0.3, 0.6)))
+            .collect();
+        let normals = vec![Vec3::new(0.6, 0.0, 0.8); pts.len()];
+        let tangents = vec![Vec4::new(0.0, 1.0, 0.0, 1.0); pts.len()];
+        let binding = LatticeBinding::bind(&lattice, &pts).unwrap();
+        let (mut op, mut on, mut ot) = (
+            vec![Vec3::ZERO; pts.len()],
+            vec![Vec3::ZERO; pts.len()],
+            vec![Vec4::ZERO; pts.len()],
+        );
+        deform(
+            &lattice,
+            &binding,
+            &LatticeInput {
+                positions: &pts,
+                normals: Some(&normals),
+                tangents: Some(&tangents),
+            },
+            &mut LatticeOutput {
+                positions: &mut op,
+                normals: Some(&mut on),
+                tangents: Some(&mut ot),
+            },
+        )
+        .unwrap();
+        for (v, &(s, inside)) in cases.iter().enumerate() {
+            let what = format!("{basis:?} {res:?} s = {s}");
+            assert_eq!(binding.inside()[v], inside, "{what}");
+            assert_eq!(lattice.bind_coords(pts[v]).is_some(), inside, "{what}");
+            if inside {
+                let c = binding.local_coords()[v];
+                assert!(c.x >= 0.0 && c.x <= 1.0, "{what}: coordinates clamped, {c}");
+                assert_eq!(Some(c), lattice.bind_coords(pts[v]), "{what}");
+                // The deformation is the lattice's at the clamped point.
+                let want = lattice.deform_point(pts[v]);
+                assert!(
+                    (op[v] - want).length() < 1e-5,
+                    "{what}: {} vs {want}",
+                    op[v]
+                );
+                assert!(
+                    (op[v] - pts[v]).length() > 1e-3,
+                    "{what}: inside point moved"
+                );
+            } else {
+                assert_eq!(op[v], pts[v], "{what}: outside position unchanged");
+                assert_eq!(on[v], normals[v], "{what}: outside normal unchanged");
+                assert_eq!(ot[v], tangents[v], "{what}: outside tangent unchanged");
+                assert_eq!(lattice.deform_point(pts[v]), pts[v], "{what}");
+            }
+        }
+    }
 }
 
 #[test]
