@@ -13,9 +13,8 @@ use sinew_deform::lattice::{Lattice, LatticeBasis, LatticeBinding, LatticeInput,
 use sinew_deform::skin::SkinMethod;
 use sinew_deform::warp::{ImageWarp, MlsMethod};
 use sinew_gpu::{
-    Camera, DeformBatch, Deformers, DrawMesh, GpuContext, GridVertex, LatticeDesc, LineVertex,
-    MeshDesc, OffscreenTarget, OrbitCamera, PointSprite, Renderer, Scene, SkinDesc,
-    bernstein_binding,
+    Camera, DeformBatch, Deformers, DrawMesh, GpuContext, GridVertex, LatticeBindMode, LatticeDesc,
+    LineVertex, MeshDesc, OffscreenTarget, OrbitCamera, PointSprite, Renderer, Scene, SkinDesc,
 };
 use sinew_math::SkinPalette;
 
@@ -140,28 +139,21 @@ fn lattice_character(
     let res = [4, 4, 4];
     let mut lattice = Lattice::from_bounds(lo, hi, res, LatticeBasis::Bernstein)?;
     demo_lattice_warp::pose_lattice(&mut lattice)?;
-    let disp: Vec<Vec3> = lattice
-        .displacements()
-        .iter()
-        .map(|d| Vec3::from(*d))
-        .collect();
-    let (ranges, entries) = bernstein_binding(lo, hi, res, &mesh.positions)?;
+    // One binding, made on the CPU, for both paths.
+    let binding = LatticeBinding::bind(&lattice, &mesh.positions)?;
     let desc = MeshDesc {
         positions: &mesh.positions,
         normals: &mesh.normals,
         morph: None,
         skin: None,
         lattice: Some(LatticeDesc {
-            control_points: disp.len(),
-            ranges: &ranges,
-            entries: &entries,
+            lattice: &lattice,
+            bind: LatticeBindMode::Cpu(&binding),
         }),
     };
     let mut batch = DeformBatch::new(ctx, deformers, &[desc])?;
-    batch.set_lattice_displacements(0, &disp)?;
     batch.run(ctx);
     // The CPU kernel on the same lattice, to report the agreement.
-    let binding = LatticeBinding::bind(&lattice, &mesh.positions)?;
     let n = mesh.positions.len();
     let (mut cp, mut cn) = (vec![Vec3::ZERO; n], vec![Vec3::ZERO; n]);
     sinew_deform::lattice::deform(

@@ -1,9 +1,9 @@
 //! Batched compute deformers: morph → skin (LBS | DQS, two-phase for stretch) → lattice.
 //!
 //! A [`DeformBatch`] holds many mesh instances in a few big buffers that are created once:
-//! rest vertices, influences, morph deltas, lattice weights, and the per-frame inputs
-//! (palettes, morph weights, lattice displacements), which are uploaded with one
-//! `write_buffer` each when they changed. Each stage is one dispatch over every vertex of the
+//! rest vertices, influences, morph deltas, lattice box coordinates, and the per-frame inputs
+//! (palettes, morph weights, lattice displacements and placements), which are uploaded with
+//! one `write_buffer` each when they changed. Each stage is one dispatch over every vertex of the
 //! batch; an instance finds its data through per-instance offsets. The final stage writes the
 //! output buffer, which is also a vertex buffer (interleaved [`GpuVertex`]) that the renderer
 //! draws from directly. Reading it back ([`DeformBatch::read_back`]) is for tests and baking.
@@ -11,12 +11,23 @@
 use std::ops::Range;
 
 use bytemuck::{Pod, Zeroable};
-use glam::{Affine3A, Mat3, Vec3};
-use sinew_deform::skin::SkinMethod;
-use sinew_math::SkinPalette;
+use glam::{Affine3A, Vec3};
 use wgpu::util::DeviceExt;
 
 use crate::{GpuContext, GpuError};
+
+mod inputs;
+mod lattice;
+mod pipelines;
+mod readback;
+
+use inputs::GpuJoint;
+use lattice::{GpuLattice, LatticeState};
+pub use lattice::{LatticeBindMode, LatticeDesc, MAX_GPU_BERNSTEIN};
+pub use pipelines::Deformers;
+use pipelines::Stage;
+pub(crate) use readback::map_and_read;
+pub use readback::{read_buffer, vertex_bytes};
 
 const WORKGROUP: u32 = 64;
 
@@ -48,19 +59,6 @@ impl GpuVertex {
     };
 }
 
-/// One bound lattice weight of a vertex: control point, weight and the weight's gradient on
-/// the rest shape (for the normal transform).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
-pub struct LatticeEntry {
-    /// Control point index within the instance's lattice.
-    pub control_point: u32,
-    /// Weight of the control point at the vertex.
-    pub weight: f32,
-    /// Gradient of that weight with respect to the rest position.
-    pub gradient: [f32; 3],
-}
-
 /// Skinning data of a mesh: K influences per vertex, joint indices into its palette.
 #[derive(Clone, Copy, Debug)]
 pub struct SkinDesc<'a> {
@@ -81,17 +79,6 @@ pub struct MorphDesc<'a> {
     pub position_deltas: &'a [Vec<Vec3>],
     /// Normal deltas (same shape) when the targets have them.
     pub normal_deltas: Option<&'a [Vec<Vec3>]>,
-}
-
-/// Lattice binding of a mesh: sparse weights per vertex.
-#[derive(Clone, Copy, Debug)]
-pub struct LatticeDesc<'a> {
-    /// Number of control points of the lattice.
-    pub control_points: usize,
-    /// Per vertex `[first entry, entry count]` into `entries`.
-    pub ranges: &'a [[u32; 2]],
-    /// The weights.
-    pub entries: &'a [LatticeEntry],
 }
 
 /// One mesh to put in a batch.
@@ -128,33 +115,6 @@ struct GpuInstance {
     _pad: [u32; 3],
 }
 
-/// One palette entry as the skin shader reads it (see `shaders/skin.wgsl`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Pod, Zeroable)]
-struct GpuJoint {
-    m: [[f32; 4]; 3],
-    real: [f32; 4],
-    dual: [f32; 4],
-    s: [[f32; 4]; 3],
-}
-
-impl GpuJoint {
-    const IDENTITY: Self = Self {
-        m: [
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0],
-        ],
-        real: [0.0, 0.0, 0.0, 1.0],
-        dual: [0.0; 4],
-        s: [
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0, 0.0],
-        ],
-    };
-}
-
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 struct Params {
@@ -171,66 +131,6 @@ fn rows_of_affine(a: &Affine3A) -> [[f32; 4]; 3] {
         [m.x_axis.y, m.y_axis.y, m.z_axis.y, t.y],
         [m.x_axis.z, m.y_axis.z, m.z_axis.z, t.z],
     ]
-}
-
-fn rows_of_mat3(m: &Mat3) -> [[f32; 4]; 3] {
-    [
-        [m.x_axis.x, m.y_axis.x, m.z_axis.x, 0.0],
-        [m.x_axis.y, m.y_axis.y, m.z_axis.y, 0.0],
-        [m.x_axis.z, m.y_axis.z, m.z_axis.z, 0.0],
-    ]
-}
-
-/// The compiled compute pipelines of the three stages; build once per device, share between batches.
-#[derive(Clone, Debug)]
-pub struct Deformers {
-    morph: wgpu::ComputePipeline,
-    skin: wgpu::ComputePipeline,
-    lattice: wgpu::ComputePipeline,
-}
-
-/// WGSL source of a stage: the shared declarations followed by the stage's own file.
-fn stage_source(stage: &str) -> String {
-    let common = include_str!("../../../shaders/common.wgsl");
-    let body = match stage {
-        "morph" => include_str!("../../../shaders/morph.wgsl"),
-        "skin" => include_str!("../../../shaders/skin.wgsl"),
-        _ => include_str!("../../../shaders/lattice.wgsl"),
-    };
-    format!("{common}\n{body}")
-}
-
-impl Deformers {
-    /// Compiles the morph, skin and lattice pipelines on `ctx`'s device.
-    pub fn new(ctx: &GpuContext) -> Self {
-        let make = |stage: &str| {
-            let module = ctx
-                .device
-                .create_shader_module(wgpu::ShaderModuleDescriptor {
-                    label: Some(stage),
-                    source: wgpu::ShaderSource::Wgsl(stage_source(stage).into()),
-                });
-            ctx.device
-                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(stage),
-                    layout: None,
-                    module: &module,
-                    entry_point: Some("main"),
-                    compilation_options: Default::default(),
-                    cache: None,
-                })
-        };
-        Self {
-            morph: make("morph"),
-            skin: make("skin"),
-            lattice: make("lattice"),
-        }
-    }
-}
-
-struct Stage {
-    pipeline: wgpu::ComputePipeline,
-    bind_group: wgpu::BindGroup,
 }
 
 /// Where one instance lives in a batch.
@@ -253,14 +153,18 @@ pub struct DeformBatch {
     palette: Vec<GpuJoint>,
     morph_weights: Vec<f32>,
     displacements: Vec<[f32; 4]>,
+    lattices: Vec<GpuLattice>,
+    lattice_states: Vec<Option<LatticeState>>,
     instances_dirty: bool,
     palette_dirty: bool,
     morph_dirty: bool,
     lattice_dirty: bool,
+    lattice_params_dirty: bool,
     instance_buf: wgpu::Buffer,
     palette_buf: wgpu::Buffer,
     morph_weight_buf: wgpu::Buffer,
     displacement_buf: wgpu::Buffer,
+    lattice_buf: wgpu::Buffer,
     rest: wgpu::Buffer,
     output: wgpu::Buffer,
     stages: Vec<Stage>,
@@ -295,9 +199,10 @@ impl DeformBatch {
     /// Validates the meshes and creates every buffer of the batch (once).
     ///
     /// # Errors
-    /// [`GpuError::Invalid`] naming the mesh and index for mismatched lengths, joint or
-    /// control-point indices out of range, weight ranges outside the entries, non-finite data,
-    /// or a batch larger than the device's storage binding limit.
+    /// [`GpuError::Invalid`] naming the mesh and index for mismatched lengths, joint indices
+    /// out of range, a lattice binding made for another mesh or lattice, a Bernstein lattice
+    /// finer than [`MAX_GPU_BERNSTEIN`] per axis, non-finite data, or a batch larger than the
+    /// device's storage binding limit.
     pub fn new(
         ctx: &GpuContext,
         deformers: &Deformers,
@@ -310,8 +215,10 @@ impl DeformBatch {
         let mut vertex_instance = Vec::new();
         let mut influences: Vec<[u32; 2]> = Vec::new();
         let mut deltas: Vec<GpuVertex> = Vec::new();
-        let mut ranges: Vec<[u32; 2]> = Vec::new();
-        let mut entries: Vec<LatticeEntry> = Vec::new();
+        let mut coords: Vec<[f32; 4]> = Vec::new();
+        let mut lattices: Vec<GpuLattice> = Vec::with_capacity(meshes.len());
+        let mut lattice_states = Vec::with_capacity(meshes.len());
+        let mut displacements: Vec<[f32; 4]> = Vec::new();
         let (mut joints, mut weights, mut cps) = (0usize, 0usize, 0usize);
         let (mut any_morph, mut any_skin, mut any_lattice) = (false, false, false);
         for (mi, m) in meshes.iter().enumerate() {
@@ -427,52 +334,29 @@ impl DeformBatch {
                 info.palette_len = sd.palette_len;
                 any_skin = true;
             }
-            let base_ranges = ranges.len();
-            ranges.resize(base_ranges + n, [0, 0]);
-            if let Some(ld) = &m.lattice {
-                if ld.ranges.len() != n {
-                    return Err(invalid(
-                        mi,
-                        format!(
-                            "lattice has {} vertex ranges for {n} vertices",
-                            ld.ranges.len()
-                        ),
-                    ));
+            let base = coords.len();
+            coords.resize(base + n, [0.0; 4]);
+            match &m.lattice {
+                Some(ld) => {
+                    let (state, gpu) = lattice::prepare(mi, n, ld, &mut coords[base..])?;
+                    inst.lattice = 1;
+                    inst.lattice_offset = to_u32(cps)?;
+                    cps += ld.lattice.len();
+                    displacements.extend(
+                        ld.lattice
+                            .displacements()
+                            .iter()
+                            .map(|d| [d.x, d.y, d.z, 0.0]),
+                    );
+                    info.control_points = ld.lattice.len();
+                    any_lattice = true;
+                    lattices.push(gpu);
+                    lattice_states.push(Some(state));
                 }
-                if let Some(e) = ld
-                    .entries
-                    .iter()
-                    .position(|e| e.control_point as usize >= ld.control_points)
-                {
-                    return Err(invalid(
-                        mi,
-                        format!(
-                            "lattice entry {e} names control point {} of {}",
-                            ld.entries[e].control_point, ld.control_points
-                        ),
-                    ));
+                None => {
+                    lattices.push(GpuLattice::default());
+                    lattice_states.push(None);
                 }
-                let first = to_u32(entries.len())?;
-                for (v, r) in ld.ranges.iter().enumerate() {
-                    if r[0] as usize + r[1] as usize > ld.entries.len() {
-                        return Err(invalid(
-                            mi,
-                            format!(
-                                "lattice range of vertex {v} ({}, {}) is outside the {} entries",
-                                r[0],
-                                r[1],
-                                ld.entries.len()
-                            ),
-                        ));
-                    }
-                    ranges[base_ranges + v] = [first + r[0], r[1]];
-                }
-                entries.extend_from_slice(ld.entries);
-                inst.lattice = 1;
-                inst.lattice_offset = to_u32(cps)?;
-                cps += ld.control_points;
-                info.control_points = ld.control_points;
-                any_lattice = true;
             }
             instances.push(inst);
             infos.push(info);
@@ -530,19 +414,18 @@ impl DeformBatch {
             bytemuck::cast_slice(&morph_weights),
             U::COPY_DST,
         );
-        let range_buf = storage(
+        let lattice_buf = storage(
             ctx,
-            "lattice_ranges",
-            bytemuck::cast_slice(&ranges),
+            "lattices",
+            bytemuck::cast_slice(&lattices),
+            U::COPY_DST,
+        );
+        let coord_buf = storage(
+            ctx,
+            "lattice_coords",
+            bytemuck::cast_slice(&coords),
             U::empty(),
         );
-        let entry_buf = storage(
-            ctx,
-            "lattice_entries",
-            bytemuck::cast_slice(&entries),
-            U::empty(),
-        );
-        let displacements = vec![[0.0f32; 4]; cps];
         let displacement_buf = storage(
             ctx,
             "lattice_displacements",
@@ -591,7 +474,7 @@ impl DeformBatch {
                 "skin" => (&deformers.skin, vec![&influence_buf, &palette_buf]),
                 _ => (
                     &deformers.lattice,
-                    vec![&range_buf, &entry_buf, &displacement_buf],
+                    vec![&lattice_buf, &coord_buf, &displacement_buf],
                 ),
             };
             let mut bufs = vec![&instance_buf, &vi_buf, src, dst];
@@ -629,14 +512,18 @@ impl DeformBatch {
             palette,
             morph_weights,
             displacements,
+            lattices,
+            lattice_states,
             instances_dirty: false,
             palette_dirty: true,
             morph_dirty: true,
-            lattice_dirty: true,
+            lattice_dirty: false,
+            lattice_params_dirty: false,
             instance_buf,
             palette_buf,
             morph_weight_buf,
             displacement_buf,
+            lattice_buf,
             rest: rest_buf,
             output,
             stages,
@@ -675,128 +562,6 @@ impl DeformBatch {
         })
     }
 
-    /// Chooses LBS or DQS for a skinned instance (takes effect at the next dispatch).
-    ///
-    /// # Errors
-    /// [`GpuError::Invalid`] for an instance outside the batch.
-    pub fn set_method(&mut self, instance: usize, method: SkinMethod) -> Result<(), GpuError> {
-        self.info(instance)?;
-        let m = match method {
-            SkinMethod::Lbs => 0,
-            SkinMethod::Dqs => 1,
-        };
-        if self.instances[instance].method != m {
-            self.instances[instance].method = m;
-            self.instances_dirty = true;
-        }
-        Ok(())
-    }
-
-    /// Chooses the skinning method of every instance.
-    pub fn set_method_all(&mut self, method: SkinMethod) {
-        for i in 0..self.infos.len() {
-            // Cannot fail: every index is inside the batch.
-            let _ = self.set_method(i, method);
-        }
-    }
-
-    /// Stores an instance's palette for the next dispatch (no allocation; uploaded in one write
-    /// for the whole batch). The stretch matrices are used (two-phase DQS) when
-    /// `palette.has_stretch` is set.
-    ///
-    /// # Errors
-    /// [`GpuError::Invalid`] for an instance outside the batch or a palette of the wrong length.
-    pub fn set_palette(&mut self, instance: usize, palette: &SkinPalette) -> Result<(), GpuError> {
-        let info = self.info(instance)?;
-        let len = info.palette_len;
-        if palette.matrices.len() != len || palette.dual_quats.len() != len {
-            return Err(GpuError::Invalid(format!(
-                "instance {instance}: palette has {} matrices and {} dual quaternions, the mesh needs {len}",
-                palette.matrices.len(),
-                palette.dual_quats.len()
-            )));
-        }
-        let stretch = palette.has_stretch && palette.stretch.len() == len;
-        if palette.has_stretch && !stretch {
-            return Err(GpuError::Invalid(format!(
-                "instance {instance}: palette flags stretch but has {} stretch matrices for {len} joints",
-                palette.stretch.len()
-            )));
-        }
-        let off = self.instances[instance].joint_offset as usize;
-        for j in 0..len {
-            let dq = palette.dual_quats[j];
-            self.palette[off + j] = GpuJoint {
-                m: rows_of_affine(&palette.matrices[j]),
-                real: dq.real.to_array(),
-                dual: dq.dual.to_array(),
-                s: if stretch {
-                    rows_of_mat3(&palette.stretch[j])
-                } else {
-                    GpuJoint::IDENTITY.s
-                },
-            };
-        }
-        let flag = u32::from(stretch);
-        if self.instances[instance].stretch != flag {
-            self.instances[instance].stretch = flag;
-            self.instances_dirty = true;
-        }
-        self.palette_dirty = true;
-        Ok(())
-    }
-
-    /// Stores an instance's morph weights (one per target) for the next dispatch.
-    ///
-    /// # Errors
-    /// [`GpuError::Invalid`] for an instance outside the batch, a wrong count or a non-finite weight.
-    pub fn set_morph_weights(&mut self, instance: usize, weights: &[f32]) -> Result<(), GpuError> {
-        let t = self.info(instance)?.morph_targets;
-        if weights.len() != t {
-            return Err(GpuError::Invalid(format!(
-                "instance {instance}: {} morph weights for {t} targets",
-                weights.len()
-            )));
-        }
-        if let Some(i) = weights.iter().position(|w| !w.is_finite()) {
-            return Err(GpuError::Invalid(format!(
-                "instance {instance}: morph weight {i} is not finite"
-            )));
-        }
-        let off = self.instances[instance].weight_offset as usize;
-        self.morph_weights[off..off + t].copy_from_slice(weights);
-        self.morph_dirty = true;
-        Ok(())
-    }
-
-    /// Stores an instance's lattice control-point displacements (current − rest) for the next dispatch.
-    ///
-    /// # Errors
-    /// [`GpuError::Invalid`] for an instance outside the batch, a wrong count or non-finite values.
-    pub fn set_lattice_displacements(
-        &mut self,
-        instance: usize,
-        displacements: &[Vec3],
-    ) -> Result<(), GpuError> {
-        let c = self.info(instance)?.control_points;
-        if displacements.len() != c {
-            return Err(GpuError::Invalid(format!(
-                "instance {instance}: {} displacements for {c} control points",
-                displacements.len()
-            )));
-        }
-        check_finite(instance, "lattice displacements", displacements)?;
-        let off = self.instances[instance].lattice_offset as usize;
-        for (d, s) in self.displacements[off..off + c]
-            .iter_mut()
-            .zip(displacements)
-        {
-            *d = [s.x, s.y, s.z, 0.0];
-        }
-        self.lattice_dirty = true;
-        Ok(())
-    }
-
     /// Uploads what changed since the last call (one write per input buffer) and records one
     /// dispatch per active stage into `encoder`.
     pub fn encode(&mut self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder) {
@@ -827,6 +592,11 @@ impl DeformBatch {
             );
         }
         self.lattice_dirty = false;
+        if self.lattice_params_dirty {
+            ctx.queue
+                .write_buffer(&self.lattice_buf, 0, bytemuck::cast_slice(&self.lattices));
+            self.lattice_params_dirty = false;
+        }
         if self.total_vertices == 0 {
             return;
         }
@@ -839,6 +609,8 @@ impl DeformBatch {
             pass.set_bind_group(0, &stage.bind_group, &[]);
             pass.dispatch_workgroups(self.workgroups.0, self.workgroups.1, 1);
         }
+        drop(pass);
+        self.lattice_bound();
     }
 
     /// Uploads, dispatches and submits (no wait).
@@ -851,183 +623,9 @@ impl DeformBatch {
         self.encode(ctx, &mut encoder);
         ctx.queue.submit([encoder.finish()]);
     }
-
-    /// Reads an instance's deformed positions and normals back (for tests and baking only:
-    /// this waits for the GPU).
-    ///
-    /// # Errors
-    /// [`GpuError::Invalid`] for an instance outside the batch, [`GpuError::Readback`] when mapping fails.
-    pub fn read_back(
-        &self,
-        ctx: &GpuContext,
-        instance: usize,
-    ) -> Result<(Vec<Vec3>, Vec<Vec3>), GpuError> {
-        let r = self.info(instance)?.vertices.clone();
-        let verts: Vec<GpuVertex> = read_buffer(
-            ctx,
-            &self.output,
-            r.start as u64 * 32,
-            (r.end - r.start) as u64 * 32,
-            "deformed vertices",
-        )?;
-        Ok((
-            verts
-                .iter()
-                .map(|v| Vec3::new(v.position[0], v.position[1], v.position[2]))
-                .collect(),
-            verts
-                .iter()
-                .map(|v| Vec3::new(v.normal[0], v.normal[1], v.normal[2]))
-                .collect(),
-        ))
-    }
 }
 
 fn to_u32(n: usize) -> Result<u32, GpuError> {
     u32::try_from(n)
         .map_err(|_| GpuError::Invalid(format!("batch too large: {n} does not fit in 32 bits")))
-}
-
-/// Copies `size` bytes of `buffer` from `offset` into a mappable buffer, waits, and returns them
-/// as `T`s (for tests, baking and screenshots).
-///
-/// # Errors
-/// [`GpuError::Readback`] when mapping fails.
-pub fn read_buffer<T: Pod>(
-    ctx: &GpuContext,
-    buffer: &wgpu::Buffer,
-    offset: u64,
-    size: u64,
-    what: &'static str,
-) -> Result<Vec<T>, GpuError> {
-    if size == 0 {
-        return Ok(Vec::new());
-    }
-    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback"),
-        size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut enc = ctx.device.create_command_encoder(&Default::default());
-    enc.copy_buffer_to_buffer(buffer, offset, &staging, 0, size);
-    ctx.queue.submit([enc.finish()]);
-    map_and_read(ctx, &staging, what)
-}
-
-/// Maps a `MAP_READ` buffer, waits and copies its contents out.
-pub(crate) fn map_and_read<T: Pod>(
-    ctx: &GpuContext,
-    staging: &wgpu::Buffer,
-    what: &'static str,
-) -> Result<Vec<T>, GpuError> {
-    let (tx, rx) = std::sync::mpsc::channel();
-    staging.map_async(wgpu::MapMode::Read, .., move |r| {
-        let _ = tx.send(r);
-    });
-    ctx.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .map_err(|e| GpuError::Readback {
-            what,
-            reason: e.to_string(),
-        })?;
-    match rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => {
-            return Err(GpuError::Readback {
-                what,
-                reason: e.to_string(),
-            });
-        }
-        Err(e) => {
-            return Err(GpuError::Readback {
-                what,
-                reason: e.to_string(),
-            });
-        }
-    }
-    let out = {
-        let view = staging
-            .get_mapped_range(..)
-            .map_err(|e| GpuError::Readback {
-                what,
-                reason: e.to_string(),
-            })?;
-        bytemuck::cast_slice::<u8, T>(&view).to_vec()
-    };
-    staging.unmap();
-    Ok(out)
-}
-
-/// Bernstein (Sederberg–Parry) lattice weights of `positions` in the box `lo..hi` with
-/// `res` control points per axis (degree `res − 1`, flat index `i + rx·(j + ry·k)`), as the
-/// sparse entries [`LatticeDesc`] takes. Points outside the box are clamped to it (their
-/// displacement follows the nearest face).
-///
-/// # Errors
-/// [`GpuError::Invalid`] for fewer than 2 control points on an axis or an empty box.
-pub fn bernstein_binding(
-    lo: Vec3,
-    hi: Vec3,
-    res: [usize; 3],
-    positions: &[Vec3],
-) -> Result<(Vec<[u32; 2]>, Vec<LatticeEntry>), GpuError> {
-    if res.iter().any(|&r| !(2..=32).contains(&r)) {
-        return Err(GpuError::Invalid(format!(
-            "lattice resolution {res:?} must be 2..=32 per axis"
-        )));
-    }
-    let size = hi - lo;
-    if size.min_element().partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-        return Err(GpuError::Invalid(format!(
-            "lattice box {lo}..{hi} is empty"
-        )));
-    }
-    let basis = |n: usize, s: f32, out: &mut [f32], d: &mut [f32]| {
-        // B_i^n(s) and derivatives, via binomials.
-        let deg = n - 1;
-        let bern = |deg: usize, i: usize| -> f32 {
-            let binom = (0..i).fold(1.0f32, |a, k| a * (deg - k) as f32 / (k + 1) as f32);
-            binom * s.powi(i as i32) * (1.0 - s).powi((deg - i) as i32)
-        };
-        for i in 0..n {
-            out[i] = bern(deg, i);
-            let a = if i > 0 { bern(deg - 1, i - 1) } else { 0.0 };
-            let b = if i < deg { bern(deg - 1, i) } else { 0.0 };
-            d[i] = deg as f32 * (a - b);
-        }
-    };
-    let mut ranges = Vec::with_capacity(positions.len());
-    let mut entries = Vec::with_capacity(positions.len() * res[0] * res[1] * res[2]);
-    let (mut bx, mut by, mut bz) = ([0f32; 32], [0f32; 32], [0f32; 32]);
-    let (mut dx, mut dy, mut dz) = ([0f32; 32], [0f32; 32], [0f32; 32]);
-    for p in positions {
-        let s = ((*p - lo) / size).clamp(Vec3::ZERO, Vec3::ONE);
-        basis(res[0], s.x, &mut bx, &mut dx);
-        basis(res[1], s.y, &mut by, &mut dy);
-        basis(res[2], s.z, &mut bz, &mut dz);
-        let first = to_u32(entries.len())?;
-        for k in 0..res[2] {
-            for j in 0..res[1] {
-                for i in 0..res[0] {
-                    entries.push(LatticeEntry {
-                        control_point: (i + res[0] * (j + res[1] * k)) as u32,
-                        weight: bx[i] * by[j] * bz[k],
-                        gradient: [
-                            dx[i] * by[j] * bz[k] / size.x,
-                            bx[i] * dy[j] * bz[k] / size.y,
-                            bx[i] * by[j] * dz[k] / size.z,
-                        ],
-                    });
-                }
-            }
-        }
-        ranges.push([first, to_u32(entries.len())? - first]);
-    }
-    Ok((ranges, entries))
-}
-
-/// The bytes of a vertex slice (for uploading CPU-deformed vertices into a vertex buffer).
-pub fn vertex_bytes(v: &[GpuVertex]) -> &[u8] {
-    bytemuck::cast_slice(v)
 }

@@ -3,21 +3,35 @@
 //! one [`DeformBatch`], from the palettes and morph weights the CPU sets computed this frame.
 //!
 //! Per frame: run the schedule, then [`GpuBackend::run`]; draw from [`GpuBackend::batch`]'s
-//! output buffer with each mesh's [`GpuBackend::vertices`] range. The stack's morph and skin
-//! stages (and its LBS/DQS choice, switchable at run time) are honoured; a stack with other
-//! stages (lattice, warp, custom) is refused, naming the mesh.
+//! output buffer with each mesh's [`GpuBackend::vertices`] range. The stack's morph, skin
+//! (and its LBS/DQS choice, switchable at run time) and lattice stages are honoured, in that
+//! order, with one dispatch per stage for every adopted mesh:
+//!
+//! - a [`Deformer::Lattice`] stage binds on the GPU with `sinew_deform::lattice`'s rule
+//!   (points outside the box unchanged): [`LatticeBind::Once`] to the stage's input at the
+//!   first frame (and again when the lattice is moved), [`LatticeBind::EachFrame`] every frame;
+//!   its `lattice` (displacements and placement) is uploaded every frame, so editing it between
+//!   frames works as on the CPU.
+//!
+//! Refused, naming the mesh: stages in another order (e.g. a lattice before skinning), more
+//! than one lattice stage, lattice shape keys (their keys are private to `sinew-ecs`), warp
+//! and custom stages.
 
 use std::collections::HashMap;
 use std::ops::Range;
 
 use glam::Vec3;
+use sinew_deform::lattice::Lattice;
 use sinew_ecs::bevy_ecs::prelude::{Entity, World};
 use sinew_ecs::{
     CharacterMesh, CharacterPose, DeformBackend, Deformer, DeformerStack, ExtractedFrame,
-    SkinPalettes,
+    LatticeBind, SkinPalettes,
 };
 
-use crate::{DeformBatch, Deformers, GpuContext, GpuError, MeshDesc, MorphDesc, SkinDesc};
+use crate::{
+    DeformBatch, Deformers, GpuContext, GpuError, LatticeBindMode, LatticeDesc, MeshDesc,
+    MorphDesc, SkinDesc,
+};
 
 /// Mesh entities deformed on the GPU (see the module docs).
 #[derive(Default)]
@@ -38,6 +52,7 @@ struct Prepared {
     skinned: bool,
     position_deltas: Vec<Vec<Vec3>>,
     normal_deltas: Option<Vec<Vec<Vec3>>>,
+    lattice: Option<(Lattice, LatticeBind)>,
 }
 
 impl GpuBackend {
@@ -85,7 +100,13 @@ impl GpuBackend {
                     weights: &p.weights,
                     palette_len: p.palette_len,
                 }),
-                lattice: None,
+                lattice: p.lattice.as_ref().map(|(lattice, bind)| LatticeDesc {
+                    lattice,
+                    bind: match bind {
+                        LatticeBind::Once => LatticeBindMode::Once,
+                        LatticeBind::EachFrame => LatticeBindMode::EachFrame,
+                    },
+                }),
             })
             .collect();
         let batch = DeformBatch::new(ctx, deformers, &descs)?;
@@ -100,13 +121,14 @@ impl GpuBackend {
         Ok(())
     }
 
-    /// Uploads this frame's palettes, morph weights and skinning methods of the adopted meshes
+    /// Uploads this frame's palettes, morph weights, skinning methods and lattices of the adopted meshes
     /// the last schedule run evaluated (`ExtractedFrame::external_meshes`) and dispatches the
     /// batch. Returns how many meshes were updated. Despawned meshes and characters are
     /// skipped (their instances keep the last output).
     ///
     /// # Errors
-    /// [`GpuError::Invalid`] when a palette or morph weight count does not fit its instance.
+    /// [`GpuError::Invalid`] when a palette or morph weight count does not fit its instance, or
+    /// a lattice's resolution or basis changed since adoption.
     pub fn run(&mut self, ctx: &GpuContext, world: &World) -> Result<usize, GpuError> {
         let _span = tracing::trace_span!("gpu_backend_run").entered();
         let Some(batch) = &mut self.batch else {
@@ -147,6 +169,12 @@ impl GpuBackend {
                 };
                 batch.set_morph_weights(i, w)?;
             }
+            if let Some(stage) = stack.stages.iter().find_map(|s| match s {
+                Deformer::Lattice(l) => Some(l),
+                _ => None,
+            }) {
+                batch.set_lattice(i, &stage.lattice)?;
+            }
             updated += 1;
         }
         batch.run(ctx);
@@ -183,16 +211,39 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
     let stack = world
         .get::<DeformerStack>(e)
         .ok_or_else(|| bad("has no deformer stack".into()))?;
-    if let Some(s) = stack
-        .stages
-        .iter()
-        .find(|s| !matches!(s, Deformer::Morph | Deformer::Skin(_)))
-    {
-        return Err(bad(format!(
-            "stage `{}` of mesh `{}` has no GPU path here (morph and skin only)",
-            s.name(),
-            cm.mesh.name
-        )));
+    // The GPU chain is morph → skin → lattice, each at most once.
+    let mut last = None;
+    let mut lattice = None;
+    for s in &stack.stages {
+        let rank = match s {
+            Deformer::Morph => 0,
+            Deformer::Skin(_) => 1,
+            Deformer::Lattice(l) => {
+                if l.shape_keys.is_some() {
+                    return Err(bad(format!(
+                        "lattice stage of mesh `{}` has shape keys, which the GPU path does not evaluate",
+                        cm.mesh.name
+                    )));
+                }
+                lattice = Some((l.lattice.clone(), l.bind));
+                2
+            }
+            _ => {
+                return Err(bad(format!(
+                    "stage `{}` of mesh `{}` has no GPU path (morph, skin and lattice only)",
+                    s.name(),
+                    cm.mesh.name
+                )));
+            }
+        };
+        if last.is_some_and(|l| l >= rank) {
+            return Err(bad(format!(
+                "stage `{}` of mesh `{}` comes after a stage the GPU runs after it (its order is morph → skin → lattice, each once)",
+                s.name(),
+                cm.mesh.name
+            )));
+        }
+        last = Some(rank);
     }
     let mesh = &cm.mesh;
     let n = mesh.vertex_count();
@@ -229,5 +280,6 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
         skinned,
         position_deltas,
         normal_deltas: (uses_morph && any_normal_deltas).then_some(normal_deltas),
+        lattice,
     })
 }

@@ -5,7 +5,9 @@
 //! - [`DeformBatch`] runs morph → skin (LBS | DQS, two-phase for scaled joints) → lattice as WGSL
 //!   compute shaders (top-level `shaders/`) over many mesh instances at once: one dispatch per
 //!   stage, buffers created once, per-frame inputs uploaded in one write each. Its output is
-//!   a vertex buffer the renderer draws from directly.
+//!   a vertex buffer the renderer draws from directly. The lattice stage follows
+//!   `sinew_deform::lattice`'s binding rule (outside points unchanged), uploading a CPU
+//!   `LatticeBinding` or binding on the GPU with the same rule.
 //! - [`Renderer`] draws lit meshes, line and point overlays (skeletons, lattice cages, warp
 //!   handles) and textured 2D grids (warped images), to a window surface or offscreen
 //!   ([`OffscreenTarget`], read back to an RGBA image).
@@ -24,8 +26,8 @@ mod render;
 
 pub use context::{GpuContext, REQUIRE_GPU_ENV, require_gpu};
 pub use deform::{
-    DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeDesc, LatticeEntry, MeshDesc,
-    MorphDesc, SkinDesc, bernstein_binding, read_buffer, vertex_bytes,
+    DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeBindMode, LatticeDesc,
+    MAX_GPU_BERNSTEIN, MeshDesc, MorphDesc, SkinDesc, read_buffer, vertex_bytes,
 };
 pub use error::GpuError;
 pub use render::{

@@ -1,14 +1,50 @@
 //! The ECS GPU backend: Fox characters whose meshes are adopted by `GpuBackend` are skipped by
 //! the CPU Deform set and come out of the GPU batch equal to their CPU-deformed twins (same
-//! clip, time and speed), frame after frame, for LBS and DQS switched at run time.
+//! clip, time and speed), frame after frame, for LBS and DQS switched at run time, and with a
+//! lattice stage after skinning (bound once and every frame).
 
+use glam::Vec3;
+use sinew_deform::lattice::{Lattice, LatticeBasis};
 use sinew_deform::skin::SkinMethod;
+use sinew_ecs::bevy_ecs::prelude::Entity;
 use sinew_ecs::{
-    CharacterModel, DeformBackend, DeformerStack, MeshMode, Runtime, RuntimeConfig, SpawnParams,
+    CharacterMesh, CharacterModel, DeformBackend, Deformer, DeformerStack, LatticeBind,
+    LatticeStage, MeshMode, Runtime, RuntimeConfig, SpawnParams,
 };
 use sinew_gpu::ecs::GpuBackend;
 use sinew_gpu::{Deformers, GpuContext};
 use sinew_testdata::shared_dir as shared;
+
+/// The GPU output of mesh `gm` equals the CPU output of its twin `cm`: positions within
+/// `1e-5 ×` the deformed bounds' diagonal, normals within `1e-3` rad.
+fn assert_twins(
+    ctx: &GpuContext,
+    rt: &Runtime,
+    backend: &GpuBackend,
+    cm: Entity,
+    gm: Entity,
+    what: &str,
+) {
+    let want = &rt.deformed(cm).unwrap().streams;
+    let i = backend.instance_of(gm).unwrap();
+    let (pos, nrm) = backend
+        .batch()
+        .unwrap()
+        .read_back(ctx, i)
+        .expect("read back");
+    let b = rt.deformed(cm).unwrap().bounds.expect("bounds");
+    let tol = 1e-5 * (b.max - b.min).length();
+    for (v, (a, w)) in pos.iter().zip(&want.positions).enumerate() {
+        assert!(
+            (*a - *w).length() <= tol,
+            "{what} vertex {v}: GPU {a} vs CPU {w} (tolerance {tol})"
+        );
+    }
+    for (v, (a, w)) in nrm.iter().zip(&want.normals).enumerate() {
+        let angle = a.cross(*w).length().atan2(a.dot(*w));
+        assert!(angle <= 1e-3, "{what} normal {v}: {angle} rad");
+    }
+}
 
 #[test]
 fn adopted_fox_meshes_match_their_cpu_twins() {
@@ -66,25 +102,7 @@ fn adopted_fox_meshes_match_their_cpu_twins() {
                     !rt.deformed(gm).unwrap().updated,
                     "the CPU must skip adopted meshes"
                 );
-                let want = &rt.deformed(cm).unwrap().streams;
-                let i = backend.instance_of(gm).unwrap();
-                let (pos, nrm) = backend
-                    .batch()
-                    .unwrap()
-                    .read_back(&ctx, i)
-                    .expect("read back");
-                let b = rt.deformed(cm).unwrap().bounds.expect("bounds");
-                let tol = 1e-5 * (b.max - b.min).length();
-                for (v, (a, w)) in pos.iter().zip(&want.positions).enumerate() {
-                    assert!(
-                        (*a - *w).length() <= tol,
-                        "frame {frame} vertex {v}: {a} vs {w}"
-                    );
-                }
-                for (v, (a, w)) in nrm.iter().zip(&want.normals).enumerate() {
-                    let angle = a.cross(*w).length().atan2(a.dot(*w));
-                    assert!(angle <= 1e-3, "frame {frame} normal {v}: {angle} rad");
-                }
+                assert_twins(&ctx, &rt, &backend, cm, gm, &format!("frame {frame}"));
             }
         }
     }
@@ -102,4 +120,156 @@ fn stacks_the_gpu_cannot_run_and_non_meshes_are_named_errors() {
         .adopt(&ctx, &deformers, rt.world_mut(), &[e])
         .unwrap_err();
     assert!(err.to_string().contains("not a character mesh"), "{err}");
+}
+
+/// A lattice around the lower `frac` of `mesh`'s rest bounds (so part of the mesh is outside),
+/// its interior control points displaced by `amount` of the box size and its border ones left
+/// at rest, so the deformation is continuous across the box faces.
+fn cage(rt: &Runtime, mesh: Entity, res: [usize; 3], basis: LatticeBasis, amount: f32) -> Lattice {
+    let cm = rt.world().get::<CharacterMesh>(mesh).unwrap();
+    let (lo, hi) = (cm.mesh.rest_bounds.min, cm.mesh.rest_bounds.max);
+    let size = hi - lo;
+    let lo = lo - size * Vec3::new(0.1, 0.05, 0.1);
+    let hi = Vec3::new(
+        hi.x + 0.1 * size.x,
+        lo.y + 0.6 * size.y,
+        hi.z + 0.1 * size.z,
+    );
+    let mut l = Lattice::from_bounds(lo, hi, res, basis).unwrap();
+    // Border band of the basis's support: Bernstein needs index 0 at rest, the clamped
+    // B-spline stencil indices 0 and 1.
+    let band = if basis == LatticeBasis::BSpline { 2 } else { 1 };
+    for k in band..res[2] - band {
+        for j in band..res[1] - band {
+            for i in band..res[0] - band {
+                let f = (i + 3 * j + 7 * k) as f32;
+                let d = (hi - lo)
+                    * amount
+                    * Vec3::new((0.7 * f).sin(), (1.3 * f).cos(), (0.4 * f).sin());
+                l.set_displacement(i, j, k, d).unwrap();
+            }
+        }
+    }
+    l
+}
+
+#[test]
+fn skin_then_lattice_on_the_gpu_matches_the_cpu_runtime() {
+    let Some(ctx) = GpuContext::for_tests("ECS GPU backend lattice") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let g = sinew_gltf::load(shared().join("gltf/Fox/Fox.glb")).expect("Fox");
+    let model = CharacterModel::from_gltf(&g, "Fox").expect("Fox model");
+    let walk = model.clip_index("Walk").expect("Walk clip");
+    let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
+    let mut pairs = Vec::new();
+    let setups = [
+        (LatticeBind::Once, [4, 4, 4], LatticeBasis::Bernstein),
+        (LatticeBind::EachFrame, [6, 5, 6], LatticeBasis::BSpline),
+    ];
+    for (i, (bind, res, basis)) in setups.into_iter().enumerate() {
+        let p = SpawnParams {
+            clip: Some(walk),
+            time: 0.2 * i as f32,
+            meshes: MeshMode::Cpu(SkinMethod::Dqs),
+            ..SpawnParams::default()
+        };
+        let cpu = rt.spawn(&model, &p).unwrap();
+        let gpu = rt.spawn(&model, &p).unwrap();
+        for (&cm, &gm) in rt.meshes(cpu).to_vec().iter().zip(&rt.meshes(gpu).to_vec()) {
+            let lattice = cage(&rt, cm, res, basis, 0.15);
+            for m in [cm, gm] {
+                let stage = LatticeStage::new(lattice.clone(), bind);
+                let mut stack = rt.world_mut().get_mut::<DeformerStack>(m).unwrap();
+                stack.stages.push(Deformer::Lattice(Box::new(stage)));
+            }
+            pairs.push((cm, gm, bind));
+        }
+    }
+    let adopted: Vec<_> = pairs.iter().map(|p| p.1).collect();
+    let mut backend = GpuBackend::new();
+    backend
+        .adopt(&ctx, &deformers, rt.world_mut(), &adopted)
+        .expect("adopt");
+    let (mut inside, mut outside) = (0, 0);
+    for frame in 0..8 {
+        if frame == 4 {
+            // Edit every lattice between frames, CPU and GPU twins alike.
+            for &(cm, gm, _) in &pairs {
+                for m in [cm, gm] {
+                    let mut stack = rt.world_mut().get_mut::<DeformerStack>(m).unwrap();
+                    for s in &mut stack.stages {
+                        if let Deformer::Lattice(l) = s {
+                            for d in l.lattice.displacements_mut() {
+                                *d *= -1.5;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        rt.run_frame();
+        assert_eq!(
+            backend.run(&ctx, rt.world()).expect("gpu run"),
+            adopted.len()
+        );
+        for &(cm, gm, bind) in &pairs {
+            assert_twins(
+                &ctx,
+                &rt,
+                &backend,
+                cm,
+                gm,
+                &format!("{bind:?} frame {frame}"),
+            );
+            let want = &rt.deformed(cm).unwrap().streams;
+            // The lattice really moved part of the mesh and left the rest.
+            let stack = rt.world().get::<DeformerStack>(cm).unwrap();
+            let Deformer::Lattice(l) = &stack.stages[1] else {
+                panic!("stage 1 is the lattice");
+            };
+            for p in &want.positions {
+                match l.lattice.bind_coords(*p) {
+                    Some(_) => inside += 1,
+                    None => outside += 1,
+                }
+            }
+        }
+    }
+    assert!(
+        inside > 500 && outside > 500,
+        "{inside} inside, {outside} outside"
+    );
+}
+
+#[test]
+fn lattice_stacks_the_gpu_cannot_run_are_named() {
+    let Some(ctx) = GpuContext::for_tests("ECS GPU backend lattice errors") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let g = sinew_gltf::load(shared().join("gltf/Fox/Fox.glb")).expect("Fox");
+    let model = CharacterModel::from_gltf(&g, "Fox").expect("Fox model");
+    let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
+    let c = rt.spawn(&model, &SpawnParams::default()).unwrap();
+    let m = rt.meshes(c)[0];
+    let lattice = cage(&rt, m, [3, 3, 3], LatticeBasis::Bernstein, 0.1);
+    // A lattice before skinning.
+    rt.world_mut()
+        .get_mut::<DeformerStack>(m)
+        .unwrap()
+        .stages
+        .insert(
+            0,
+            Deformer::Lattice(Box::new(LatticeStage::new(lattice, LatticeBind::Once))),
+        );
+    let err = GpuBackend::new()
+        .adopt(&ctx, &deformers, rt.world_mut(), &[m])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("morph → skin → lattice") && err.contains("skin"),
+        "{err}"
+    );
 }

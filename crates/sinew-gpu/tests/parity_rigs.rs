@@ -7,9 +7,10 @@ mod common;
 
 use common::*;
 use glam::Vec3;
+use sinew_deform::lattice::{self as ffd, LatticeBasis, LatticeBinding};
 use sinew_deform::skin::SkinMethod;
 use sinew_gpu::{
-    DeformBatch, Deformers, GpuContext, LatticeDesc, LatticeEntry, MeshDesc, MorphDesc, SkinDesc,
+    DeformBatch, Deformers, GpuContext, LatticeBindMode, LatticeDesc, MeshDesc, MorphDesc, SkinDesc,
 };
 
 /// Three joints along the cylinder: root fixed, middle twisted and bent, tip twisted 150°
@@ -129,19 +130,20 @@ impl Lattice {
         (x, jac)
     }
 
-    fn binding(&self, rest: &[Vec3]) -> (Vec<[u32; 2]>, Vec<LatticeEntry>) {
-        let mut ranges = vec![];
-        let mut entries = vec![];
-        for p in rest {
-            let ws = self.weights(v64(*p));
-            ranges.push([entries.len() as u32, ws.len() as u32]);
-            entries.extend(ws.into_iter().map(|(c, w, g)| LatticeEntry {
-                control_point: c as u32,
-                weight: w as f32,
-                gradient: [g[0] as f32, g[1] as f32, g[2] as f32],
-            }));
+    /// The same lattice as `sinew_deform`'s (flat index `i + 3·(j + 3·k)`).
+    fn to_sinew(&self) -> ffd::Lattice {
+        let lo = v32(self.lo);
+        let hi = v32(add(self.lo, self.size));
+        let mut l = ffd::Lattice::from_bounds(lo, hi, [3, 3, 3], LatticeBasis::Bernstein).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                for k in 0..3 {
+                    l.set_displacement(i, j, k, v32(self.disp[i * 9 + j * 3 + k]))
+                        .unwrap();
+                }
+            }
         }
-        (ranges, entries)
+        l
     }
 }
 
@@ -224,11 +226,15 @@ fn gpu_matches_f64_reference_on_procedural_rigs() {
     };
     let deltas = morph_targets(&rig);
     let lattice = Lattice::new([-0.3, -0.1, -0.3], [0.3, 2.1, 0.3]);
-    let (ranges, entries) = lattice.binding(&rig.positions);
+    let sinew_lattice = lattice.to_sinew();
+    let binding = LatticeBinding::bind(&sinew_lattice, &rig.positions).unwrap();
+    assert!(
+        binding.inside().iter().all(|&i| i),
+        "the rig lies inside the box"
+    );
     let lat = LatticeDesc {
-        control_points: 27,
-        ranges: &ranges,
-        entries: &entries,
+        lattice: &sinew_lattice,
+        bind: LatticeBindMode::Cpu(&binding),
     };
     let morph = MorphDesc {
         position_deltas: &deltas.0,
@@ -272,7 +278,6 @@ fn gpu_matches_f64_reference_on_procedural_rigs() {
     ];
     let mut batch = DeformBatch::new(&ctx, &deformers, &meshes).expect("batch");
     assert_eq!(batch.vertex_count() as usize, 7 * n);
-    let disp: Vec<Vec3> = lattice.disp.iter().map(|d| v32(*d)).collect();
     let weights = [0.7f32, -0.4];
     let rest_p: Vec<V3> = rig.positions.iter().map(|p| v64(*p)).collect();
     let rest_n: Vec<V3> = rig.normals.iter().map(|p| v64(*p)).collect();
@@ -289,11 +294,11 @@ fn gpu_matches_f64_reference_on_procedural_rigs() {
         batch.set_palette(2, &spal).unwrap();
         batch.set_method(2, SkinMethod::Dqs).unwrap();
         batch.set_morph_weights(3, &weights).unwrap();
-        batch.set_lattice_displacements(4, &disp).unwrap();
+        batch.set_lattice(4, &sinew_lattice).unwrap();
         batch.set_morph_weights(5, &weights).unwrap();
         batch.set_palette(5, &pal).unwrap();
         batch.set_method(5, SkinMethod::Dqs).unwrap();
-        batch.set_lattice_displacements(5, &disp).unwrap();
+        batch.set_lattice(5, &sinew_lattice).unwrap();
         batch.run(&ctx);
 
         let check = |i: usize, what: &str, rp: &[V3], rn: &[V3]| {

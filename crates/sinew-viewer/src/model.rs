@@ -9,12 +9,13 @@ use std::path::Path;
 
 use anyhow::Context as _;
 use glam::{Affine3A, Mat4, Vec3};
+use sinew_deform::lattice::{Lattice, LatticeBasis, LatticeBinding};
 use sinew_deform::skin::SkinMethod;
 use sinew_gltf::sample::{self, Pose};
 use sinew_gltf::{Model, PrimitiveMode};
 use sinew_gpu::{
-    DeformBatch, Deformers, DrawMesh, GpuContext, LatticeDesc, LatticeEntry, LineVertex, MeshDesc,
-    MorphDesc, SkinDesc, bernstein_binding,
+    DeformBatch, Deformers, DrawMesh, GpuContext, LatticeBindMode, LatticeDesc, LineVertex,
+    MeshDesc, MorphDesc, SkinDesc,
 };
 use sinew_math::SkinPalette;
 
@@ -39,8 +40,8 @@ pub struct Part {
     pub indices: Vec<u32>,
     /// Where the part sits in model space at the rest pose, i.e. the space the cage is
     /// bound in: identity for skinned parts, the node's rest global otherwise. The lattice
-    /// stage works on the part's own coordinates, so its binding is evaluated at
-    /// `bind · p` and displacements are uploaded as `bind⁻¹ · d`.
+    /// stage works on the part's own coordinates: its lattice is the cage placed by
+    /// `bind⁻¹`, and displacements are uploaded as `bind⁻¹ · d`.
     pub bind: Mat4,
     index_buffer: sinew_gpu::wgpu::Buffer,
 }
@@ -228,25 +229,24 @@ impl GpuModel {
         );
         let bounds = rest_bounds(&model, &parts);
         let cage = Cage::around(bounds.0, bounds.1, [3, 3, 3]);
-        let lattice: Vec<(Vec<[u32; 2]>, Vec<LatticeEntry>)> = parts
+        // Per part, the cage in the part's own coordinates and the CPU binding of its rest
+        // positions (the GPU evaluates the lattice at exactly those box coordinates).
+        let cage_box = Lattice::from_bounds(cage.lo, cage.hi, cage.res, LatticeBasis::Bernstein)?;
+        let lattice: Vec<(Lattice, LatticeBinding)> = parts
             .iter()
             .map(|p| {
                 let positions = &model.meshes[p.mesh].primitives[p.primitive].positions;
-                if p.bind == Mat4::IDENTITY {
-                    return bernstein_binding(cage.lo, cage.hi, cage.res, positions);
-                }
-                // Weights at the model-space rest position; gradients back to the part's
-                // coordinates (∇_local w = Lᵀ ∇_model w for the linear part L of `bind`).
-                let placed: Vec<Vec3> = positions
-                    .iter()
-                    .map(|v| p.bind.transform_point3(*v))
-                    .collect();
-                let (ranges, mut entries) = bernstein_binding(cage.lo, cage.hi, cage.res, &placed)?;
-                let lt = glam::Mat3::from_mat4(p.bind).transpose();
-                for e in &mut entries {
-                    e.gradient = (lt * Vec3::from(e.gradient)).to_array();
-                }
-                Ok((ranges, entries))
+                let placement = Affine3A::from_mat4(p.bind.inverse()) * cage_box.placement();
+                let lat = Lattice::new(placement, cage.res, LatticeBasis::Bernstein).with_context(
+                    || {
+                        format!(
+                            "{}: cage of mesh {} primitive {}",
+                            model.name, p.mesh, p.primitive
+                        )
+                    },
+                )?;
+                let binding = LatticeBinding::bind(&lat, positions)?;
+                anyhow::Ok((lat, binding))
             })
             .collect::<Result<_, _>>()?;
         let morph_deltas: Vec<(Targets, Targets)> = parts
@@ -271,7 +271,7 @@ impl GpuModel {
             .iter()
             .zip(&morph_deltas)
             .zip(&lattice)
-            .map(|((p, (dp, dn)), (ranges, entries))| {
+            .map(|((p, (dp, dn)), (lat, binding))| {
                 let prim = &model.meshes[p.mesh].primitives[p.primitive];
                 MeshDesc {
                     positions: &prim.positions,
@@ -287,9 +287,8 @@ impl GpuModel {
                         palette_len: model.skins[s].joints.len(),
                     }),
                     lattice: Some(LatticeDesc {
-                        control_points: cage.rest.len(),
-                        ranges,
-                        entries,
+                        lattice: lat,
+                        bind: LatticeBindMode::Cpu(binding),
                     }),
                 }
             })
