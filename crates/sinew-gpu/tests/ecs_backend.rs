@@ -3,6 +3,8 @@
 //! clip, time and speed), frame after frame, for LBS and DQS switched at run time, and with a
 //! lattice stage after skinning (bound once and every frame).
 
+use std::sync::Arc;
+
 use glam::Vec3;
 use sinew_deform::lattice::{Lattice, LatticeBasis};
 use sinew_deform::skin::SkinMethod;
@@ -14,6 +16,23 @@ use sinew_ecs::{
 use sinew_gpu::ecs::GpuBackend;
 use sinew_gpu::{Deformers, GpuContext};
 use sinew_testdata::shared_dir as shared;
+
+/// The shared Fox model.
+fn fox() -> Arc<CharacterModel> {
+    let g = sinew_gltf::load(shared().join("gltf/Fox/Fox.glb")).expect("Fox");
+    CharacterModel::from_gltf(&g, "Fox").expect("Fox model")
+}
+
+/// Two characters spawned with the same parameters (the CPU twin first): their mesh entities.
+fn twins(
+    rt: &mut Runtime,
+    model: &Arc<CharacterModel>,
+    p: &SpawnParams,
+) -> (Vec<Entity>, Vec<Entity>) {
+    let cpu = rt.spawn(model, p).unwrap();
+    let gpu = rt.spawn(model, p).unwrap();
+    (rt.meshes(cpu).to_vec(), rt.meshes(gpu).to_vec())
+}
 
 /// The GPU output of mesh `gm` equals the CPU output of its twin `cm`: positions within
 /// `1e-5 ×` the deformed bounds' diagonal, normals within `1e-3` rad.
@@ -52,8 +71,7 @@ fn adopted_fox_meshes_match_their_cpu_twins() {
         return;
     };
     let deformers = Deformers::new(&ctx);
-    let g = sinew_gltf::load(shared().join("gltf/Fox/Fox.glb")).expect("Fox");
-    let model = CharacterModel::from_gltf(&g, "Fox").expect("Fox model");
+    let model = fox();
     let walk = model.clip_index("Walk").expect("Walk clip");
     let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
     let mut pairs = Vec::new();
@@ -65,9 +83,7 @@ fn adopted_fox_meshes_match_their_cpu_twins() {
             meshes: MeshMode::Cpu(SkinMethod::Dqs),
             ..SpawnParams::default()
         };
-        let cpu = rt.spawn(&model, &p).unwrap();
-        let gpu = rt.spawn(&model, &p).unwrap();
-        pairs.push((rt.meshes(cpu).to_vec(), rt.meshes(gpu).to_vec()));
+        pairs.push(twins(&mut rt, &model, &p));
     }
     let adopted: Vec<_> = pairs.iter().flat_map(|(_, g)| g.iter().copied()).collect();
     let mut backend = GpuBackend::new();
@@ -159,8 +175,7 @@ fn skin_then_lattice_on_the_gpu_matches_the_cpu_runtime() {
         return;
     };
     let deformers = Deformers::new(&ctx);
-    let g = sinew_gltf::load(shared().join("gltf/Fox/Fox.glb")).expect("Fox");
-    let model = CharacterModel::from_gltf(&g, "Fox").expect("Fox model");
+    let model = fox();
     let walk = model.clip_index("Walk").expect("Walk clip");
     let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
     let mut pairs = Vec::new();
@@ -175,9 +190,8 @@ fn skin_then_lattice_on_the_gpu_matches_the_cpu_runtime() {
             meshes: MeshMode::Cpu(SkinMethod::Dqs),
             ..SpawnParams::default()
         };
-        let cpu = rt.spawn(&model, &p).unwrap();
-        let gpu = rt.spawn(&model, &p).unwrap();
-        for (&cm, &gm) in rt.meshes(cpu).to_vec().iter().zip(&rt.meshes(gpu).to_vec()) {
+        let (cpu, gpu) = twins(&mut rt, &model, &p);
+        for (&cm, &gm) in cpu.iter().zip(&gpu) {
             let lattice = cage(&rt, cm, res, basis, 0.15);
             for m in [cm, gm] {
                 let stage = LatticeStage::new(lattice.clone(), bind);
@@ -249,8 +263,7 @@ fn lattice_stacks_the_gpu_cannot_run_are_named() {
         return;
     };
     let deformers = Deformers::new(&ctx);
-    let g = sinew_gltf::load(shared().join("gltf/Fox/Fox.glb")).expect("Fox");
-    let model = CharacterModel::from_gltf(&g, "Fox").expect("Fox model");
+    let model = fox();
     let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
     let c = rt.spawn(&model, &SpawnParams::default()).unwrap();
     let m = rt.meshes(c)[0];
