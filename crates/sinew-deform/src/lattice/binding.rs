@@ -186,8 +186,9 @@ impl LatticeBinding {
     }
 
     /// Number of 8-vertex blocks whose vertices share one 4×4×4 window of control points, so
-    /// [`deform`] runs them on the SIMD kernel where the CPU has AVX2+FMA. Vertices that are
-    /// close in index and in space (as in most meshes) make most blocks qualify.
+    /// [`deform`](super::deform) runs them on the SIMD kernel where the CPU has AVX2+FMA.
+    /// Vertices that are close in index and in space (as in most meshes) make most blocks
+    /// qualify.
     pub fn simd_blocks(&self) -> usize {
         match &self.stencils {
             Stencils::Four { windows } => windows.iter().filter(|w| **w != SCALAR_BLOCK).count(),
