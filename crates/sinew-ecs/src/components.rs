@@ -27,22 +27,27 @@ pub struct CharacterTransform(pub Affine3A);
 /// Root motion of a character whose player extracts it
 /// ([`AnimationPlayer::set_root_motion`](crate::AnimationPlayer::set_root_motion)): Advance
 /// writes the motion of each evaluated frame here and, with `apply`, moves the
-/// [`CharacterTransform`] by it (translation in the character's space, then yaw about +Y).
+/// [`CharacterTransform`] by its horizontal part (see [`RootMotionDelta::moved`]).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct RootMotionDelta {
-    /// This frame's root motion (zero on frames the character is not evaluated).
+    /// This frame's root motion as the player reports it (zero on frames the character is not
+    /// evaluated).
     pub delta: RootMotion,
     /// Whether Advance applies it to the character's [`CharacterTransform`].
     pub apply: bool,
 }
 
 impl RootMotionDelta {
-    /// `transform` moved by `delta`: `transform · (T(translation) · R_y(yaw))`.
+    /// `transform` moved by `delta`: `transform · (T(x, 0, z) · R_y(yaw))`. Only the
+    /// horizontal translation moves the character: the player holds the root's x, z and yaw at
+    /// their clip-start values but leaves its height in the pose, so applying the height too
+    /// would count it twice.
     pub fn moved(transform: Affine3A, delta: RootMotion) -> Affine3A {
+        let t = delta.translation;
         transform
             * Affine3A::from_rotation_translation(
                 Quat::from_rotation_y(delta.yaw),
-                delta.translation,
+                glam::Vec3::new(t.x, 0.0, t.z),
             )
     }
 }
