@@ -10,34 +10,18 @@
 //! the CPU Deform set then skips it and Extract still lists it.
 
 use glam::{Affine3A, Mat3, Vec3, Vec4};
-use sinew_deform::morph::{self, MorphInput, MorphOutput};
+use sinew_deform::morph;
 use sinew_deform::skin::{self, SkinInput, SkinMethod, SkinOutput};
 use sinew_math::SkinPalette;
 
 use crate::lattice_stage::LatticeStage;
 use crate::model::MeshAsset;
 
-/// Read-only vertex streams handed to a stage.
-#[derive(Clone, Copy, Debug)]
-pub struct StreamsRef<'a> {
-    /// Positions.
-    pub positions: &'a [Vec3],
-    /// Normals, when the mesh has them.
-    pub normals: Option<&'a [Vec3]>,
-    /// Tangents (xyz + handedness w), when the mesh has them.
-    pub tangents: Option<&'a [Vec4]>,
-}
+/// Read-only vertex streams handed to a stage (the one view all deformers take).
+pub type StreamsRef<'a> = sinew_deform::VertexStreams<'a>;
 
 /// Output vertex streams of a stage: same lengths and same optional streams as its input.
-#[derive(Debug)]
-pub struct StreamsMut<'a> {
-    /// Positions.
-    pub positions: &'a mut [Vec3],
-    /// Normals, when the mesh has them.
-    pub normals: Option<&'a mut [Vec3]>,
-    /// Tangents, when the mesh has them.
-    pub tangents: Option<&'a mut [Vec4]>,
-}
+pub type StreamsMut<'a> = sinew_deform::VertexStreamsMut<'a>;
 
 /// What a stage may read about the character that drives the mesh.
 #[derive(Clone, Copy, Debug)]
@@ -184,17 +168,8 @@ impl Deformer {
                         ctx.morph_weights.len()
                     )));
                 };
-                let inp = MorphInput {
-                    positions: input.positions,
-                    normals: input.normals,
-                    tangents: input.tangents,
-                };
-                let mut out = MorphOutput {
-                    positions: output.positions,
-                    normals: output.normals,
-                    tangents: output.tangents,
-                };
-                morph::morph(targets, weights, &inp, &mut out).map_err(|e| err(e.to_string()))
+                let mut output = output;
+                morph::morph(targets, weights, &input, &mut output).map_err(|e| err(e.to_string()))
             }
             Self::Lattice(l) => l.run(ctx, input, output),
             Self::Rigid => rigid(ctx, input, output),

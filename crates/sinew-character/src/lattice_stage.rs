@@ -2,7 +2,7 @@
 //! driven by the character's morph weights.
 
 use glam::Vec3;
-use sinew_deform::lattice::{self, Lattice, LatticeBinding, LatticeInput, LatticeOutput};
+use sinew_deform::lattice::{self, Lattice, LatticeBinding};
 
 use crate::chain::{DeformContext, DeformerError, StreamsMut, StreamsRef};
 
@@ -175,16 +175,7 @@ impl LatticeStage {
         let Some(binding) = &self.binding else {
             return Ok(());
         };
-        let inp = LatticeInput {
-            positions: input.positions,
-            normals: input.normals,
-            tangents: input.tangents,
-        };
-        let mut out = LatticeOutput {
-            positions: output.positions,
-            normals: output.normals,
-            tangents: output.tangents,
-        };
-        lattice::deform(&self.lattice, binding, &inp, &mut out).map_err(err)
+        let mut output = output;
+        lattice::deform(&self.lattice, binding, &input, &mut output).map_err(err)
     }
 }

@@ -9,6 +9,8 @@
 //! - [`cage`]: cage deformation by mean value or harmonic coordinates.
 //! - [`skin2d`]: 2D skinned image warps (handles with transforms blended by weights).
 //! - [`raster`]: the one triangle rasteriser (half-open coverage) both image warps use.
+//! - [`streams`]: the one vertex-stream view ([`VertexStreams`], [`VertexStreamsMut`]) the 3D
+//!   deformers take and write.
 //!
 //! This crate knows nothing of ECS, glTF or the GPU.
 
@@ -18,7 +20,10 @@ pub mod morph;
 pub mod raster;
 pub mod skin;
 pub mod skin2d;
+pub mod streams;
 pub mod warp;
+
+pub use streams::{VertexStreams, VertexStreamsMut};
 
 /// Which implementation to run (for tests and comparisons; [`skin::skin`] and
 /// [`lattice::deform`] use `Auto`).

@@ -3,7 +3,7 @@
 //! [`morph`] then runs over slices without allocating and skips targets whose weight is zero.
 //! Normals and tangent directions are renormalised after the sum, as glTF recommends.
 
-use glam::{Vec3, Vec4};
+use glam::Vec3;
 
 /// Errors of the morph deformer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -135,27 +135,12 @@ impl MorphTargets {
     }
 }
 
-/// Rest streams to morph.
-#[derive(Debug, Clone, Copy)]
-pub struct MorphInput<'a> {
-    /// Rest positions.
-    pub positions: &'a [Vec3],
-    /// Rest normals.
-    pub normals: Option<&'a [Vec3]>,
-    /// Rest tangents (xyz + handedness w, which is kept).
-    pub tangents: Option<&'a [Vec4]>,
-}
+/// Rest streams morphed by [`morph`] (tangent handedness w is kept).
+pub type MorphInput<'a> = crate::VertexStreams<'a>;
 
-/// Output streams (same lengths as the input).
-#[derive(Debug)]
-pub struct MorphOutput<'a> {
-    /// Morphed positions.
-    pub positions: &'a mut [Vec3],
-    /// Morphed, renormalised normals (requires input normals).
-    pub normals: Option<&'a mut [Vec3]>,
-    /// Morphed tangents, xyz renormalised (requires input tangents).
-    pub tangents: Option<&'a mut [Vec4]>,
-}
+/// Morphed streams (same lengths as the input): positions, renormalised normals (requires input
+/// normals), tangents with xyz renormalised (requires input tangents).
+pub type MorphOutput<'a> = crate::VertexStreamsMut<'a>;
 
 fn check_len(stream: &'static str, len: usize, n: usize) -> Result<(), MorphError> {
     if len == n {

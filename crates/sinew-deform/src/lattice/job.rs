@@ -10,28 +10,14 @@ use super::binding::Stencils;
 use super::{BLOCK, Lattice, LatticeBasis, LatticeBinding, LatticeError, PAR_CHUNK, SCALAR_BLOCK};
 use crate::Backend;
 
-/// Input vertex streams (structure of arrays).
-#[derive(Debug, Clone, Copy)]
-pub struct LatticeInput<'a> {
-    /// Positions, in the lattice's space.
-    pub positions: &'a [Vec3],
-    /// Optional unit normals.
-    pub normals: Option<&'a [Vec3]>,
-    /// Optional tangents (xyz + handedness w).
-    pub tangents: Option<&'a [Vec4]>,
-}
+/// Input vertex streams, in the lattice's space; each present stream must have the binding's
+/// vertex count.
+pub type LatticeInput<'a> = crate::VertexStreams<'a>;
 
-/// Output vertex streams; each present stream must have the binding's vertex count.
-#[derive(Debug)]
-pub struct LatticeOutput<'a> {
-    /// Deformed positions.
-    pub positions: &'a mut [Vec3],
-    /// Deformed, renormalised normals (needs input normals).
-    pub normals: Option<&'a mut [Vec3]>,
-    /// Deformed, renormalised tangents; w is flipped where the deformation inverts orientation
-    /// (needs input tangents).
-    pub tangents: Option<&'a mut [Vec4]>,
-}
+/// Output vertex streams (the binding's vertex count): deformed positions, renormalised normals
+/// (needs input normals), renormalised tangents with w flipped where the deformation inverts
+/// orientation (needs input tangents).
+pub type LatticeOutput<'a> = crate::VertexStreamsMut<'a>;
 
 /// One vertex's output from the displacement and the box-coordinate gradient.
 #[inline(always)]
