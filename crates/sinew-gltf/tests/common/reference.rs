@@ -128,7 +128,30 @@ fn slerp(a: &[f64], b: &[f64], s: f64) -> Vec<f64> {
     a.iter().zip(&b).map(|(x, y)| wa * x + wb * y).collect()
 }
 
-/// Samples animation `ai` at `t` on top of the rest pose (STEP / LINEAR as the spec says).
+/// The spec's cubic Hermite spline between keys `k` and `k + 1` (`keys[k]` = in-tangent,
+/// value, out-tangent), at fraction `s` of an interval `td` seconds long.
+fn hermite(keys: &[[Vec<f64>; 3]], k: usize, s: f64, td: f64) -> Vec<f64> {
+    let (vk, bk) = (&keys[k][1], &keys[k][2]);
+    let (vk1, ak1) = (&keys[k + 1][1], &keys[k + 1][0]);
+    let (s2, s3) = (s * s, s * s * s);
+    (0..vk.len())
+        .map(|i| {
+            (2.0 * s3 - 3.0 * s2 + 1.0) * vk[i]
+                + (s3 - 2.0 * s2 + s) * td * bk[i]
+                + (-2.0 * s3 + 3.0 * s2) * vk1[i]
+                + (s3 - s2) * td * ak1[i]
+        })
+        .collect()
+}
+
+fn normalized(v: Vec<f64>) -> Vec<f64> {
+    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    v.into_iter().map(|x| x / n).collect()
+}
+
+/// Samples animation `ai` at `t` on top of the rest pose (STEP, LINEAR with slerp for
+/// rotations, CUBICSPLINE Hermite with the result normalised for rotations, as the spec says;
+/// values clamp to the first and last key outside the key range).
 pub fn sample(doc: &gltf::Document, buffers: &[gltf::buffer::Data], ai: usize, t: f64) -> RefPose {
     let mut p = rest(doc);
     let anim = doc.animations().nth(ai).expect("animation");
@@ -139,13 +162,16 @@ pub fn sample(doc: &gltf::Document, buffers: &[gltf::buffer::Data], ai: usize, t
         let vals: Vec<Vec<f64>> = match r.read_outputs().unwrap() {
             ReadOutputs::Translations(it) | ReadOutputs::Scales(it) => it.map(|v| f(&v)).collect(),
             // Quantised (or slightly off) keys are normalised before interpolating, as the
-            // spec requires unit quaternions.
+            // spec requires unit quaternions; cubic tangents are not unit and stay as they are.
             ReadOutputs::Rotations(it) => it
                 .into_f32()
                 .map(|v| {
                     let v = f(&v);
-                    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-                    v.iter().map(|x| x / n).collect()
+                    if ch.sampler().interpolation() == Interpolation::CubicSpline {
+                        v
+                    } else {
+                        normalized(v)
+                    }
                 })
                 .collect(),
             ReadOutputs::MorphTargetWeights(it) => {
@@ -155,23 +181,32 @@ pub fn sample(doc: &gltf::Document, buffers: &[gltf::buffer::Data], ai: usize, t
             }
         };
         let interp = ch.sampler().interpolation();
-        assert_ne!(
-            interp,
-            Interpolation::CubicSpline,
-            "reference covers STEP and LINEAR"
-        );
+        let rotation = ch.target().property() == Property::Rotation;
+        // Per key: [in-tangent, value, out-tangent] (the value alone for STEP and LINEAR).
+        let keys: Vec<[Vec<f64>; 3]> = if interp == Interpolation::CubicSpline {
+            vals.chunks(3)
+                .map(|c| [c[0].clone(), c[1].clone(), c[2].clone()])
+                .collect()
+        } else {
+            vals.into_iter()
+                .map(|v| [Vec::new(), v, Vec::new()])
+                .collect()
+        };
         let n = times.len();
         let v = if t <= times[0] {
-            vals[0].clone()
+            keys[0][1].clone()
         } else if t >= times[n - 1] {
-            vals[n - 1].clone()
+            keys[n - 1][1].clone()
         } else {
             let k = (0..n - 1).rev().find(|&k| times[k] <= t).unwrap();
-            let s = (t - times[k]) / (times[k + 1] - times[k]);
-            match (interp, ch.target().property()) {
-                (Interpolation::Step, _) => vals[k].clone(),
-                (_, Property::Rotation) => slerp(&vals[k], &vals[k + 1], s),
-                _ => lerp(&vals[k], &vals[k + 1], s),
+            let td = times[k + 1] - times[k];
+            let s = (t - times[k]) / td;
+            match interp {
+                Interpolation::Step => keys[k][1].clone(),
+                Interpolation::Linear if rotation => slerp(&keys[k][1], &keys[k + 1][1], s),
+                Interpolation::Linear => lerp(&keys[k][1], &keys[k + 1][1], s),
+                Interpolation::CubicSpline if rotation => normalized(hermite(&keys, k, s, td)),
+                Interpolation::CubicSpline => hermite(&keys, k, s, td),
             }
         };
         match ch.target().property() {
