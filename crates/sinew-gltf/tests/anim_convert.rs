@@ -1,30 +1,35 @@
-//! Conversion into sinew-anim: the skeleton/clip path gives the same node globals as the
-//! importer's own glTF sampler, for skinned characters, plain node animation and cubic splines.
+//! Conversion into sinew-anim: the skeleton/clip path (`anim::to_anim`, then `sinew_anim`'s
+//! sample and local → model) gives the node globals of the f64 reference of
+//! `common::reference` (spec sampling on the `gltf` crate's reader), for skinned characters,
+//! plain node animation, node matrices and cubic splines.
 
 mod common;
 
+use common::reference;
 use glam::{Affine3A, Mat4};
 use sinew_anim::{LocalPose, RotationMode, SamplingContext, local_to_model, sample};
-use sinew_gltf::sample::{Pose, globals};
 
 fn compare(rel: &str) {
-    let model = sinew_gltf::load(common::model(rel)).unwrap();
+    let path = common::model(rel);
+    let model = sinew_gltf::load(&path).unwrap();
+    let (doc, buffers, _) = gltf::import(&path).unwrap();
     let am = sinew_gltf::anim::to_anim(&model).unwrap();
     assert_eq!(am.skeleton.len(), model.nodes.len());
     assert_eq!(am.clips.len(), model.animations.len());
     for (s, k) in model.skins.iter().zip(&am.skins) {
         assert_eq!(s.joints.len(), k.joints.len());
+        for (&node, &joint) in s.joints.iter().zip(&k.joints) {
+            assert_eq!(am.node_to_joint[node], joint, "{rel}: skin joint of node {node}");
+        }
     }
-    let mut pose = Pose::rest(&model);
-    let mut g = vec![Mat4::IDENTITY; model.nodes.len()];
     let mut local = LocalPose::rest(&am.skeleton, am.morph_count);
     let mut ctx = SamplingContext::new();
     let mut model_space = vec![Affine3A::IDENTITY; model.nodes.len()];
+    let mut checked = 0;
     for (ai, a) in model.animations.iter().enumerate() {
         for k in 0..=20 {
             let t = a.start + a.duration() * k as f32 / 20.0;
-            sinew_gltf::sample::sample(&model, ai, t, &mut pose);
-            globals(&model, &pose, &mut g);
+            let expect = reference::globals(&doc, &reference::sample(&doc, &buffers, ai, t as f64));
             sample(
                 &am.clips[ai],
                 &am.skeleton,
@@ -35,22 +40,23 @@ fn compare(rel: &str) {
             )
             .unwrap();
             local_to_model(&am.skeleton, &local, None, &mut model_space).unwrap();
-            for (n, gn) in g.iter().enumerate().take(model.nodes.len()) {
+            for (n, e) in expect.iter().enumerate() {
                 let j = am.node_to_joint[n] as usize;
-                let a = Mat4::from(model_space[j]);
-                let scale = gn
-                    .abs()
-                    .to_cols_array()
-                    .iter()
-                    .fold(1.0f32, |m, &x| m.max(x));
-                assert!(
-                    a.abs_diff_eq(*gn, 1e-4 * scale),
-                    "{rel} clip {ai} t={t} node {n}: {a} vs {}",
-                    *gn
-                );
+                let got = Mat4::from(model_space[j]).to_cols_array_2d();
+                let scale = e.iter().flatten().fold(1.0f64, |m, &x| m.max(x.abs()));
+                for c in 0..4 {
+                    for r in 0..4 {
+                        assert!(
+                            (got[c][r] as f64 - e[c][r]).abs() <= 1e-4 * scale,
+                            "{rel} clip {ai} t={t} node {n} [{c}][{r}]: {got:?} vs {e:?}"
+                        );
+                    }
+                }
+                checked += 1;
             }
         }
     }
+    assert!(checked > 0, "{rel}: nothing checked");
 }
 
 #[test]
@@ -71,4 +77,14 @@ fn interpolation_test_converts() {
 #[test]
 fn recursive_skeletons_converts() {
     compare("RecursiveSkeletons/RecursiveSkeletons.glb");
+}
+
+#[test]
+fn node_animation_converts() {
+    for i in 0..=5 {
+        compare(&format!(
+            "AssetGenerator/Animation_Node/Animation_Node_{i:02}.gltf"
+        ));
+    }
+    compare("BoxAnimated/BoxAnimated.glb");
 }

@@ -1,12 +1,13 @@
-//! InterpolationTest.glb: each of the 9 clips, sampled at key times, between keys and outside
-//! the key range, equals the glTF 2.0 spec formulas evaluated here in f64 on data read with the
-//! `gltf` crate's reader (an independent decoding path).
+//! InterpolationTest.glb: each of the 9 clips, converted with `sinew_gltf::anim::to_anim` and
+//! sampled by `sinew_anim::sample` (the sampler every character runs through) at key times,
+//! between keys and outside the key range, equals the glTF 2.0 spec formulas evaluated here in
+//! f64 on data read with the `gltf` crate's reader (an independent decoding path).
 
 mod common;
 
 use gltf::animation::util::ReadOutputs;
 use gltf::animation::{Interpolation, Property};
-use sinew_gltf::sample::{Pose, sample};
+use sinew_anim::{LocalPose, RotationMode, SamplingContext};
 
 type V = Vec<f64>;
 
@@ -82,7 +83,9 @@ fn interpolation_test_matches_the_spec() {
     let model = sinew_gltf::load(&path).unwrap();
     let (doc, buffers, _) = gltf::import(&path).unwrap();
     assert_eq!(doc.animations().count(), 9);
-    let mut pose = Pose::rest(&model);
+    let am = sinew_gltf::anim::to_anim(&model).unwrap();
+    let mut pose = LocalPose::rest(&am.skeleton, am.morph_count);
+    let mut ctx = SamplingContext::new();
     let mut checked = 0;
     for (ai, anim) in doc.animations().enumerate() {
         for ch in anim.channels() {
@@ -116,6 +119,7 @@ fn interpolation_test_matches_the_spec() {
                 keys
             };
             let node = ch.target().node().index();
+            let joint = am.node_to_joint[node] as usize;
             let mut ts = vec![times[0] - 0.5, times[times.len() - 1] + 0.5];
             for w in times.windows(2) {
                 ts.extend([
@@ -128,13 +132,21 @@ fn interpolation_test_matches_the_spec() {
             ts.push(times[times.len() - 1]);
             for &t in &ts {
                 let expect = reference(interp, rotation, &times, &keys, t);
-                sample(&model, ai, t as f32, &mut pose);
+                sinew_anim::sample(
+                    &am.clips[ai],
+                    &am.skeleton,
+                    &mut ctx,
+                    t as f32,
+                    RotationMode::Slerp,
+                    &mut pose,
+                )
+                .unwrap();
                 let got: Vec<f64> = match ch.target().property() {
                     Property::Translation => {
-                        pose.translations[node].to_array().map(f64::from).to_vec()
+                        pose.translations[joint].to_array().map(f64::from).to_vec()
                     }
-                    Property::Scale => pose.scales[node].to_array().map(f64::from).to_vec(),
-                    Property::Rotation => pose.rotations[node].to_array().map(f64::from).to_vec(),
+                    Property::Scale => pose.scales[joint].to_array().map(f64::from).to_vec(),
+                    Property::Rotation => pose.rotations[joint].to_array().map(f64::from).to_vec(),
                     Property::MorphTargetWeights => unreachable!(),
                 };
                 // Quaternions q and -q are the same rotation.
