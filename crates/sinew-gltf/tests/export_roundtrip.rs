@@ -1,9 +1,8 @@
-//! Exported rigs and baked meshes load back equal; 8 influences (JOINTS_1/WEIGHTS_1) round-trip
-//! and skin like an f64 reference.
+//! Exported rigs and baked meshes load back equal; 8 influences (JOINTS_1/WEIGHTS_1) round-trip.
+//! (That the loaded rig skins like an f64 reference is checked on the one evaluation path, in
+//! `sinew-character`'s `tests/export_roundtrip.rs`.)
 
 use glam::{Mat4, Quat, Vec3};
-use sinew_deform::skin::SkinMethod;
-use sinew_gltf::deform::Deformer;
 use sinew_gltf::export::{
     BakedFrame, BakedPrimitive, Rig, RigChannel, RigClip, RigJoint, RigMesh, baked_glb, rig_glb,
 };
@@ -71,7 +70,7 @@ fn chain_rig() -> Rig {
 }
 
 #[test]
-fn eight_influences_round_trip_and_skin() {
+fn eight_influences_round_trip() {
     let rig = chain_rig();
     let bytes = rig_glb(&rig).unwrap();
     assert_eq!(bytes, rig_glb(&rig).unwrap(), "export is deterministic");
@@ -88,41 +87,6 @@ fn eight_influences_round_trip_and_skin() {
     }
     assert_eq!(m.skins[0].inverse_bind, rig.mesh.inverse_bind);
     assert_eq!(p.max_influences(), 8);
-    // f64 reference at t = 0.5: every joint rotated by 0.15 rad about z relative to its parent.
-    let mut d = Deformer::new(&m).unwrap();
-    let out = d.evaluate(Some(0), 0.5, SkinMethod::Lbs).unwrap();
-    let ang = 0.15f64;
-    let mut g = Vec::new();
-    let (mut c, mut s, mut tx, mut ty) = (1.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for j in 0..8 {
-        if j > 0 {
-            // translate by (0,1) in the parent's frame
-            tx += -s;
-            ty += c;
-        }
-        let a = ang * (j + 1) as f64;
-        (c, s) = (a.cos(), a.sin());
-        g.push((c, s, tx, ty));
-    }
-    for (v, pos) in rig.mesh.positions.iter().enumerate() {
-        let mut e = [0.0f64; 3];
-        for k in 0..8 {
-            let j = rig.mesh.joints[v * 8 + k] as usize;
-            let w = rig.mesh.weights[v * 8 + k] as f64;
-            let (c, s, tx, ty) = g[j];
-            let (x, y) = (pos.x as f64, pos.y as f64 - j as f64);
-            e[0] += w * (c * x - s * y + tx);
-            e[1] += w * (s * x + c * y + ty);
-            e[2] += w * pos.z as f64;
-        }
-        let got = out[0].positions[v];
-        for i in 0..3 {
-            assert!(
-                (got[i] as f64 - e[i]).abs() < 1e-5 * 8.0,
-                "vertex {v}: {got} vs {e:?}"
-            );
-        }
-    }
 }
 
 #[test]
