@@ -1,8 +1,14 @@
 //! Bone heat weights used for skinning: Fox (its skeleton and mesh, posed by its Walk clip) and
 //! the built-in character (its walk clip); LBS and DQS volumes stay within 10 % of the bind
-//! volume and no vertex is left without influence.
+//! volume and no vertex is left without influence. The poses and palettes come from a
+//! `CharacterInstance` (the one evaluation path); only the skinning with the computed weights is
+//! done here.
 
-use glam::{Affine3A, Mat4, Vec3};
+use std::sync::Arc;
+
+use glam::Vec3;
+use sinew_anim::LoopMode;
+use sinew_character::{CharacterInstance, CharacterModel, PlayParams};
 use sinew_deform::skin::{SkinBinding, SkinInput, SkinMethod, SkinOutput, skin};
 use sinew_math::SkinPalette;
 use sinew_testdata::shared_dir as shared;
@@ -25,6 +31,25 @@ fn check_influences(inf: &Influences, n: usize) {
         let s: f32 = w.iter().sum();
         assert!((s - 1.0).abs() < 1e-5 && w[0] > 0.0, "vertex {v}: {w:?}");
     }
+}
+
+/// An instance of `model` playing `clip` (clamped at its ends), whole palettes (DQS reads the
+/// dual quaternions), no meshes of its own.
+fn palettes_only(model: &Arc<CharacterModel>, clip: usize) -> CharacterInstance {
+    let mut inst = CharacterInstance::new(
+        model,
+        0,
+        &PlayParams {
+            clip: Some(clip),
+            time: 0.0,
+            speed: 1.0,
+            meshes: None,
+        },
+    )
+    .expect("instance");
+    inst.player_mut().set_loop_mode(LoopMode::Clamp);
+    inst.set_full_palettes(true);
+    inst
 }
 
 fn skin_volume(
@@ -104,30 +129,24 @@ fn fox_walk_volume() {
     let binding =
         SkinBinding::new(4, inf.joints.clone(), inf.weights.clone(), nj).expect("binding");
 
-    let walk = model
+    let character = CharacterModel::from_gltf(&model, "Fox.glb").expect("character");
+    let walk = character.clip_index("Walk").expect("Walk clip");
+    let mut inst = palettes_only(&character, walk);
+    let bind_vol = volume(&rest, &idx);
+    assert!(bind_vol.abs() > 0.0);
+    let anim = &model.animations[model
         .animations
         .iter()
         .position(|a| a.name == "Walk")
-        .expect("Walk clip");
-    let mut pose = sinew_gltf::sample::Pose::rest(&model);
-    let mut globals = vec![Mat4::IDENTITY; model.nodes.len()];
-    let mut pal = SkinPalette::with_len(nj);
-    let bind_vol = volume(&rest, &idx);
-    assert!(bind_vol.abs() > 0.0);
-    let anim = &model.animations[walk];
+        .expect("Walk clip")];
     for k in 0..8 {
         let t = anim.start + (anim.end - anim.start) * k as f32 / 8.0;
-        sinew_gltf::sample::sample(&model, walk, t, &mut pose);
-        sinew_gltf::sample::globals(&model, &pose, &mut globals);
-        let m: Vec<Affine3A> = skin_def
-            .joints
-            .iter()
-            .zip(&skin_def.inverse_bind)
-            .map(|(&j, ib)| Affine3A::from_mat4(globals[j] * *ib))
-            .collect();
-        pal.set_from_matrices(&m);
+        inst.player_mut().seek(t);
+        inst.evaluate();
+        let pal = &inst.palettes()[skin_i];
+        assert_eq!(pal.len(), nj);
         for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
-            let v = skin_volume(method, &binding, &pal, &rest, &idx);
+            let v = skin_volume(method, &binding, pal, &rest, &idx);
             let r = v / bind_vol;
             assert!(
                 (r - 1.0).abs() <= 0.10,
@@ -140,7 +159,6 @@ fn fox_walk_volume() {
 #[test]
 fn builtin_character_walk_volume() {
     let c = sinew_assets::character::character();
-    let n = c.skeleton.len();
     let rest = c.mesh.positions.clone();
     let idx = c.mesh.indices.clone();
     let tris: Vec<[u32; 3]> = idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
@@ -179,27 +197,21 @@ fn builtin_character_walk_volume() {
         c.skin.joints.len(),
     )
     .expect("binding");
-    let walk = c.clip("walk").expect("walk clip");
-    let mut ctx = sinew_anim::SamplingContext::new();
-    let mut local = sinew_anim::LocalPose::rest(&c.skeleton, 0);
-    let mut model = vec![Affine3A::IDENTITY; n];
-    let mut pal = SkinPalette::with_len(c.skin.joints.len());
+    let duration = c.clip("walk").expect("walk clip").duration();
+    let skin_len = c.skin.joints.len();
+    let character = CharacterModel::new("character", c.skeleton, vec![c.skin], c.clips, Vec::new())
+        .expect("character model");
+    let walk = character.clip_index("walk").expect("walk clip");
+    let mut inst = palettes_only(&character, walk);
     let bind_vol = volume(&rest, &idx);
     for k in 0..8 {
-        let t = walk.duration() * k as f32 / 8.0;
-        sinew_anim::sample(
-            walk,
-            &c.skeleton,
-            &mut ctx,
-            t,
-            sinew_anim::RotationMode::Slerp,
-            &mut local,
-        )
-        .expect("sample");
-        sinew_anim::local_to_model(&c.skeleton, &local, None, &mut model).expect("model");
-        sinew_anim::compute_palette(&c.skin, &model, &mut pal).expect("palette");
+        let t = duration * k as f32 / 8.0;
+        inst.player_mut().seek(t);
+        inst.evaluate();
+        let pal = &inst.palettes()[0];
+        assert_eq!(pal.len(), skin_len);
         for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
-            let r = skin_volume(method, &binding, &pal, &rest, &idx) / bind_vol;
+            let r = skin_volume(method, &binding, pal, &rest, &idx) / bind_vol;
             assert!(
                 (r - 1.0).abs() <= 0.10,
                 "character {method:?} at t = {t}: volume ratio {r}"
