@@ -1,6 +1,7 @@
 //! Load + prepare of Fox.glb and CesiumMan.glb with sinew-gltf (parse, validate, decode every
-//! accessor, build skin bindings and morph targets) versus `gltf::import` alone (parse + buffers,
-//! no accessor decoding) on the same file, in the same criterion group.
+//! accessor) and `sinew_character::CharacterModel::from_gltf` (skeleton, clips, skin bindings and
+//! morph targets: what every character instance shares) versus `gltf::import` alone (parse +
+//! buffers, no accessor decoding) on the same file, in the same criterion group.
 //!
 //! `cargo bench --bench gltf_load -- --warm-up-time 1 --measurement-time 3`
 
@@ -22,8 +23,9 @@ fn bench(c: &mut Criterion) {
         g.bench_function("sinew_load_prepare", |b| {
             b.iter(|| {
                 let model = sinew_gltf::load(&path).expect("load");
-                let d = sinew_gltf::deform::Deformer::new(&model).expect("prepare");
-                std::hint::black_box(d.instances().len());
+                let character =
+                    sinew_character::CharacterModel::from_gltf(&model, &name).expect("prepare");
+                std::hint::black_box(character.meshes.len());
                 std::hint::black_box(&model);
             })
         });
