@@ -5,21 +5,24 @@
 //!   and animations. Accessors are decoded by hand after checking bounds, strides, counts and
 //!   component types; bad input is a [`GltfError`] naming the file, object and index — never a
 //!   panic. URIs must stay inside the model's folder; sizes are capped by [`LoadOptions`].
-//! - [`sample`]: the glTF animation semantics (STEP, LINEAR/slerp, CUBICSPLINE) and node globals.
-//! - [`deform`]: world-space deformed meshes (morph, then skin; the glTF skinned-mesh rule that
-//!   the mesh node's own transform is ignored).
+//! - [`anim::to_anim`]: the model in `sinew-anim`'s terms (skeleton of every node, skins, clips
+//!   on the glTF timeline, morph-weight slots and their defaults).
 //! - [`export`]: writing baked meshes and rigs as `.glb`.
 //!
-//! This crate knows nothing of ECS or the GPU; the math lives in `sinew-deform` and
-//! `sinew-anim`.
+//! Apart from the hidden, deprecated `sample` module, this crate evaluates nothing: characters
+//! are sampled, posed and deformed on the one evaluation path, `sinew-character`
+//! (`CharacterModel::from_gltf`, `CharacterInstance`). It knows nothing of ECS or the GPU; the
+//! math lives in `sinew-deform` and `sinew-anim`.
 
 mod accessor;
 pub mod anim;
-pub mod deform;
 pub mod error;
 pub mod export;
 mod import;
 pub mod model;
+// Deprecated, for removal: a second glTF sampler left for its last two users (the viewer's
+// `model.rs` and `sinew weights` in the CLI) until they move to `sinew-character`.
+#[doc(hidden)]
 pub mod sample;
 mod source;
 

@@ -1,3 +1,10 @@
+//! **Deprecated, for removal; hidden from the docs.** A second evaluation path that must not
+//! grow users: characters are sampled, posed and deformed by `sinew-character`
+//! (`CharacterModel::from_gltf`, `CharacterInstance`), glTF clips by `sinew_anim` through
+//! [`crate::anim::to_anim`]. It stays only until its last users — the viewer
+//! (`crates/sinew-viewer/src/model.rs`) and `sinew weights` (`crates/sinew-cli/src/weights.rs`)
+//! — move there; then this file is deleted. Tests compare with an f64 reference of their own.
+//!
 //! Evaluating a model's animations: sampling channels (STEP, LINEAR with slerp, CUBICSPLINE
 //! Hermite as the glTF spec defines it) into a per-node pose, and node globals from a pose.
 //! Allocation-free once the [`Pose`] is built.
