@@ -51,15 +51,26 @@ fn every_scene_primitive_is_a_mesh_once_with_its_source() {
             .character
             .meshes
             .iter()
-            .map(|m| m.source.unwrap_or_else(|| panic!("{what}: {} has no source", m.name)))
+            .map(|m| {
+                m.source
+                    .unwrap_or_else(|| panic!("{what}: {} has no source", m.name))
+            })
             .collect();
         assert_eq!(got, expect, "{what}: meshes and their sources");
         for (m, src) in l.character.meshes.iter().zip(&expect) {
             let node = l.doc.nodes().nth(src.node).unwrap();
-            let prim = node.mesh().unwrap().primitives().nth(src.primitive).unwrap();
-            let count = prim.get(&gltf::Semantic::Positions).map_or(0, |a| a.count());
+            let prim = node
+                .mesh()
+                .unwrap()
+                .primitives()
+                .nth(src.primitive)
+                .unwrap();
+            let count = prim
+                .get(&gltf::Semantic::Positions)
+                .map_or(0, |a| a.count());
             assert_eq!(m.vertex_count(), count, "{what}: {src:?} vertex count");
-            let is_skinned = node.skin().is_some() && prim.get(&gltf::Semantic::Joints(0)).is_some();
+            let is_skinned =
+                node.skin().is_some() && prim.get(&gltf::Semantic::Joints(0)).is_some();
             match (&m.skin, node.skin()) {
                 (Some((s, b)), Some(skin)) => {
                     assert!(is_skinned, "{what}: {src:?}");
@@ -70,7 +81,10 @@ fn every_scene_primitive_is_a_mesh_once_with_its_source() {
                 }
                 (None, _) => {
                     assert!(!is_skinned, "{what}: {src:?} lost its skin");
-                    assert!(m.joint.is_some(), "{what}: {src:?} unskinned without a joint");
+                    assert!(
+                        m.joint.is_some(),
+                        "{what}: {src:?} unskinned without a joint"
+                    );
                     rigid += 1;
                 }
                 (Some(_), None) => panic!("{what}: {src:?} skinned on an unskinned node"),
@@ -82,10 +96,17 @@ fn every_scene_primitive_is_a_mesh_once_with_its_source() {
                 "{what}: {src:?} morph targets"
             );
             let triangles = prim.mode() == gltf::mesh::Mode::Triangles;
-            assert_eq!(m.topology == Topology::Triangles, triangles, "{what}: {src:?}");
+            assert_eq!(
+                m.topology == Topology::Triangles,
+                triangles,
+                "{what}: {src:?}"
+            );
         }
     }
-    assert!(skinned >= 20 && rigid >= 30, "{skinned} skinned, {rigid} rigid meshes");
+    assert!(
+        skinned >= 20 && rigid >= 30,
+        "{skinned} skinned, {rigid} rigid meshes"
+    );
 }
 
 /// Each rigid mesh's joint carries its node's global matrix (f64 reference) at the rest pose and

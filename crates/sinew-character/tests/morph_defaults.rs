@@ -78,8 +78,13 @@ fn gltf_json(data: &str) -> String {
 
 fn load_synthetic() -> Loaded {
     let bytes = two_morphed_nodes();
-    let gltf = sinew_gltf::from_slice(&bytes, None, "two_morphed_nodes.gltf", &LoadOptions::default())
-        .unwrap();
+    let gltf = sinew_gltf::from_slice(
+        &bytes,
+        None,
+        "two_morphed_nodes.gltf",
+        &LoadOptions::default(),
+    )
+    .unwrap();
     let character = CharacterModel::from_gltf(&gltf, "two_morphed_nodes").unwrap();
     let (doc, buffers, _) = gltf::import_slice(&bytes).unwrap();
     Loaded {
@@ -119,7 +124,11 @@ fn defaults_hold_at_rest_and_under_clips_that_do_not_animate_them() {
     let n = common::check_against_reference("rest", &l, &inst, &reference::rest(&l.doc));
     assert_eq!(n, 2);
     // Hand-computed: A's vertex 2 is (0, 1, 0) + 0.75 (0, 0, 2), then C's translation (0, 1, 0).
-    let m_a = inst.meshes().iter().find(|m| m.mesh.source.unwrap().node == 0).unwrap();
+    let m_a = inst
+        .meshes()
+        .iter()
+        .find(|m| m.mesh.source.unwrap().node == 0)
+        .unwrap();
     assert!((m_a.streams.positions[2] - glam::Vec3::new(0.0, 2.0, 1.5)).length() < 1e-6);
 
     // "turn" rotates C and animates no weights: both nodes keep their defaults.
@@ -136,7 +145,10 @@ fn defaults_hold_at_rest_and_under_clips_that_do_not_animate_them() {
     let mut blink = common::instance(&l.character, Some(1), SkinMethod::Lbs);
     for t in [0.0f32, 0.3, 0.5, 1.0] {
         common::pose_at(&mut blink, t);
-        assert!((blink.pose().morph_weights[a] - t).abs() < 1e-6, "blink t={t}");
+        assert!(
+            (blink.pose().morph_weights[a] - t).abs() < 1e-6,
+            "blink t={t}"
+        );
         assert_eq!(blink.pose().morph_weights[b], 0.25, "blink t={t}");
         let pose = reference::sample(&l.doc, &l.buffers, 1, t as f64);
         common::check_against_reference(&format!("blink t={t}"), &l, &blink, &pose);

@@ -63,7 +63,10 @@ fn bind_pose_reproduces_bind_positions() {
             }
         }
     }
-    assert!(skinned >= 40, "only {skinned} skinned meshes × methods checked");
+    assert!(
+        skinned >= 40,
+        "only {skinned} skinned meshes × methods checked"
+    );
 }
 
 /// At the rest pose (no clip) every mesh of every model in the shared folder — skinned,
@@ -77,8 +80,7 @@ fn rest_pose_matches_the_reference_on_every_model() {
         inst.evaluate();
         inst.deform().unwrap();
         let pose = common::reference::rest(&l.doc);
-        checked +=
-            common::check_against_reference(&path.display().to_string(), &l, &inst, &pose);
+        checked += common::check_against_reference(&path.display().to_string(), &l, &inst, &pose);
     }
     assert!(checked >= 60, "only {checked} meshes checked");
 }
@@ -158,7 +160,12 @@ fn recursive_skeletons_plays() {
 fn morph_stress_test_loads_and_plays() {
     let l = common::load(&common::model("MorphStressTest/MorphStressTest.gltf"));
     assert_eq!(l.gltf.meshes[0].weights.len(), 8);
-    let morphed: Vec<_> = l.character.meshes.iter().filter_map(|m| m.morph.as_ref()).collect();
+    let morphed: Vec<_> = l
+        .character
+        .meshes
+        .iter()
+        .filter_map(|m| m.morph.as_ref())
+        .collect();
     assert!(!morphed.is_empty() && morphed.iter().all(|t| t.len() == 8));
     play_all("MorphStressTest/MorphStressTest.gltf");
 }

@@ -19,7 +19,10 @@ fn compare(rel: &str) {
     for (s, k) in model.skins.iter().zip(&am.skins) {
         assert_eq!(s.joints.len(), k.joints.len());
         for (&node, &joint) in s.joints.iter().zip(&k.joints) {
-            assert_eq!(am.node_to_joint[node], joint, "{rel}: skin joint of node {node}");
+            assert_eq!(
+                am.node_to_joint[node], joint,
+                "{rel}: skin joint of node {node}"
+            );
         }
     }
     let mut local = LocalPose::rest(&am.skeleton, am.morph_count);

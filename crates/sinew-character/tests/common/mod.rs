@@ -57,7 +57,8 @@ pub struct Loaded {
 pub fn load(path: &Path) -> Loaded {
     let name = path.display().to_string();
     let gltf = sinew_gltf::load(path).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let character = CharacterModel::from_gltf(&gltf, &name).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let character =
+        CharacterModel::from_gltf(&gltf, &name).unwrap_or_else(|e| panic!("{name}: {e}"));
     let (doc, buffers, _) = gltf::import(path).unwrap_or_else(|e| panic!("{name}: {e}"));
     Loaded {
         gltf,
@@ -69,7 +70,11 @@ pub fn load(path: &Path) -> Loaded {
 
 /// An instance of `model` playing `clip` with `method`, clamped at the clip's ends (the tests
 /// seek to absolute clip times, as `sinew bake` does).
-pub fn instance(model: &Arc<CharacterModel>, clip: Option<usize>, method: SkinMethod) -> CharacterInstance {
+pub fn instance(
+    model: &Arc<CharacterModel>,
+    clip: Option<usize>,
+    method: SkinMethod,
+) -> CharacterInstance {
     let mut i = CharacterInstance::new(
         model,
         0,
