@@ -4,11 +4,13 @@
 use sinew::prelude::*;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let path = std::env::args().nth(1).unwrap_or("../shared/gltf/Fox/Fox.glb".into());
-    let model = CharacterModel::from_gltf(&sinew::gltf::load(&path)?, "Fox")?;
-    let walk = model.clip_index("Walk");
-    let mut fox = CharacterInstance::new(&model, 0, &PlayParams { clip: walk, ..Default::default() })?;
+    let path = std::env::args().nth(1);
+    let path = path.as_deref().unwrap_or("../shared/gltf/Fox/Fox.glb");
+    let model = CharacterModel::from_gltf(&sinew::gltf::load(path)?, "Fox")?;
+    let mut fox =
+        CharacterInstance::new(&model, 0, &PlayParams::playing(model.clip_index("Walk")))?;
     fox.step(0.5)?;
-    println!("Fox vertex 0 after 0.5 s of Walk: {}", fox.meshes()[0].streams.positions[0]);
+    let v = fox.meshes()[0].streams.positions[0];
+    println!("Fox vertex 0 after 0.5 s of Walk: {v}");
     Ok(())
 }

@@ -16,11 +16,11 @@
 //! # let shared = std::env::var("SINEW_SHARED").unwrap_or_else(|_| "../shared".into());
 //! # let path = format!("{shared}/gltf/Fox/Fox.glb");
 //! let model = CharacterModel::from_gltf(&sinew::gltf::load(&path)?, "Fox")?;
-//! let walk = model.clip_index("Walk");
-//! let mut fox = CharacterInstance::new(&model, 0, &PlayParams { clip: walk, ..Default::default() })?;
+//! let mut fox = CharacterInstance::new(&model, 0, &PlayParams::playing(model.clip_index("Walk")))?;
 //! fox.step(0.5)?;
 //! let v = fox.meshes()[0].streams.positions[0];
-//! assert!(v.is_finite());
+//! println!("Fox vertex 0 after 0.5 s of Walk: {v}");
+//! # assert!(v.is_finite() && fox.player().time() > 0.49);
 //! # Ok(())
 //! # }
 //! ```
@@ -42,7 +42,7 @@ pub use sinew_weights as weights;
 pub mod prelude {
     pub use sinew_anim::{LoopMode, RootMotion};
     pub use sinew_character::{
-        AnimationPlayer, CharacterInstance, CharacterModel, DeformerStack, Deformer, PlayParams,
+        AnimationPlayer, CharacterInstance, CharacterModel, Deformer, DeformerStack, PlayParams,
         PlayerAction,
     };
     pub use sinew_deform::skin::SkinMethod;

@@ -38,6 +38,17 @@ impl Default for PlayParams {
     }
 }
 
+impl PlayParams {
+    /// Playing `clip` (or holding the rest pose for `None`) from time 0 at speed 1, meshes
+    /// skinned with LBS.
+    pub fn playing(clip: Option<usize>) -> Self {
+        Self {
+            clip,
+            ..Self::default()
+        }
+    }
+}
+
 /// One mesh of an instance: its chain and its deformed streams.
 pub struct MeshInstance {
     /// The shared mesh.
