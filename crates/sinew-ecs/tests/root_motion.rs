@@ -98,11 +98,10 @@ fn root_motion_moves_the_character_and_holds_the_root() {
     // The placement moved by each frame's delta, in the character's turning frame.
     let mut expect = Affine3A::IDENTITY;
     for _ in 0..5 {
-        expect = expect
-            * Affine3A::from_rotation_translation(
-                Quat::from_rotation_y(FRAC_PI_2 / 10.0),
-                Vec3::new(0.2, 0.0, 0.0),
-            );
+        expect *= Affine3A::from_rotation_translation(
+            Quat::from_rotation_y(FRAC_PI_2 / 10.0),
+            Vec3::new(0.2, 0.0, 0.0),
+        );
     }
     let got = rt.world().get::<CharacterTransform>(a).unwrap().0;
     assert!(

@@ -185,6 +185,8 @@ fn normalize_or(v: [__m256; 3], fallback: [__m256; 3]) -> [__m256; 3] {
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn gather<const STRIDE: i32>(base: *const f32, k: usize) -> __m256 {
+    // SAFETY: the caller guarantees AVX2 and that `base` addresses eight `STRIDE`-float
+    // records, so every gathered float `base + k + i·STRIDE` (i < 8, k < STRIDE) is in bounds.
     unsafe {
         let idx = _mm256_mullo_epi32(
             _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
@@ -198,6 +200,7 @@ unsafe fn gather<const STRIDE: i32>(base: *const f32, k: usize) -> __m256 {
 #[inline]
 #[target_feature(enable = "avx2,fma")]
 unsafe fn gather3<const STRIDE: i32>(base: *const f32) -> [__m256; 3] {
+    // SAFETY: as `gather`, for components 0..3 of records of at least 3 floats.
     unsafe {
         [
             gather::<STRIDE>(base, 0),
@@ -247,6 +250,8 @@ fn apply(m: &[[__m256; 3]; 3], v: &[__m256; 3]) -> [__m256; 3] {
 /// in the lattice (`window[a] + 4 ≤ res[a]`); `setup.d` has `l·m·n` entries.
 #[target_feature(enable = "avx2,fma")]
 pub(super) unsafe fn block(setup: &Setup, window: [u16; 3], b: Block) {
+    // SAFETY: the caller guarantees this function's contract (above); every load and store
+    // below stays inside the 8 records of `b` and the window of `setup.d`.
     unsafe {
         let [l, m, n] = setup.res;
         let local = b.local as *const f32;
