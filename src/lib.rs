@@ -28,6 +28,8 @@
 //! Many characters at once run on [`ecs::Runtime`]; both go through the same per-character
 //! stages, so their results are bit-identical (`docs/architecture.md`).
 
+#![forbid(unsafe_code)]
+
 pub use sinew_anim as anim;
 pub use sinew_assets as assets;
 pub use sinew_character as character;

@@ -3,6 +3,8 @@
 //! (cylinder, box, sphere). The `.glb` files
 //! beside this crate are written from these by `sinew gen-assets`.
 
+#![forbid(unsafe_code)]
+
 pub mod arms;
 pub mod character;
 pub mod shapes;

@@ -27,6 +27,8 @@
 //! println!("{:?}", fox.meshes()[0].streams.positions[0]);
 //! ```
 
+#![forbid(unsafe_code)]
+
 mod chain;
 mod error;
 #[cfg(feature = "gltf")]

@@ -1,6 +1,8 @@
 //! The `sinew` command-line tool. Each subcommand lives in its own module with an `Args`
 //! struct (clap) and a `run` function; `main` only parses and dispatches.
 
+#![forbid(unsafe_code)]
+
 use clap::{Parser, Subcommand};
 
 mod bake;

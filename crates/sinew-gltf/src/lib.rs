@@ -13,6 +13,8 @@
 //! This crate knows nothing of ECS or the GPU; the math lives in `sinew-deform` and
 //! `sinew-anim`.
 
+#![forbid(unsafe_code)]
+
 mod accessor;
 pub mod anim;
 pub mod deform;

@@ -5,6 +5,8 @@
 //! with a message saying what to set, never a silent skip (CI requires the folder).
 //! Only tests and benchmarks depend on this crate (as a dev-dependency).
 
+#![forbid(unsafe_code)]
+
 use std::path::PathBuf;
 
 /// The shared test data folder: `$SINEW_SHARED`, else `shared/` beside the checkout.

@@ -17,6 +17,8 @@
 //! solved with `clarabel`, 2D domains are triangulated with `spade`. All solves are in `f64`.
 //! This crate knows nothing of glTF, ECS or the GPU; it takes plain position/index slices.
 
+#![forbid(unsafe_code)]
+
 // Index loops mirror the formulas (rows, columns, stencil neighbours) in the numerical code.
 #![allow(clippy::needless_range_loop)]
 
