@@ -265,7 +265,7 @@ sinew_math::dispatch_avx2! {
 #[inline(always)]
 fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mut LocalPose) {
     #[cfg(target_arch = "x86_64")]
-    let simd = sinew_math::simd_available();
+    let cpu = sinew_math::Avx2Fma::detect();
     let rest = skeleton.rest();
     let total: f32 = layers.iter().map(|l| l.weight).sum();
     if total <= 0.0 {
@@ -318,9 +318,8 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
         mul_add(flat(s), flat_ref(&l.pose.scales[..n]), w, first);
         let lq = &l.pose.rotations[..n];
         #[cfg(target_arch = "x86_64")]
-        if simd {
-            // SAFETY: AVX2+FMA checked.
-            unsafe { avx2::accumulate(q, lq, pivots, w, first) };
+        if let Some(cpu) = cpu {
+            avx2::accumulate(cpu, q, lq, pivots, w, first);
             first = false;
             continue;
         }
@@ -341,9 +340,8 @@ fn uniform_blend(skeleton: &Skeleton, layers: &[Layer], threshold: f32, out: &mu
         *x *= inv;
     }
     #[cfg(target_arch = "x86_64")]
-    if simd {
-        // SAFETY: AVX2+FMA checked.
-        unsafe { avx2::normalize(q, pivots) };
+    if let Some(cpu) = cpu {
+        avx2::normalize(cpu, q, pivots);
         return;
     }
     for (q, p) in q.iter_mut().zip(pivots) {

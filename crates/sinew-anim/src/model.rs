@@ -62,20 +62,14 @@ fn concatenate_body(skeleton: &Skeleton, local: &LocalPose, root: &Affine3A, out
     );
     let out = &mut out[..n];
     #[cfg(target_arch = "x86_64")]
-    if sinew_math::simd_available() {
+    if let Some(cpu) = sinew_math::Avx2Fma::detect() {
         // Two passes: the local matrices 8 joints at a time (independent of each other), then
         // the chain of products in place; the same bits as the single pass below.
-        let blocks = n / avx2::W * avx2::W;
-        for start in (0..blocks).step_by(avx2::W) {
-            // SAFETY: AVX2+FMA checked; start + 8 <= n for all four slices.
-            unsafe { avx2::local_block(t, r, s, out, start) };
-        }
+        let blocks = avx2::local_blocks(cpu, t, r, s, out);
         for i in blocks..n {
             out[i] = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
         }
-        // SAFETY: AVX2+FMA checked; `parents` has n entries, each parent preceding its
-        // child (Skeleton invariant).
-        unsafe { avx2::chain(parents, root, out) };
+        avx2::chain(cpu, skeleton, root, out);
         return;
     }
     for i in 0..n {

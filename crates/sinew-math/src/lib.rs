@@ -23,23 +23,41 @@ pub use dual_quat::DualQuat;
 pub use palette::SkinPalette;
 pub use polar::polar_decompose;
 
-/// Whether this CPU has AVX2 and FMA, which Sinew's 8-wide kernels (skinning, palettes,
-/// lattices, image warps) need; they are chosen at run time from this, never at compile time,
-/// so one binary runs everywhere. Cached by the standard library after the first call.
-#[inline]
-pub fn simd_available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        false
+/// Proof that this CPU has AVX2 and FMA, which Sinew's 8-wide kernels (skinning, palettes,
+/// local → model, blending, image warps) need. Zero-sized and `Copy`; the only way to get one
+/// is [`Avx2Fma::detect`], so a function that takes one may call
+/// `#[target_feature(enable = "avx2,fma")]` code: holding the token is the precondition.
+/// The kernels are chosen at run time from this, never at compile time, so one binary runs
+/// everywhere.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Avx2Fma(());
+
+impl Avx2Fma {
+    /// The token, when this CPU has AVX2 and FMA (run-time detection, cached by the standard
+    /// library after the first call); `None` elsewhere, and always off x86-64.
+    #[inline]
+    pub fn detect() -> Option<Self> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                return Some(Self(()));
+            }
+        }
+        None
     }
 }
 
+/// Whether this CPU has AVX2 and FMA: `Avx2Fma::detect().is_some()`. Prefer
+/// [`Avx2Fma::detect`], whose token is what lets code reach the AVX2 kernels.
+#[inline]
+pub fn simd_available() -> bool {
+    Avx2Fma::detect().is_some()
+}
+
 /// Defines a function that runs an `#[inline(always)]` body compiled twice: for AVX2+FMA,
-/// chosen at run time when [`simd_available`] says the CPU has them, and for the baseline
+/// chosen at run time when [`Avx2Fma::detect`] gives a token, and for the baseline
 /// otherwise. The code is the same and Rust never fuses or reorders float operations, so both
 /// builds give the same bits; the AVX2 build gets 8-wide auto-vectorised loops and
 /// three-operand (VEX) forms of glam's SSE code.
@@ -61,17 +79,16 @@ macro_rules! dispatch_avx2 {
         $vis fn $name($($arg: $ty),*) $(-> $ret)? {
             #[cfg(target_arch = "x86_64")]
             {
-                /// The body compiled with AVX2 and FMA enabled.
-                ///
-                /// # Safety
-                /// The CPU must have AVX2 and FMA.
+                /// The body compiled with AVX2 and FMA enabled; the token is the proof that the
+                /// CPU has them.
                 #[target_feature(enable = "avx2,fma")]
-                unsafe fn avx2($($arg: $ty),*) $(-> $ret)? {
+                fn avx2(_cpu: $crate::Avx2Fma, $($arg: $ty),*) $(-> $ret)? {
                     $body($($arg),*)
                 }
-                if $crate::simd_available() {
-                    // SAFETY: the CPU has AVX2 and FMA, checked just above.
-                    return unsafe { avx2($($arg),*) };
+                if let Some(cpu) = $crate::Avx2Fma::detect() {
+                    // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and
+                    // FMA on this CPU creates.
+                    return unsafe { avx2(cpu, $($arg),*) };
                 }
             }
             $body($($arg),*)

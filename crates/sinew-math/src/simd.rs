@@ -8,7 +8,7 @@ use core::arch::x86_64::*;
 /// (`out[j][i] = rows[i][j]`). Turns eight 8-float records into eight lanes per field and back.
 ///
 /// # Safety
-/// The CPU must have AVX2 and FMA ([`crate::simd_available`]); from code compiled with those
+/// The CPU must have AVX2 and FMA (a [`crate::Avx2Fma`] token); from code compiled with those
 /// features it is a safe call.
 #[inline]
 #[target_feature(enable = "avx2,fma")]

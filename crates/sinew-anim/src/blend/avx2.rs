@@ -7,6 +7,7 @@
 use core::arch::x86_64::*;
 
 use glam::Quat;
+use sinew_math::Avx2Fma;
 
 const _: () = assert!(size_of::<Quat>() == 16);
 
@@ -55,8 +56,29 @@ unsafe fn store(p: *mut f32, v: __m256, two: bool) {
 
 /// `acc[j] += lq[j] · (−w if lq[j]·pivots[j] < 0 else w)` for every `j` below the shortest
 /// slice's length; with `first`, `acc[j] = 0 + …` (without reading `acc`).
+#[inline(always)]
+pub(super) fn accumulate(
+    cpu: Avx2Fma,
+    acc: &mut [Quat],
+    lq: &[Quat],
+    pivots: &[Quat],
+    w: f32,
+    first: bool,
+) {
+    // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and FMA creates.
+    unsafe { accumulate_avx2(cpu, acc, lq, pivots, w, first) }
+}
+
+/// [`accumulate`] compiled for AVX2 and FMA (the token proves the CPU has them).
 #[target_feature(enable = "avx2,fma")]
-pub(super) fn accumulate(acc: &mut [Quat], lq: &[Quat], pivots: &[Quat], w: f32, first: bool) {
+fn accumulate_avx2(
+    _cpu: Avx2Fma,
+    acc: &mut [Quat],
+    lq: &[Quat],
+    pivots: &[Quat],
+    w: f32,
+    first: bool,
+) {
     let n = acc.len().min(lq.len()).min(pivots.len());
     let wv = _mm256_set1_ps(w);
     let sign = _mm256_set1_ps(-0.0);
@@ -84,8 +106,15 @@ pub(super) fn accumulate(acc: &mut [Quat], lq: &[Quat], pivots: &[Quat], w: f32,
 /// `q[j] = q[j] · (1 / √|q[j]|²)` when `|q[j]|² > 1e-24`, else `pivots[j]`, for every `j`
 /// below the shorter slice's length. Eight quaternions share one square root and one
 /// division: their squared lengths are packed into one register and the results spread back.
+#[inline(always)]
+pub(super) fn normalize(cpu: Avx2Fma, q: &mut [Quat], pivots: &[Quat]) {
+    // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and FMA creates.
+    unsafe { normalize_avx2(cpu, q, pivots) }
+}
+
+/// [`normalize`] compiled for AVX2 and FMA (the token proves the CPU has them).
 #[target_feature(enable = "avx2,fma")]
-pub(super) fn normalize(q: &mut [Quat], pivots: &[Quat]) {
+fn normalize_avx2(_cpu: Avx2Fma, q: &mut [Quat], pivots: &[Quat]) {
     let n = q.len().min(pivots.len());
     let one = _mm256_set1_ps(1.0);
     let tiny = _mm256_set1_ps(1e-24);

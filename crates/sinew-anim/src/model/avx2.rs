@@ -7,20 +7,45 @@
 use core::arch::x86_64::*;
 
 use glam::{Affine3A, Quat, Vec3};
+use sinew_math::Avx2Fma;
 use sinew_math::simd::{load3, load4, transpose8};
+
+use crate::Skeleton;
 
 /// Joints per block.
 pub(super) const W: usize = 8;
 
 const _: () = assert!(size_of::<Affine3A>() == 64);
 
+/// `out[i] = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i])` for every full
+/// block of 8 joints (`i < n / 8 * 8`, `n` the shortest slice's length); returns the number of
+/// joints written, for the caller to finish the tail.
+#[inline(always)]
+pub(super) fn local_blocks(
+    cpu: Avx2Fma,
+    t: &[Vec3],
+    r: &[Quat],
+    s: &[Vec3],
+    out: &mut [Affine3A],
+) -> usize {
+    let n = t.len().min(r.len()).min(s.len()).min(out.len());
+    let blocks = n / W * W;
+    for start in (0..blocks).step_by(W) {
+        // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and FMA creates;
+        // start + 8 <= blocks <= n, the length of the shortest slice.
+        unsafe { local_block(cpu, t, r, s, out, start) };
+    }
+    blocks
+}
+
 /// `out[i] = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i])` for
 /// `i in start..start + 8`.
 ///
 /// # Safety
-/// The CPU must have AVX2 and FMA, and every slice must hold at least `start + 8` elements.
+/// Every slice must hold at least `start + 8` elements (the token proves AVX2 and FMA).
 #[target_feature(enable = "avx2,fma")]
-pub(super) unsafe fn local_block(
+unsafe fn local_block(
+    _cpu: Avx2Fma,
     t: &[Vec3],
     r: &[Quat],
     s: &[Vec3],
@@ -91,11 +116,24 @@ pub(super) unsafe fn local_block(
 /// `Affine3A * Affine3A` (`(x·r.x + y·r.y) + z·r.z` per column, the parent's translation added
 /// last), so every lane has the same bits as glam's product.
 ///
+/// Panics when `out` is longer than the skeleton.
+#[inline(always)]
+pub(super) fn chain(cpu: Avx2Fma, skeleton: &Skeleton, root: &Affine3A, out: &mut [Affine3A]) {
+    let parents = skeleton.parents();
+    assert!(parents.len() >= out.len());
+    // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and FMA creates;
+    // `parents` covers `out` (asserted) and every parent precedes its child (`Skeleton`
+    // validation, the only way to make one).
+    unsafe { chain_raw(cpu, parents, root, out) }
+}
+
+/// [`chain`] over a raw parent array.
+///
 /// # Safety
-/// The CPU must have AVX2 and FMA; `parents.len() >= out.len()` and every parent index is
-/// below its child's.
+/// `parents.len() >= out.len()` and every parent index is below its child's (the token proves
+/// AVX2 and FMA).
 #[target_feature(enable = "avx2,fma")]
-pub(super) unsafe fn chain(parents: &[u16], root: &Affine3A, out: &mut [Affine3A]) {
+unsafe fn chain_raw(_cpu: Avx2Fma, parents: &[u16], root: &Affine3A, out: &mut [Affine3A]) {
     let n = out.len();
     debug_assert!(parents.len() >= n);
     let base = out.as_mut_ptr() as *mut f32;
@@ -137,9 +175,9 @@ mod tests {
     /// Same bits as glam for every matrix entry, on rotations, non-unit and negative scales.
     #[test]
     fn block_matches_glam() {
-        if !sinew_math::simd_available() {
+        let Some(cpu) = Avx2Fma::detect() else {
             return;
-        }
+        };
         let n = 19;
         let t: Vec<Vec3> = (0..n)
             .map(|i| Vec3::new(i as f32 * 0.3 - 1.0, 0.7 * i as f32, -2.5))
@@ -158,8 +196,8 @@ mod tests {
             .collect();
         let mut out = vec![Affine3A::IDENTITY; n];
         for start in [0, 8, 11] {
-            // SAFETY: checked AVX2 above; start + 8 <= 19.
-            unsafe { local_block(&t, &r, &s, &mut out, start) };
+            // SAFETY: `cpu` proves AVX2 and FMA; start + 8 <= 19.
+            unsafe { local_block(cpu, &t, &r, &s, &mut out, start) };
             for i in start..start + W {
                 let want = Affine3A::from_scale_rotation_translation(s[i], r[i], t[i]);
                 let bits = |m: &Affine3A| m.to_cols_array().map(f32::to_bits);
@@ -171,9 +209,9 @@ mod tests {
     /// The chain pass gives glam's products bit for bit, roots included.
     #[test]
     fn chain_matches_glam() {
-        if !sinew_math::simd_available() {
+        let Some(cpu) = Avx2Fma::detect() else {
             return;
-        }
+        };
         let n = 13;
         let parents: Vec<u16> = (0..n as u16)
             .map(|i| match i {
@@ -206,8 +244,8 @@ mod tests {
             } * local[i];
         }
         let mut got = local.clone();
-        // SAFETY: checked AVX2 above; parents precede children.
-        unsafe { chain(&parents, &root, &mut got) };
+        // SAFETY: `cpu` proves AVX2 and FMA; parents precede children.
+        unsafe { chain_raw(cpu, &parents, &root, &mut got) };
         let bits = |m: &Affine3A| m.to_cols_array().map(f32::to_bits);
         for i in 0..n {
             assert_eq!(bits(&got[i]), bits(&want[i]), "joint {i}");
