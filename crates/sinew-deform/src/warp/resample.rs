@@ -17,30 +17,39 @@ pub(super) fn rasterise(tris: &[Triangle], src: &RgbaImage, dst: &mut RgbaImage)
     let dst_raw: &mut [u8] = dst;
     // Eight pixels per step with AVX2 where the CPU has it (same pixels as the scalar loop).
     #[cfg(target_arch = "x86_64")]
-    let simd = crate::simd_available() && w >= 1 && h >= 1 && w * h <= i32::MAX as usize;
+    let simd =
+        sinew_math::Avx2Fma::detect().and_then(|cpu| avx2::SpanKernel::new(cpu, src_raw, w, h));
     dst_raw
         .par_chunks_mut(BAND_ROWS * w * 4)
         .enumerate()
         .for_each(|(band, rows)| {
             let by0 = (band * BAND_ROWS) as i32;
             #[cfg(target_arch = "x86_64")]
-            if simd {
-                // SAFETY: `simd` checked AVX2+FMA and the image size.
-                unsafe { raster_band_avx2(tris, src_raw, w, h, by0, rows) };
+            if let Some(kernel) = simd {
+                // SAFETY: `kernel` holds an `Avx2Fma` token, which only detection of AVX2 and
+                // FMA creates.
+                unsafe { raster_band_avx2(kernel, tris, src_raw, w, h, by0, rows) };
                 return;
             }
-            raster_band::<false>(tris, src_raw, w, h, by0, rows);
+            raster_band(
+                #[cfg(target_arch = "x86_64")]
+                None,
+                tris,
+                src_raw,
+                w,
+                h,
+                by0,
+                rows,
+            );
         });
 }
 
 /// [`raster_band`] compiled for AVX2+FMA, so the span kernel inlines and its constants are
-/// hoisted out of the triangle loop.
-///
-/// # Safety
-/// The CPU has AVX2 and FMA, and `w·h ≤ i32::MAX`.
+/// hoisted out of the triangle loop; `kernel`'s token proves the CPU has them.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn raster_band_avx2(
+fn raster_band_avx2(
+    kernel: avx2::SpanKernel,
     tris: &[Triangle],
     src: &[u8],
     w: usize,
@@ -48,13 +57,15 @@ unsafe fn raster_band_avx2(
     by0: i32,
     rows: &mut [u8],
 ) {
-    raster_band::<true>(tris, src, w, h, by0, rows);
+    raster_band(Some(kernel), tris, src, w, h, by0, rows);
 }
 
 /// Clears and fills the output rows `by0..` of one band (`rows`, whole RGBA8 rows) with every
-/// triangle's spans. `SIMD` runs the AVX2 span kernel (only through [`raster_band_avx2`]).
+/// triangle's spans, through the AVX2 span kernel when given one (only by
+/// [`raster_band_avx2`], so the kernel inlines).
 #[inline(always)]
-fn raster_band<const SIMD: bool>(
+fn raster_band(
+    #[cfg(target_arch = "x86_64")] kernel: Option<avx2::SpanKernel>,
     tris: &[Triangle],
     src: &[u8],
     w: usize,
@@ -73,10 +84,10 @@ fn raster_band<const SIMD: bool>(
             let row = &mut rows[(y - by0) as usize * w * 4..][..w * 4];
             let m = t.map();
             #[cfg(target_arch = "x86_64")]
-            if SIMD {
-                // SAFETY: SIMD is only set by `raster_band_avx2` (AVX2+FMA, w·h ≤ i32::MAX);
-                // xe < w.
-                unsafe { avx2::span(row, xs, xe, yf, m, src, w, h) };
+            if let Some(kernel) = kernel {
+                // SAFETY: xe < w = row.len() / 4 (`span`); the kernel's token and checked image
+                // are the rest of its contract.
+                unsafe { kernel.span(row, xs, xe, yf, m) };
                 continue;
             }
             for x in xs..=xe {
@@ -129,13 +140,14 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn simd_span_equals_scalar_pixels() {
-        if !crate::simd_available() {
+        let Some(cpu) = sinew_math::Avx2Fma::detect() else {
             return;
-        }
+        };
         let (w, h) = (37usize, 23usize);
         let src: Vec<u8> = (0..w * h * 4)
             .map(|i| (i.wrapping_mul(2654435761) >> 7) as u8)
             .collect();
+        let kernel = avx2::SpanKernel::new(cpu, &src, w, h).unwrap();
         let maps: [[f32; 6]; 6] = [
             [1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
             [0.37, 0.11, 3.3, -0.2, 0.9, 1.7],
@@ -149,7 +161,8 @@ mod tests {
                 let yf = y as f32;
                 for (xs, xe) in [(0, w - 1), (3, 20), (5, 12), (9, 9)] {
                     let mut simd_row = vec![0u8; w * 4];
-                    unsafe { avx2::span(&mut simd_row, xs, xe, yf, m, &src, w, h) };
+                    // SAFETY: xe < w, the row's width.
+                    unsafe { kernel.span(&mut simd_row, xs, xe, yf, m) };
                     let mut scalar_row = vec![0u8; w * 4];
                     for x in xs..=xe {
                         let xf = x as f32;
