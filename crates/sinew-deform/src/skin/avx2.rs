@@ -13,9 +13,9 @@ use core::arch::x86_64::*;
 use sinew_math::simd::{load4, transpose8};
 
 use glam::{Affine3A, Vec3, Vec4};
-use sinew_math::{DualQuat, SkinPalette};
+use sinew_math::{Avx2Fma, DualQuat};
 
-use super::{Range, SkinMethod, blocks::Block, scalar::TINY};
+use super::{SkinMethod, blocks::Block, scalar::TINY};
 
 const _: () = assert!(size_of::<Affine3A>() == 64);
 const _: () = assert!(size_of::<DualQuat>() == 32);
@@ -25,7 +25,7 @@ const _: () = assert!(size_of::<Vec4>() == 16);
 /// Largest K this kernel takes (the shared block loop's tail buffers).
 pub(crate) use super::blocks::MAX_K;
 
-super::blocks::kernel_entry!("avx2,fma", 8);
+super::blocks::kernel_entry!("avx2,fma", 8, Avx2Fma);
 
 /// Eight lanes of a 3-vector.
 #[derive(Clone, Copy)]
@@ -360,13 +360,22 @@ block_kernels!("avx2,fma");
 pub(crate) mod vl {
     use super::*;
 
-    crate::skin::blocks::kernel_entry!("avx2,fma,avx512f,avx512vl", 8);
+    crate::skin::blocks::kernel_entry!("avx2,fma,avx512f,avx512vl", 8, Avx512Vl);
     block_kernels!("avx2,fma,avx512f,avx512vl");
 
-    /// Whether the CPU has what this build needs (AVX2, FMA, AVX-512F and AVX-512VL).
-    pub(crate) fn available() -> bool {
-        sinew_math::simd_available()
-            && std::arch::is_x86_feature_detected!("avx512f")
-            && std::arch::is_x86_feature_detected!("avx512vl")
+    /// Proof that the CPU has what this build needs: AVX2 and FMA (the [`Avx2Fma`] token it
+    /// holds) and AVX-512F and AVX-512VL. Only [`Avx512Vl::detect`] makes one.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub(crate) struct Avx512Vl(Avx2Fma);
+
+    impl Avx512Vl {
+        /// The token, when the CPU has AVX2, FMA, AVX-512F and AVX-512VL (run-time detection,
+        /// cached by the standard library).
+        pub(crate) fn detect() -> Option<Self> {
+            let cpu = Avx2Fma::detect()?;
+            (std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl"))
+            .then_some(Self(cpu))
+        }
     }
 }

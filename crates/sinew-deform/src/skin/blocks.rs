@@ -6,7 +6,7 @@
 
 use glam::{Vec3, Vec4};
 
-use super::Range;
+use super::range::Parts;
 
 /// Largest K the tail buffers hold; larger K use the scalar path (decided per call).
 pub(crate) const MAX_K: usize = 32;
@@ -63,11 +63,12 @@ impl Block {
 /// are.
 ///
 /// # Safety
-/// `W ≤ 8` and `r.k ≤ MAX_K`; `blocks` reads at most `count · W` vertices (`r.k` influences
-/// each) from the inputs, writes at most `count · W` to the outputs, and leaves the normal and
-/// tangent pointers alone when their flag is false.
+/// `W ≤ 8`, `r.k ≤ MAX_K` and `r` is an opened `Range` (streams of one length); `blocks`
+/// reads at most `count · W` vertices (`r.k` influences each) from the inputs, writes at most
+/// `count · W` to the outputs, and leaves the normal and tangent pointers alone when their
+/// flag is false.
 pub(crate) unsafe fn drive<const W: usize>(
-    r: Range,
+    r: Parts,
     mut blocks: impl FnMut(Block, usize, bool, bool),
 ) {
     debug_assert!(W <= MAX_W && r.k <= MAX_K);
@@ -163,26 +164,32 @@ pub(crate) unsafe fn drive<const W: usize>(
 
 /// Defines a SIMD kernel module's entry points, compiled with `$feature` for blocks of `$w`
 /// vertices: `run` (picks a `drive` monomorphised for K = 4, 8 or any, LBS or DQS) and `drive`
-/// (the module's `lbs_block` / `dqs_block` over [`drive`]). The invoking module supplies
+/// (the module's `lbs_block` / `dqs_block` over [`drive`]). `$token` is the type whose value
+/// proves the CPU has `$feature` (`()` for the SSE2 baseline). The invoking module supplies
 /// `lbs_block::<K>(k, matrices, has_n, has_t, block)` and `dqs_block::<K>(k, dual_quats, ...)`.
 macro_rules! kernel_entry {
-    ($feature:literal, $w:literal) => {
-        /// Runs `method` over the range (rigid palettes for DQS).
+    ($feature:literal, $w:literal, $token:ty) => {
+        /// Runs the range's method over it (rigid palettes for DQS). `cpu` proves the CPU has
+        /// the kernel's features and `r` is validated (`Range::new`), so this is safe.
         ///
-        /// # Safety
-        /// The CPU must have the kernel's features, every entry of `r.joints` must be a joint
-        /// row (`joint × 8`) of a joint below the palette length (guaranteed by `SkinBinding`
-        /// validation and the palette length check), and `r.k <= MAX_K`.
-        pub(crate) unsafe fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
-            // SAFETY: forwarded contract.
+        /// Panics when `r` holds joint indices (a range built for the scalar path) instead of
+        /// joint rows.
+        pub(crate) fn run(cpu: $token, r: crate::skin::range::Range) {
+            assert!(r.rows(), "skin: a SIMD kernel given a scalar range");
+            let r = r.into_parts();
+            // SAFETY: `cpu` is the token only detection of the kernel's features creates (or,
+            // for SSE2, the x86-64 baseline); `r` comes from `Range::new`, which checked every
+            // stream against one length, took the joint rows of a validated `SkinBinding`
+            // (joints below its palette length), the palette against that length, and
+            // `r.k <= MAX_K` for this SIMD path.
             unsafe {
-                match (method, r.k) {
-                    (SkinMethod::Lbs, 4) => drive::<4, false>(palette, r),
-                    (SkinMethod::Lbs, 8) => drive::<8, false>(palette, r),
-                    (SkinMethod::Lbs, _) => drive::<0, false>(palette, r),
-                    (SkinMethod::Dqs, 4) => drive::<4, true>(palette, r),
-                    (SkinMethod::Dqs, 8) => drive::<8, true>(palette, r),
-                    (SkinMethod::Dqs, _) => drive::<0, true>(palette, r),
+                match (r.method, r.k) {
+                    (SkinMethod::Lbs, 4) => drive::<4, false>(cpu, r),
+                    (SkinMethod::Lbs, 8) => drive::<8, false>(cpu, r),
+                    (SkinMethod::Lbs, _) => drive::<0, false>(cpu, r),
+                    (SkinMethod::Dqs, 4) => drive::<4, true>(cpu, r),
+                    (SkinMethod::Dqs, 8) => drive::<8, true>(cpu, r),
+                    (SkinMethod::Dqs, _) => drive::<0, true>(cpu, r),
                 }
             }
         }
@@ -191,9 +198,14 @@ macro_rules! kernel_entry {
         /// (`blocks::drive`). `K = 0` means "read K at run time".
         ///
         /// # Safety
-        /// As [`run`].
+        /// `r` is an opened `Range` of joint rows with `r.k <= MAX_K` (the token proves the
+        /// CPU's features).
         #[target_feature(enable = $feature)]
-        unsafe fn drive<const K: usize, const DQS: bool>(palette: &SkinPalette, r: Range) {
+        unsafe fn drive<const K: usize, const DQS: bool>(
+            _cpu: $token,
+            r: crate::skin::range::Parts,
+        ) {
+            let palette = r.palette;
             let k = if K == 0 { r.k } else { K };
             let mats = palette.matrices.as_ptr().cast::<f32>();
             let dqs = palette.dual_quats.as_ptr().cast::<f32>();

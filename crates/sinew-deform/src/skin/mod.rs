@@ -36,6 +36,7 @@
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod blocks;
+mod range;
 mod repair;
 mod scalar;
 #[cfg(target_arch = "x86_64")]
@@ -44,6 +45,8 @@ mod sse2;
 use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use sinew_math::SkinPalette;
+
+use range::Range;
 
 pub use repair::{RepairReport, WEIGHT_SUM_EPS, repair_influences};
 
@@ -257,32 +260,18 @@ pub struct SkinOutput<'a> {
     pub tangents: Option<&'a mut [Vec4]>,
 }
 
-/// Which path a call takes, decided once before any chunking.
+/// Which path a call takes, decided once before any chunking. The AVX2 paths carry the
+/// token their detection made, which is what lets them reach the kernels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Path {
     Scalar,
     #[cfg(target_arch = "x86_64")]
-    Avx2,
+    Avx2(sinew_math::Avx2Fma),
     /// The AVX2 kernels built with AVX-512F/VL (32 registers; same bits).
     #[cfg(target_arch = "x86_64")]
-    Avx2Vl,
+    Avx2Vl(avx2::vl::Avx512Vl),
     #[cfg(target_arch = "x86_64")]
     Sse2,
-}
-
-/// Borrowed view of one contiguous range of vertices, inputs and outputs aligned.
-pub(crate) struct Range<'a> {
-    pub k: usize,
-    /// Joint indices for the scalar path, joint rows (`joint × 8`, see
-    /// [`SkinBinding::joint_rows`]) for the SIMD paths.
-    pub joints: &'a [u16],
-    pub weights: &'a [f32],
-    pub pos_in: &'a [Vec3],
-    pub nrm_in: Option<&'a [Vec3]>,
-    pub tan_in: Option<&'a [Vec4]>,
-    pub pos_out: &'a mut [Vec3],
-    pub nrm_out: Option<&'a mut [Vec3]>,
-    pub tan_out: Option<&'a mut [Vec4]>,
 }
 
 fn check(
@@ -358,35 +347,40 @@ fn choose_path(
         return Path::Scalar;
     }
     #[cfg(target_arch = "x86_64")]
-    let k = binding.k;
-    #[cfg(target_arch = "x86_64")]
-    match backend {
-        Backend::Auto if avx2::vl::available() && k <= avx2::MAX_K => return Path::Avx2Vl,
-        Backend::Auto | Backend::Avx2 if simd_available() && k <= avx2::MAX_K => {
-            return Path::Avx2;
+    {
+        let k = binding.k;
+        let auto = backend == Backend::Auto;
+        let want_avx2 = auto || backend == Backend::Avx2;
+        if auto
+            && k <= avx2::MAX_K
+            && let Some(cpu) = avx2::vl::Avx512Vl::detect()
+        {
+            return Path::Avx2Vl(cpu);
         }
-        Backend::Auto | Backend::Avx2 | Backend::Sse2 if k <= sse2::MAX_K => return Path::Sse2,
-        _ => {}
+        if want_avx2
+            && k <= avx2::MAX_K
+            && let Some(cpu) = sinew_math::Avx2Fma::detect()
+        {
+            return Path::Avx2(cpu);
+        }
+        if (want_avx2 || backend == Backend::Sse2) && k <= sse2::MAX_K {
+            return Path::Sse2;
+        }
     }
     Path::Scalar
 }
 
-fn run_range(path: Path, method: SkinMethod, palette: &SkinPalette, r: Range) {
+/// Runs the kernel of `path` (the one `r` was built for) over `r`: the kernels take the
+/// path's token and the validated range, so this needs no `unsafe`.
+fn run_range(path: Path, r: Range) {
     match path {
-        Path::Scalar => scalar::run(method, palette, r),
+        Path::Scalar => scalar::run(r),
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Path::Avx2` is only chosen after run-time detection of AVX2 and FMA, and
-        // `r.joints` holds the binding's joint rows, of joints validated below the palette
-        // length.
-        Path::Avx2 => unsafe { avx2::run(method, palette, r) },
+        Path::Avx2(cpu) => avx2::run(cpu, r),
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `Path::Avx2Vl` is only chosen after run-time detection of AVX2, FMA,
-        // AVX-512F and AVX-512VL; joints validated as for `Path::Avx2`.
-        Path::Avx2Vl => unsafe { avx2::vl::run(method, palette, r) },
+        Path::Avx2Vl(cpu) => avx2::vl::run(cpu, r),
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: SSE2 is part of the x86-64 baseline; `Path::Sse2` is only chosen for
-        // `k <= sse2::MAX_K`, and `r.joints` holds joint rows as for `Path::Avx2`.
-        Path::Sse2 => unsafe { sse2::run(method, palette, r) },
+        Path::Sse2 => sse2::run((), r),
     }
 }
 
@@ -415,19 +409,17 @@ pub fn skin_with(
     let path = choose_path(backend, method, palette, binding);
     run_range(
         path,
-        method,
-        palette,
-        Range {
-            k: binding.k,
-            joints: binding.path_joints(path),
-            weights: &binding.weights,
-            pos_in: input.positions,
-            nrm_in: input.normals,
-            tan_in: input.tangents,
-            pos_out: output.positions,
-            nrm_out: output.normals.as_deref_mut(),
-            tan_out: output.tangents.as_deref_mut(),
-        },
+        Range::new(
+            path,
+            method,
+            binding,
+            palette,
+            input,
+            0,
+            output.positions,
+            output.normals.as_deref_mut(),
+            output.tangents.as_deref_mut(),
+        ),
     );
     Ok(())
 }
@@ -456,7 +448,6 @@ pub fn skin_par_with(
     let _span =
         tracing::trace_span!("skin_par", ?method, vertices = binding.vertex_count).entered();
     let path = choose_path(backend, method, palette, binding);
-    let k = binding.k;
     let n = binding.vertex_count;
     let chunks = n.div_ceil(PAR_CHUNK);
     let mut nrm_out = output
@@ -470,23 +461,19 @@ pub fn skin_par_with(
     // One small vector of chunk views per call (not per vertex).
     let mut tasks = Vec::with_capacity(chunks);
     for (c, pos_out) in output.positions.chunks_mut(PAR_CHUNK).enumerate() {
-        let a = c * PAR_CHUNK;
-        let b = a + pos_out.len();
-        tasks.push(Range {
-            k,
-            joints: &binding.path_joints(path)[a * k..b * k],
-            weights: &binding.weights[a * k..b * k],
-            pos_in: &input.positions[a..b],
-            nrm_in: input.normals.map(|s| &s[a..b]),
-            tan_in: input.tangents.map(|s| &s[a..b]),
+        tasks.push(Range::new(
+            path,
+            method,
+            binding,
+            palette,
+            input,
+            c * PAR_CHUNK,
             pos_out,
-            nrm_out: nrm_out.as_mut().and_then(|it| it.next()),
-            tan_out: tan_out.as_mut().and_then(|it| it.next()),
-        });
+            nrm_out.as_mut().and_then(|it| it.next()),
+            tan_out.as_mut().and_then(|it| it.next()),
+        ));
     }
-    tasks
-        .into_par_iter()
-        .for_each(|r| run_range(path, method, palette, r));
+    tasks.into_par_iter().for_each(|r| run_range(path, r));
     Ok(())
 }
 

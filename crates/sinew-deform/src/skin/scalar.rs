@@ -4,7 +4,8 @@
 use glam::{Mat3, Vec3, Vec4};
 use sinew_math::SkinPalette;
 
-use super::{Range, SkinMethod};
+use super::SkinMethod;
+use super::range::{Parts, Range};
 
 /// Smallest squared length that is normalised; shorter vectors come out as zero.
 pub(crate) const TINY: f32 = 1e-30;
@@ -32,7 +33,12 @@ fn cofactor_apply(c0: Vec3, c1: Vec3, c2: Vec3, n: Vec3) -> Vec3 {
     if det < 0.0 { -v } else { v }
 }
 
-pub(crate) fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
+/// Runs the range's method over it (the scalar loops index with bounds checks; the range's
+/// validation is what the SIMD kernels need).
+pub(crate) fn run(r: Range) {
+    assert!(!r.rows(), "skin: the scalar kernel given a SIMD range");
+    let r = r.into_parts();
+    let (method, palette) = (r.method, r.palette);
     match method {
         SkinMethod::Lbs => lbs(palette, r),
         SkinMethod::Dqs if palette.has_stretch => dqs_stretch(palette, r),
@@ -40,7 +46,7 @@ pub(crate) fn run(method: SkinMethod, palette: &SkinPalette, r: Range) {
     }
 }
 
-fn lbs(palette: &SkinPalette, r: Range) {
+fn lbs(palette: &SkinPalette, r: Parts) {
     let k = r.k;
     let mats = &palette.matrices;
     let n = r.pos_in.len();
@@ -114,7 +120,7 @@ fn dq_vector(b0: Vec3, a0: f32, s: f32, v: Vec3) -> Vec3 {
     v + b0.cross(b0.cross(v) + v * a0) * s
 }
 
-fn dqs(palette: &SkinPalette, r: Range) {
+fn dqs(palette: &SkinPalette, r: Parts) {
     let k = r.k;
     let n = r.pos_in.len();
     let mut nrm_out = r.nrm_out;
@@ -137,7 +143,7 @@ fn dqs(palette: &SkinPalette, r: Range) {
 }
 
 /// Two-phase DQS: blend `S_j` linearly on the rest vertex, then DQS with `(R_j, t_j)`.
-fn dqs_stretch(palette: &SkinPalette, r: Range) {
+fn dqs_stretch(palette: &SkinPalette, r: Parts) {
     let k = r.k;
     let n = r.pos_in.len();
     let mut nrm_out = r.nrm_out;

@@ -25,9 +25,9 @@
 use core::arch::x86_64::*;
 
 use glam::{Affine3A, Vec3, Vec4};
-use sinew_math::{DualQuat, SkinPalette};
+use sinew_math::DualQuat;
 
-use super::{Range, SkinMethod, blocks::Block, scalar::TINY};
+use super::{SkinMethod, blocks::Block, scalar::TINY};
 
 const _: () = assert!(size_of::<Affine3A>() == 64);
 const _: () = assert!(size_of::<DualQuat>() == 32);
@@ -40,7 +40,7 @@ pub(crate) use super::blocks::MAX_K;
 /// Vertices per block.
 const W: usize = 4;
 
-super::blocks::kernel_entry!("sse2", 4);
+super::blocks::kernel_entry!("sse2", 4, ());
 
 /// Four lanes of a 3-vector.
 #[derive(Clone, Copy)]
