@@ -51,23 +51,18 @@ pub fn compute_palette(
 /// values as with [`PaletteParts::All`]) and `dual_quats` and `stretch` are emptied.
 ///
 /// # Errors
-/// [`AnimError::SkinJointOutOfRange`] when the skin names a joint beyond `model`;
-/// [`AnimError::InverseBindCount`] when the (public) skin fields disagree in length.
+/// [`AnimError::SkinJointOutOfRange`] when the skin names a joint beyond `model`.
 pub fn compute_palette_parts(
     skin: &Skin,
     model: &[Affine3A],
     parts: PaletteParts,
     out: &mut SkinPalette,
 ) -> Result<(), AnimError> {
-    let n = skin.joints.len();
-    if skin.inverse_bind.len() != n {
-        return Err(AnimError::InverseBindCount {
-            joints: n,
-            matrices: skin.inverse_bind.len(),
-        });
-    }
+    let n = skin.len();
+    // `Skin::new` gives every joint its matrix, and the fields are private.
+    debug_assert_eq!(skin.inverse_binds().len(), n);
     if let Some((index, &j)) = skin
-        .joints
+        .joints()
         .iter()
         .enumerate()
         .find(|(_, j)| **j as usize >= model.len())
@@ -95,23 +90,25 @@ pub fn compute_palette_parts(
     // scaled) never classifies a joint twice; a wrong guess costs one fix-up pass below.
     let expect_stretch = whole && out.has_stretch;
     #[cfg(target_arch = "x86_64")]
-    let simd = sinew_math::simd_available();
+    let cpu = sinew_math::Avx2Fma::detect();
     let mut any = false;
     let mut start = 0;
     while start < n {
         let end = (start + BLOCK).min(n);
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: AVX2+FMA checked; joints validated against `model` above; the arrays the
-        // block writes have n ≥ end entries.
-        if simd
+        // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and FMA creates;
+        // joints validated against `model` above; the arrays the block writes have n ≥ end
+        // entries.
+        if let Some(cpu) = cpu
             && end - start == BLOCK
             && unsafe {
                 if whole {
                     avx2::block(
+                        cpu,
                         start,
-                        &skin.joints,
+                        skin.joints(),
                         model,
-                        &skin.inverse_bind,
+                        skin.inverse_binds(),
                         &mut out.matrices,
                         &mut out.dual_quats,
                         &mut out.stretch,
@@ -119,10 +116,11 @@ pub fn compute_palette_parts(
                     )
                 } else {
                     avx2::matrix_block(
+                        cpu,
                         start,
-                        &skin.joints,
+                        skin.joints(),
                         model,
-                        &skin.inverse_bind,
+                        skin.inverse_binds(),
                         &mut out.matrices,
                     )
                 }
@@ -159,15 +157,15 @@ fn scalar_range(
     let mut any = false;
     if !whole {
         for i in range {
-            let a = model[skin.joints[i] as usize] * skin.inverse_bind[i];
+            let a = model[skin.joints()[i] as usize] * skin.inverse_binds()[i];
             out.matrices[i] = a;
             any |= !matches!(classify(&a.matrix3), Kind::Rigid);
         }
         return any;
     }
-    let iter = skin.joints[range.clone()]
+    let iter = skin.joints()[range.clone()]
         .iter()
-        .zip(&skin.inverse_bind[range.clone()])
+        .zip(&skin.inverse_binds()[range.clone()])
         .zip(
             out.matrices[range.clone()]
                 .iter_mut()

@@ -328,12 +328,15 @@ impl Skeleton {
 
 /// A skin: the skeleton joints a mesh is bound to, in the order the mesh's joint indices use,
 /// and one inverse bind matrix per skin joint. Several skins may share one skeleton and joints.
+///
+/// The fields are private: [`Skin::new`] and [`Skin::from_rest`] are the only ways to make
+/// one, and they validate (joints in the skeleton, finite matrices, one per joint).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skin {
     /// Skeleton joint of each skin joint.
-    pub joints: Vec<u16>,
+    joints: Vec<u16>,
     /// Inverse bind matrix of each skin joint (same length as `joints`).
-    pub inverse_bind: Vec<Affine3A>,
+    inverse_bind: Vec<Affine3A>,
 }
 
 impl Skin {
@@ -401,6 +404,16 @@ impl Skin {
             inv.push(m.inverse());
         }
         Skin::new(skeleton, joints, inv)
+    }
+
+    /// Skeleton joint of each skin joint (each below the skeleton's length).
+    pub fn joints(&self) -> &[u16] {
+        &self.joints
+    }
+
+    /// Inverse bind matrix of each skin joint: finite, exactly one per joint.
+    pub fn inverse_binds(&self) -> &[Affine3A] {
+        &self.inverse_bind
     }
 
     /// Number of skin joints (the palette length).

@@ -117,9 +117,9 @@ fn matrix_and_dual_quaternion_palettes_agree() {
             assert!(a.abs_diff_eq(b, 1e-5), "joint {i}: {a} vs {b}");
         }
         // And with the f64 product of model and inverse bind.
-        let j = skin.joints[i] as usize;
+        let j = skin.joints()[i] as usize;
         let m = glam::Mat4::from(model[j]).as_dmat4()
-            * glam::Mat4::from(skin.inverse_bind[i]).as_dmat4();
+            * glam::Mat4::from(skin.inverse_binds()[i]).as_dmat4();
         assert!(
             glam::Mat4::from(pal.matrices[i])
                 .as_dmat4()
@@ -173,12 +173,6 @@ fn palette_errors() {
             count: 4
         }
     );
-    let mut bad = skin.clone();
-    bad.inverse_bind.clear();
-    assert!(matches!(
-        compute_palette(&bad, &[Affine3A::IDENTITY; 8], &mut pal),
-        Err(AnimError::InverseBindCount { .. })
-    ));
 }
 
 /// A 27-joint chain-and-branch skeleton with varied rotations: three full 8-joint blocks (the
@@ -217,9 +211,9 @@ fn block_and_tail_palettes_match_the_per_joint_formulas() {
         compute_palette(&skin, &model, &mut pal).unwrap();
         assert_eq!(pal.has_stretch, scaled.is_some());
         for i in 0..skin.len() {
-            let j = skin.joints[i] as usize;
+            let j = skin.joints()[i] as usize;
             let m = glam::Mat4::from(model[j]).as_dmat4()
-                * glam::Mat4::from(skin.inverse_bind[i]).as_dmat4();
+                * glam::Mat4::from(skin.inverse_binds()[i]).as_dmat4();
             assert!(
                 glam::Mat4::from(pal.matrices[i])
                     .as_dmat4()

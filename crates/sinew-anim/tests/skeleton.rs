@@ -131,9 +131,9 @@ fn skins_validate_and_default_to_identity() {
     ])
     .unwrap();
     let s = Skin::new(&sk, vec![1, 0, 1], vec![]).unwrap();
-    assert_eq!(s.inverse_bind, vec![Affine3A::IDENTITY; 3]);
+    assert_eq!(s.inverse_binds(), vec![Affine3A::IDENTITY; 3]);
     let s = Skin::new(&sk, vec![1, 0], vec![Affine3A::from_translation(Vec3::Z)]).unwrap();
-    assert_eq!(s.inverse_bind[1], Affine3A::IDENTITY);
+    assert_eq!(s.inverse_binds()[1], Affine3A::IDENTITY);
     assert_eq!(
         Skin::new(&sk, vec![2], vec![]).unwrap_err(),
         AnimError::SkinJointOutOfRange {
@@ -148,7 +148,7 @@ fn skins_validate_and_default_to_identity() {
     ));
     let r = Skin::from_rest(&sk, vec![1]).unwrap();
     assert!(
-        r.inverse_bind[0]
+        r.inverse_binds()[0]
             .translation
             .abs_diff_eq((-Vec3::X - Vec3::Y).into(), 1e-6)
     );

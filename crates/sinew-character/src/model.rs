@@ -300,7 +300,7 @@ impl CharacterModel {
         let name = name.into();
         for (s, skin) in skins.iter().enumerate() {
             if let Some((index, &joint)) = skin
-                .joints
+                .joints()
                 .iter()
                 .enumerate()
                 .find(|(_, j)| **j as usize >= skeleton.len())

@@ -189,8 +189,13 @@ pub fn character_rig() -> Rig {
             influences: c.mesh.influences,
             joints: c.mesh.joints.clone(),
             weights: c.mesh.weights.clone(),
-            skin_joints: c.skin.joints.iter().map(|&j| j as usize).collect(),
-            inverse_bind: c.skin.inverse_bind.iter().map(|&m| Mat4::from(m)).collect(),
+            skin_joints: c.skin.joints().iter().map(|&j| j as usize).collect(),
+            inverse_bind: c
+                .skin
+                .inverse_binds()
+                .iter()
+                .map(|&m| Mat4::from(m))
+                .collect(),
         },
         clips,
     }

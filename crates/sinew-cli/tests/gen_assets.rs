@@ -65,7 +65,7 @@ fn assets_load_back_equal() {
     let p = &m.meshes[0].primitives[0];
     assert_eq!(p.positions, c.mesh.positions);
     assert_eq!(p.joints.len(), c.mesh.joints.len());
-    assert_eq!(m.skins[0].joints.len(), c.skin.joints.len());
+    assert_eq!(m.skins[0].joints.len(), c.skin.len());
     assert_eq!(m.nodes.len(), c.skeleton.len() + 1);
     let names: Vec<&str> = m.animations.iter().map(|a| a.name.as_str()).collect();
     let expect: Vec<&str> = c.clips.iter().map(|k| k.name()).collect();

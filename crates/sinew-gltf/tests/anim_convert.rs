@@ -13,7 +13,7 @@ fn compare(rel: &str) {
     assert_eq!(am.skeleton.len(), model.nodes.len());
     assert_eq!(am.clips.len(), model.animations.len());
     for (s, k) in model.skins.iter().zip(&am.skins) {
-        assert_eq!(s.joints.len(), k.joints.len());
+        assert_eq!(s.joints.len(), k.len());
     }
     let mut pose = Pose::rest(&model);
     let mut g = vec![Mat4::IDENTITY; model.nodes.len()];

@@ -147,14 +147,14 @@ fn builtin_character_walk_volume() {
     // Joint positions at bind: inverse of the skin's inverse bind matrices (skin joint order).
     let joint_pos: Vec<Vec3> = c
         .skin
-        .inverse_bind
+        .inverse_binds()
         .iter()
         .map(|m| m.inverse().translation.into())
         .collect();
-    let skin_of = |j: usize| c.skin.joints.iter().position(|&s| s as usize == j);
+    let skin_of = |j: usize| c.skin.joints().iter().position(|&s| s as usize == j);
     let parents: Vec<Option<u16>> = c
         .skin
-        .joints
+        .joints()
         .iter()
         .map(|&j| {
             c.skeleton
@@ -168,22 +168,17 @@ fn builtin_character_walk_volume() {
         open_mesh: OpenMeshPolicy::Proceed,
         ..Default::default()
     };
-    let w = bone_heat(&rest, &tris, &bones, c.skin.joints.len(), &opts)
-        .expect("bone heat on the character");
+    let w =
+        bone_heat(&rest, &tris, &bones, c.skin.len(), &opts).expect("bone heat on the character");
     let inf = w.to_influences(4);
     check_influences(&inf, rest.len());
-    let binding = SkinBinding::new(
-        4,
-        inf.joints.clone(),
-        inf.weights.clone(),
-        c.skin.joints.len(),
-    )
-    .expect("binding");
+    let binding = SkinBinding::new(4, inf.joints.clone(), inf.weights.clone(), c.skin.len())
+        .expect("binding");
     let walk = c.clip("walk").expect("walk clip");
     let mut ctx = sinew_anim::SamplingContext::new();
     let mut local = sinew_anim::LocalPose::rest(&c.skeleton, 0);
     let mut model = vec![Affine3A::IDENTITY; n];
-    let mut pal = SkinPalette::with_len(c.skin.joints.len());
+    let mut pal = SkinPalette::with_len(c.skin.len());
     let bind_vol = volume(&rest, &idx);
     for k in 0..8 {
         let t = walk.duration() * k as f32 / 8.0;

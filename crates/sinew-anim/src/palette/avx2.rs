@@ -14,7 +14,7 @@ use core::arch::x86_64::*;
 use sinew_math::simd::transpose8;
 
 use glam::{Affine3A, Mat3};
-use sinew_math::{DualQuat, palette::STRETCH_EPS};
+use sinew_math::{Avx2Fma, DualQuat, palette::STRETCH_EPS};
 
 const _: () = assert!(size_of::<Affine3A>() == 64);
 const _: () = assert!(size_of::<DualQuat>() == 32);
@@ -173,9 +173,11 @@ unsafe fn store_matrices(first: usize, a: &Lanes, matrices: &mut [Affine3A]) {
 /// (the values [`block`] stores); returns false (writing nothing) when any is not.
 ///
 /// # Safety
-/// As [`products`]; `matrices` has at least `first + 8` entries.
+/// As [`products`] (the token proves AVX2 and FMA); `matrices` has at least `first + 8`
+/// entries.
 #[target_feature(enable = "avx2,fma")]
 pub(super) unsafe fn matrix_block(
+    _cpu: Avx2Fma,
     first: usize,
     joints: &[u16],
     model: &[Affine3A],
@@ -196,12 +198,13 @@ pub(super) unsafe fn matrix_block(
 /// nothing) when any is not, for the scalar path to handle the block.
 ///
 /// # Safety
-/// The CPU has AVX2 and FMA; `joints[first..first + 8]` are valid indices into `model`;
-/// `inverse_bind`, `matrices`, `dual_quats` (and `stretch` when `write_stretch`) have at least
-/// `first + 8` entries.
+/// `joints[first..first + 8]` are valid indices into `model`; `inverse_bind`, `matrices`,
+/// `dual_quats` (and `stretch` when `write_stretch`) have at least `first + 8` entries. The
+/// token proves AVX2 and FMA.
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
 pub(super) unsafe fn block(
+    _cpu: Avx2Fma,
     first: usize,
     joints: &[u16],
     model: &[Affine3A],
