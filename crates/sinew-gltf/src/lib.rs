@@ -14,6 +14,8 @@
 //! (`CharacterModel::from_gltf`, `CharacterInstance`). It knows nothing of ECS or the GPU; the
 //! math lives in `sinew-deform` and `sinew-anim`.
 
+#![forbid(unsafe_code)]
+
 mod accessor;
 pub mod anim;
 pub mod error;

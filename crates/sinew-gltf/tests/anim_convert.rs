@@ -17,8 +17,8 @@ fn compare(rel: &str) {
     assert_eq!(am.skeleton.len(), model.nodes.len());
     assert_eq!(am.clips.len(), model.animations.len());
     for (s, k) in model.skins.iter().zip(&am.skins) {
-        assert_eq!(s.joints.len(), k.joints.len());
-        for (&node, &joint) in s.joints.iter().zip(&k.joints) {
+        assert_eq!(s.joints.len(), k.len());
+        for (&node, &joint) in s.joints.iter().zip(k.joints()) {
             assert_eq!(
                 am.node_to_joint[node], joint,
                 "{rel}: skin joint of node {node}"

@@ -165,14 +165,14 @@ fn builtin_character_walk_volume() {
     // Joint positions at bind: inverse of the skin's inverse bind matrices (skin joint order).
     let joint_pos: Vec<Vec3> = c
         .skin
-        .inverse_bind
+        .inverse_binds()
         .iter()
         .map(|m| m.inverse().translation.into())
         .collect();
-    let skin_of = |j: usize| c.skin.joints.iter().position(|&s| s as usize == j);
+    let skin_of = |j: usize| c.skin.joints().iter().position(|&s| s as usize == j);
     let parents: Vec<Option<u16>> = c
         .skin
-        .joints
+        .joints()
         .iter()
         .map(|&j| {
             c.skeleton
@@ -186,19 +186,19 @@ fn builtin_character_walk_volume() {
         open_mesh: OpenMeshPolicy::Proceed,
         ..Default::default()
     };
-    let w = bone_heat(&rest, &tris, &bones, c.skin.joints.len(), &opts)
-        .expect("bone heat on the character");
+    let w =
+        bone_heat(&rest, &tris, &bones, c.skin.len(), &opts).expect("bone heat on the character");
     let inf = w.to_influences(4);
     check_influences(&inf, rest.len());
     let binding = SkinBinding::new(
         4,
         inf.joints.clone(),
         inf.weights.clone(),
-        c.skin.joints.len(),
+        c.skin.len(),
     )
     .expect("binding");
     let duration = c.clip("walk").expect("walk clip").duration();
-    let skin_len = c.skin.joints.len();
+    let skin_len = c.skin.len();
     let character = CharacterModel::new("character", c.skeleton, vec![c.skin], c.clips, Vec::new())
         .expect("character model");
     let walk = character.clip_index("walk").expect("walk clip");
