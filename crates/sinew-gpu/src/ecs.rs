@@ -7,6 +7,9 @@
 //! (and its LBS/DQS choice, switchable at run time) and lattice stages are honoured, in that
 //! order, with one dispatch per stage for every adopted mesh:
 //!
+//! - a [`Deformer::Rigid`] stage (an unskinned mesh placed by its joint, `ModelPose[joint]`)
+//!   runs as a one-influence LBS skin over a one-entry palette holding that joint's model
+//!   matrix (normals by its inverse transpose, as on the CPU), uploaded every frame;
 //! - a [`Deformer::Lattice`] stage binds on the GPU with `sinew_deform::lattice`'s rule
 //!   (points outside the box unchanged): [`LatticeBind::Once`] to the stage's input at the
 //!   first frame (and again when the lattice is moved), [`LatticeBind::EachFrame`] every frame;
@@ -14,7 +17,7 @@
 //!   frames works as on the CPU.
 //!
 //! Refused, naming the mesh: stages in another order (e.g. a lattice before skinning), more
-//! than one lattice stage, lattice shape keys (their keys are private to `sinew-ecs`), warp
+//! than one lattice stage, both skinning and rigid placement, lattice shape keys (their keys are private to `sinew-ecs`), warp
 //! and custom stages.
 
 use std::collections::HashMap;
@@ -25,8 +28,9 @@ use sinew_deform::lattice::Lattice;
 use sinew_ecs::bevy_ecs::prelude::{Entity, World};
 use sinew_ecs::{
     CharacterMesh, CharacterPose, DeformBackend, Deformer, DeformerStack, ExtractedFrame,
-    LatticeBind, SkinPalettes,
+    LatticeBind, ModelPose, SkinPalettes,
 };
+use sinew_math::SkinPalette;
 
 use crate::{
     DeformBatch, Deformers, GpuContext, GpuError, LatticeBindMode, LatticeDesc, MeshDesc,
@@ -39,6 +43,10 @@ pub struct GpuBackend {
     batch: Option<DeformBatch>,
     members: Vec<Entity>,
     index: HashMap<Entity, usize>,
+    /// Per member, the joint that places it when its stack is rigid.
+    rigid: Vec<Option<u16>>,
+    /// One-entry palette a rigid member's joint matrix is staged in (reused).
+    rigid_palette: Option<SkinPalette>,
 }
 
 /// Owned copies of one mesh's streams, in the layout [`MeshDesc`] borrows.
@@ -50,6 +58,7 @@ struct Prepared {
     influences: usize,
     palette_len: usize,
     skinned: bool,
+    rigid: Option<u16>,
     position_deltas: Vec<Vec<Vec3>>,
     normal_deltas: Option<Vec<Vec<Vec3>>>,
     lattice: Option<(Lattice, LatticeBind)>,
@@ -116,6 +125,7 @@ impl GpuBackend {
             }
         }
         self.index = members.iter().enumerate().map(|(i, &e)| (e, i)).collect();
+        self.rigid = prepared.iter().map(|p| p.rigid).collect();
         self.members = members;
         self.batch = Some(batch);
         Ok(())
@@ -147,7 +157,19 @@ impl GpuBackend {
             else {
                 continue;
             };
-            if let Some((s, _)) = &cm.mesh.skin {
+            if let Some(j) = self.rigid[i] {
+                let Some(m) = world
+                    .get::<ModelPose>(cm.character)
+                    .and_then(|p| p.0.get(j as usize))
+                else {
+                    continue;
+                };
+                let palette = self
+                    .rigid_palette
+                    .get_or_insert_with(|| SkinPalette::with_len(1));
+                palette.set_from_matrices(std::slice::from_ref(m));
+                batch.set_palette(i, palette)?;
+            } else if let Some((s, _)) = &cm.mesh.skin {
                 let Some(palette) = world
                     .get::<SkinPalettes>(cm.character)
                     .and_then(|p| p.0.get(*s))
@@ -211,13 +233,13 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
     let stack = world
         .get::<DeformerStack>(e)
         .ok_or_else(|| bad("has no deformer stack".into()))?;
-    // The GPU chain is morph → skin → lattice, each at most once.
+    // The GPU chain is morph → skin (or rigid) → lattice, each at most once.
     let mut last = None;
     let mut lattice = None;
     for s in &stack.stages {
         let rank = match s {
             Deformer::Morph => 0,
-            Deformer::Skin(_) => 1,
+            Deformer::Skin(_) | Deformer::Rigid => 1,
             Deformer::Lattice(l) => {
                 if l.shape_keys.is_some() {
                     return Err(bad(format!(
@@ -230,7 +252,7 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
             }
             _ => {
                 return Err(bad(format!(
-                    "stage `{}` of mesh `{}` has no GPU path (morph, skin and lattice only)",
+                    "stage `{}` of mesh `{}` has no GPU path (morph, skin, rigid and lattice only)",
                     s.name(),
                     cm.mesh.name
                 )));
@@ -238,7 +260,7 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
         };
         if last.is_some_and(|l| l >= rank) {
             return Err(bad(format!(
-                "stage `{}` of mesh `{}` comes after a stage the GPU runs after it (its order is morph → skin → lattice, each once)",
+                "stage `{}` of mesh `{}` comes after a stage the GPU runs after it (its order is morph → skin → lattice, rigid placement in place of skin, each once)",
                 s.name(),
                 cm.mesh.name
             )));
@@ -248,7 +270,18 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
     let mesh = &cm.mesh;
     let n = mesh.vertex_count();
     let normals = mesh.normals.clone().unwrap_or_else(|| vec![Vec3::Z; n]);
+    let rigid = if stack.stages.iter().any(|s| matches!(s, Deformer::Rigid)) {
+        Some(mesh.joint.ok_or_else(|| {
+            bad(format!(
+                "mesh `{}` has a rigid stage but no joint to place it",
+                mesh.name
+            ))
+        })?)
+    } else {
+        None
+    };
     let (joints, weights, influences, palette_len, skinned) = match &mesh.skin {
+        _ if rigid.is_some() => (vec![0; n], vec![1.0; n], 1, 1, true),
         Some((_, b)) if stack.skin_method().is_some() => (
             b.joints().to_vec(),
             b.weights().to_vec(),
@@ -278,6 +311,7 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
         influences,
         palette_len,
         skinned,
+        rigid,
         position_deltas,
         normal_deltas: (uses_morph && any_normal_deltas).then_some(normal_deltas),
         lattice,

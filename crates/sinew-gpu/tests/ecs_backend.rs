@@ -1,7 +1,9 @@
 //! The ECS GPU backend: Fox characters whose meshes are adopted by `GpuBackend` are skipped by
 //! the CPU Deform set and come out of the GPU batch equal to their CPU-deformed twins (same
 //! clip, time and speed), frame after frame, for LBS and DQS switched at run time, and with a
-//! lattice stage after skinning (bound once and every frame).
+//! lattice stage after skinning (bound once and every frame); unskinned meshes placed rigidly
+//! by their node (BoxAnimated, InterpolationTest with scaled nodes, AnimatedMorphSphere with
+//! morph → rigid) match theirs too.
 
 use std::sync::Arc;
 
@@ -121,6 +123,69 @@ fn adopted_fox_meshes_match_their_cpu_twins() {
                 assert_twins(&ctx, &rt, &backend, cm, gm, &format!("frame {frame}"));
             }
         }
+    }
+}
+
+#[test]
+fn rigid_meshes_on_the_gpu_match_the_cpu_runtime() {
+    let Some(ctx) = GpuContext::for_tests("ECS GPU backend rigid meshes") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    for file in [
+        "BoxAnimated/BoxAnimated.glb",
+        "InterpolationTest/InterpolationTest.glb",
+        "AnimatedMorphSphere/AnimatedMorphSphere.gltf",
+    ] {
+        let g = sinew_gltf::load(shared().join("gltf").join(file)).expect(file);
+        let model = CharacterModel::from_gltf(&g, file).expect("model");
+        let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
+        let p = SpawnParams {
+            clip: Some(0),
+            time: 0.3,
+            meshes: MeshMode::Cpu(SkinMethod::Dqs),
+            ..SpawnParams::default()
+        };
+        let (cpu, gpu) = twins(&mut rt, &model, &p);
+        let rigid = gpu
+            .iter()
+            .filter(|&&m| {
+                let stack = rt.world().get::<DeformerStack>(m).unwrap();
+                stack.stages.iter().any(|s| matches!(s, Deformer::Rigid))
+            })
+            .count();
+        assert!(rigid > 0, "{file} has rigid meshes");
+        let mut backend = GpuBackend::new();
+        backend
+            .adopt(&ctx, &deformers, rt.world_mut(), &gpu)
+            .expect("adopt");
+        let mut moved = 0.0f32;
+        for frame in 0..20 {
+            rt.run_frame();
+            assert_eq!(backend.run(&ctx, rt.world()).expect("gpu run"), gpu.len());
+            if frame % 4 != 3 {
+                continue;
+            }
+            for (&cm, &gm) in cpu.iter().zip(&gpu) {
+                assert_twins(
+                    &ctx,
+                    &rt,
+                    &backend,
+                    cm,
+                    gm,
+                    &format!("{file} frame {frame}"),
+                );
+                let mesh = &rt.world().get::<CharacterMesh>(cm).unwrap().mesh;
+                let want = &rt.deformed(cm).unwrap().streams;
+                moved = want
+                    .positions
+                    .iter()
+                    .zip(&mesh.positions)
+                    .map(|(a, b)| (*a - *b).length())
+                    .fold(moved, f32::max);
+            }
+        }
+        assert!(moved > 1e-3, "{file}: the clip moved the meshes ({moved})");
     }
 }
 
