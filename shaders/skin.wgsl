@@ -43,7 +43,8 @@ fn lbs(inst: Instance, base: u32, p: vec3<f32>, n: vec3<f32>) -> Vertex {
     let ph = vec4<f32>(p, 1.0);
     let q = vec3<f32>(dot(r0, ph), dot(r1, ph), dot(r2, ph));
     let m = cofactor_apply(r0.xyz, r1.xyz, r2.xyz, n);
-    return Vertex(vec4<f32>(q, 1.0), vec4<f32>(safe_normalize(m, n), 0.0));
+    // A singular blend (e.g. a joint scaled to zero) gives a zero normal, as on the CPU.
+    return Vertex(vec4<f32>(q, 1.0), vec4<f32>(safe_normalize(m, vec3<f32>(0.0)), 0.0));
 }
 
 fn quat_rotate(d0: vec3<f32>, a0: f32, v: vec3<f32>) -> vec3<f32> {

@@ -1,4 +1,6 @@
 //! `sinew render`: deform a glTF model on the GPU at a clip time and render it offscreen to a PNG.
+//! The model is the viewer's ([`sinew_viewer::model::GpuModel`]): one character of a
+//! `sinew_ecs::Runtime` whose meshes `sinew_gpu::ecs::GpuBackend` deforms.
 
 use std::path::PathBuf;
 
@@ -6,9 +8,7 @@ use anyhow::Context as _;
 use sinew_deform::skin::SkinMethod;
 use sinew_gpu::{Deformers, GpuContext, OffscreenTarget, OrbitCamera, Renderer, Scene};
 
-#[allow(dead_code)]
-#[path = "../../sinew-viewer/src/model.rs"]
-pub mod model;
+use sinew_viewer::model::GpuModel;
 
 /// Skinning method flag.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -80,10 +80,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let _span = tracing::info_span!("render", model = %args.model.display()).entered();
     let ctx = GpuContext::new()?;
     let deformers = Deformers::new(&ctx);
-    let mut m = model::GpuModel::load(&ctx, &deformers, &args.model)?;
+    let mut m = GpuModel::load(&ctx, &deformers, &args.model)?;
     let clip = m.clip_index(args.clip.as_deref())?;
     m.set_method(args.skin.into());
-    m.set_pose(clip, args.time)?;
+    m.set_pose(&ctx, clip, args.time)?;
     let (w, h) = args.size;
     let target = OffscreenTarget::new(&ctx, w, h)?;
     let mut renderer = Renderer::new(&ctx, sinew_gpu::OFFSCREEN_FORMAT);
@@ -96,10 +96,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.skeleton {
         m.skeleton_lines([1.0, 0.8, 0.2, 1.0], &mut lines);
     }
-    let mut encoder = ctx.device.create_command_encoder(&Default::default());
-    m.encode(&ctx, &mut encoder);
-    ctx.queue.submit([encoder.finish()]);
-    let meshes = m.draw_meshes(m.batch.output(), [0.8, 0.55, 0.35, 1.0]);
+    let meshes = m.draw_meshes([0.8, 0.55, 0.35, 1.0]);
     let mut scene = Scene::new(camera);
     scene.meshes = &meshes;
     scene.lines = &lines;
@@ -112,7 +109,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         m.model.name,
         clip.map_or_else(
             || "rest pose".to_string(),
-            |c| format!("clip {:?}", m.model.animations[c].name)
+            |c| format!("clip {:?}", m.model.clips[c].name())
         ),
         args.time,
         m.method(),

@@ -1,27 +1,14 @@
-//! GPU deformers and renderer on the shared glTF models: parity with sinew-deform's CPU
-//! kernels on Fox, CesiumMan and RiggedFigure at several times (LBS and DQS), and an offscreen
-//! render of Fox whose silhouette matches the CPU-projected, CPU-skinned triangles.
-
-#[allow(dead_code)]
-#[path = "../../sinew-viewer/src/model.rs"]
-mod model;
+//! The viewer's model (one character of the ECS Runtime, its meshes on the GPU backend) on the
+//! shared glTF models: GPU output equal to the Runtime's CPU Deform set on Fox, CesiumMan and
+//! RiggedFigure at several times (LBS and DQS), with and without a bent lattice cage, on morph
+//! models and on node-transformed (rigid) meshes; an offscreen render of Fox whose silhouette
+//! matches the CPU-projected, CPU-deformed triangles; and the `sinew render` command.
 
 use glam::Vec3;
-use model::GpuModel;
 use sinew_deform::skin::SkinMethod;
-use sinew_gpu::{Deformers, GpuContext, GpuVertex, OffscreenTarget, OrbitCamera, Renderer, Scene};
+use sinew_gpu::{Deformers, GpuContext, OffscreenTarget, OrbitCamera, Renderer, Scene};
 use sinew_testdata::shared_dir as shared;
-
-fn diag(p: &[GpuVertex]) -> f32 {
-    let mut lo = Vec3::splat(f32::MAX);
-    let mut hi = Vec3::splat(f32::MIN);
-    for v in p {
-        let q = Vec3::from_slice(&v.position[..3]);
-        lo = lo.min(q);
-        hi = hi.max(q);
-    }
-    (hi - lo).length()
-}
+use sinew_viewer::model::GpuModel;
 
 /// Angle between two normals, accurate near zero (unlike `acos` of the dot product).
 fn angle(a: Vec3, b: Vec3) -> f32 {
@@ -38,34 +25,59 @@ fn bend_cage(m: &mut GpuModel, phase: f32) {
     }
 }
 
-/// Deforms on both paths and checks every vertex of every part; returns the worst
-/// position error (relative to the bounding-box diagonal) and normal angle.
-fn compare(ctx: &GpuContext, m: &mut GpuModel, what: &str) -> (f32, f32) {
-    let mut cpu = Vec::new();
-    m.upload_cage().unwrap();
-    m.batch.run(ctx);
-    m.cpu_deform(&mut cpu).unwrap();
-    let d = diag(&cpu);
+/// Holds `clip` at `t` and deforms on both paths (the GPU backend, then the Runtime's CPU
+/// Deform set), checking every vertex of every part; returns the worst position error
+/// (relative to the bounding-box diagonal) and normal angle. Leaves the model on the GPU.
+fn compare(
+    ctx: &GpuContext,
+    m: &mut GpuModel,
+    clip: Option<usize>,
+    t: f32,
+    what: &str,
+) -> (f32, f32) {
+    m.set_gpu(true);
+    m.set_pose(ctx, clip, t).unwrap();
+    let gpu: Vec<(Vec<Vec3>, Vec<Vec3>)> = (0..m.parts.len())
+        .map(|i| m.read_back(ctx, i).unwrap())
+        .collect();
+    m.set_gpu(false);
+    m.set_pose(ctx, clip, t).unwrap();
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for i in 0..m.parts.len() {
+        for p in &m.cpu_streams(i).unwrap().positions {
+            lo = lo.min(*p);
+            hi = hi.max(*p);
+        }
+    }
+    let d = (hi - lo).length();
     assert!(d > 0.0, "{what}: empty bounding box");
     let tol = 1e-5 * d;
     let (mut worst_p, mut worst_n) = (0.0f32, 0.0f32);
-    for part in &m.parts {
-        let r = m.batch.instances()[part.instance].vertices.clone();
-        let (gp, gn) = m.batch.read_back(ctx, part.instance).unwrap();
-        assert_eq!(
-            gp.len(),
-            (r.end - r.start) as usize,
-            "{what}: readback length"
+    for (i, (gp, gn)) in gpu.iter().enumerate() {
+        let cpu = m.cpu_streams(i).unwrap();
+        assert_eq!(gp.len(), cpu.positions.len(), "{what}: readback length");
+        assert!(
+            !cpu.normals.is_empty(),
+            "{what}: part {i} has normals to compare"
         );
-        for (i, v) in cpu[r.start as usize..r.end as usize].iter().enumerate() {
-            let dp = (gp[i] - Vec3::from_slice(&v.position[..3])).length();
-            let ang = angle(gn[i], Vec3::from_slice(&v.normal[..3]));
-            assert!(dp <= tol, "{what}: vertex {i} off by {dp:e} > {tol:e}");
-            assert!(ang <= 1e-3, "{what}: vertex {i} normal off by {ang:e} rad");
+        for (v, (g, c)) in gp.iter().zip(&cpu.positions).enumerate() {
+            let dp = (*g - *c).length();
+            assert!(
+                dp <= tol,
+                "{what}: part {i} vertex {v} off by {dp:e} > {tol:e}"
+            );
             worst_p = worst_p.max(dp);
+        }
+        for (v, (g, c)) in gn.iter().zip(&cpu.normals).enumerate() {
+            let ang = angle(*g, *c);
+            assert!(
+                ang <= 1e-3,
+                "{what}: part {i} vertex {v} normal off by {ang:e} rad: GPU {g}, CPU {c}"
+            );
             worst_n = worst_n.max(ang);
         }
     }
+    m.set_gpu(true);
     eprintln!("{what}: worst {worst_p:.2e} (tol {tol:.2e}), normals {worst_n:.2e} rad");
     (worst_p / d, worst_n)
 }
@@ -84,27 +96,33 @@ fn gpu_equals_cpu_kernels_on_fox_cesiumman_riggedfigure() {
     ] {
         let mut m = GpuModel::load(&ctx, &deformers, &dir.join("gltf").join(file)).unwrap();
         assert!(
-            m.parts.iter().any(|p| p.skin.is_some()),
+            m.parts
+                .iter()
+                .any(|p| m.model.meshes[p.mesh].skin.is_some()),
             "{file} is skinned"
         );
         let clip = m.clip_index(None).unwrap();
         let clip = clip.unwrap_or_else(|| panic!("{file} has a clip"));
-        let (start, duration) = (
-            m.model.animations[clip].start,
-            m.model.animations[clip].duration(),
-        );
+        let duration = m.model.clips[clip].duration();
         for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
             m.set_method(method);
             for (k, f) in [0.1f32, 0.45, 0.8].into_iter().enumerate() {
-                let t = start + f * duration;
-                m.set_pose(Some(clip), t).unwrap();
+                let t = f * duration;
                 // Skin only (identity lattice), then skin followed by a bent lattice.
                 m.cage.disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
-                compare(&ctx, &mut m, &format!("{file} {method:?} t={t:.3}"));
+                compare(
+                    &ctx,
+                    &mut m,
+                    Some(clip),
+                    t,
+                    &format!("{file} {method:?} t={t:.3}"),
+                );
                 bend_cage(&mut m, k as f32);
                 compare(
                     &ctx,
                     &mut m,
+                    Some(clip),
+                    t,
                     &format!("{file} {method:?} t={t:.3} + lattice"),
                 );
             }
@@ -127,31 +145,24 @@ fn gpu_equals_cpu_morph_on_morph_models() {
         let targets: usize = m
             .parts
             .iter()
-            .map(|p| m.batch.instances()[p.instance].morph_targets)
+            .map(|p| m.model.meshes[p.mesh].morph.as_ref().map_or(0, |t| t.len()))
             .sum();
         assert!(targets > 0, "{file} has morph targets");
         let clip = m.clip_index(None).unwrap().unwrap();
-        let (start, duration) = (
-            m.model.animations[clip].start,
-            m.model.animations[clip].duration(),
-        );
-        let rest: Vec<Vec<Vec3>> = m
-            .parts
-            .iter()
-            .map(|p| {
-                m.model.meshes[p.mesh].primitives[p.primitive]
-                    .positions
-                    .clone()
-            })
+        let duration = m.model.clips[clip].duration();
+        // The rest pose as drawn (rigid meshes placed by their node), to see the morph move it.
+        m.set_pose(&ctx, None, 0.0).unwrap();
+        let rest: Vec<Vec<Vec3>> = (0..m.parts.len())
+            .map(|i| m.read_back(&ctx, i).unwrap().0)
             .collect();
         let mut moved = 0.0f32;
         for f in [0.2f32, 0.5, 0.9] {
-            let t = start + f * duration;
-            m.set_pose(Some(clip), t).unwrap();
+            let t = f * duration;
             m.cage.disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
-            compare(&ctx, &mut m, &format!("{file} t={t:.3}"));
-            for (p, r) in m.parts.iter().zip(&rest) {
-                let (gp, _) = m.batch.read_back(&ctx, p.instance).unwrap();
+            compare(&ctx, &mut m, Some(clip), t, &format!("{file} t={t:.3}"));
+            m.set_pose(&ctx, Some(clip), t).unwrap();
+            for (i, r) in rest.iter().enumerate() {
+                let (gp, _) = m.read_back(&ctx, i).unwrap();
                 moved = gp
                     .iter()
                     .zip(r)
@@ -159,7 +170,13 @@ fn gpu_equals_cpu_morph_on_morph_models() {
                     .fold(moved, f32::max);
             }
             bend_cage(&mut m, f);
-            compare(&ctx, &mut m, &format!("{file} t={t:.3} + lattice"));
+            compare(
+                &ctx,
+                &mut m,
+                Some(clip),
+                t,
+                &format!("{file} t={t:.3} + lattice"),
+            );
         }
         assert!(
             moved > 1e-3,
@@ -184,34 +201,35 @@ fn gpu_equals_cpu_lattice_on_transformed_unskinned_meshes() {
         let placed = m
             .parts
             .iter()
-            .filter(|p| p.bind != glam::Mat4::IDENTITY)
+            .filter(|p| m.model.meshes[p.mesh].joint.is_some())
             .count();
         eprintln!(
-            "{file}: {placed} of {} parts bound through a node transform",
+            "{file}: {placed} of {} parts placed rigidly by their node",
             m.parts.len()
         );
         let clip = m.clip_index(None).unwrap();
         for (k, t) in [0.0f32, 0.7].into_iter().enumerate() {
-            m.set_pose(clip, t).unwrap();
             bend_cage(&mut m, k as f32 + 0.5);
-            compare(&ctx, &mut m, &format!("{file} t={t} + lattice"));
+            compare(&ctx, &mut m, clip, t, &format!("{file} t={t} + lattice"));
         }
         if file.starts_with("InterpolationTest") {
             assert!(placed > 0, "{file} has node-transformed meshes");
             // At the rest pose a cage displacement moves the model-space vertices by the
-            // lattice's own amount: the binding is in model space, not in the mesh's.
-            m.set_pose(None, 0.0).unwrap();
+            // lattice's own amount: the lattice works in model space, not in the mesh's.
             m.cage
                 .disp
                 .iter_mut()
                 .for_each(|d| *d = Vec3::new(0.0, 0.1, 0.0));
-            m.upload_cage().unwrap();
-            m.batch.run(&ctx);
+            m.set_pose(&ctx, None, 0.0).unwrap();
+            let pose = m.runtime.model_pose(m.character).unwrap().to_vec();
             for (i, p) in m.parts.iter().enumerate() {
                 let (moved, _) = m.read_back(&ctx, i).unwrap();
-                let rest = &m.model.meshes[p.mesh].primitives[p.primitive].positions;
-                for (a, r) in moved.iter().zip(rest) {
-                    let d = *a - p.bind.transform_point3(*r);
+                let mesh = &m.model.meshes[p.mesh];
+                let place = mesh
+                    .joint
+                    .map_or(glam::Affine3A::IDENTITY, |j| pose[j as usize]);
+                for (a, r) in moved.iter().zip(&mesh.positions) {
+                    let d = *a - place.transform_point3(*r);
                     assert!(
                         (d - Vec3::new(0.0, 0.1, 0.0)).length() < 1e-4,
                         "{file} part {i}: moved by {d}"
@@ -257,8 +275,7 @@ fn fox_render_silhouette_matches_cpu_projection() {
     let deformers = Deformers::new(&ctx);
     let mut m = GpuModel::load(&ctx, &deformers, &dir.join("gltf/Fox/Fox.glb")).unwrap();
     let clip = m.clip_index(Some("Survey")).unwrap();
-    m.set_pose(clip, 1.3).unwrap();
-    m.batch.run(&ctx);
+    m.set_pose(&ctx, clip, 1.3).unwrap();
     let (w, h) = (256u32, 256u32);
     let (lo, hi) = m.rest_bounds();
     let mut orbit = OrbitCamera::framing(lo, hi);
@@ -266,32 +283,28 @@ fn fox_render_silhouette_matches_cpu_projection() {
     let cam = orbit.camera(1.0);
     let target = OffscreenTarget::new(&ctx, w, h).unwrap();
     let mut renderer = Renderer::new(&ctx, sinew_gpu::OFFSCREEN_FORMAT);
-    let meshes = m.draw_meshes(m.batch.output(), [0.9, 0.6, 0.3, 1.0]);
+    let meshes = m.draw_meshes([0.9, 0.6, 0.3, 1.0]);
     let mut scene = Scene::new(cam);
     scene.clear = Some([0.0, 0.0, 0.0, 1.0]);
     scene.meshes = &meshes;
     target.render(&ctx, &mut renderer, &scene, |_| {});
+    drop(meshes);
     let rgba = target.read_rgba(&ctx).unwrap();
     let gpu: Vec<bool> = rgba
         .chunks_exact(4)
         .map(|p| p[0] > 4 || p[1] > 4 || p[2] > 4)
         .collect();
 
-    let mut cpu_vertices = Vec::new();
-    m.cpu_deform(&mut cpu_vertices).unwrap();
+    // The same pose deformed by the Runtime on the CPU, projected and rasterised here.
+    m.set_gpu(false);
+    m.set_pose(&ctx, clip, 1.3).unwrap();
     let mut cpu = vec![false; (w * h) as usize];
-    for part in &m.parts {
-        let base = m.batch.instances()[part.instance].vertices.start as usize;
-        let model = m.part_model_matrix(part);
-        let proj: Vec<Option<(f32, f32)>> = cpu_vertices[base..base + part.normals.len()]
+    for (i, part) in m.parts.iter().enumerate() {
+        let streams = m.cpu_streams(i).unwrap();
+        let proj: Vec<Option<(f32, f32)>> = streams
+            .positions
             .iter()
-            .map(|v| {
-                cam.project(
-                    model.transform_point3(Vec3::from_slice(&v.position[..3])),
-                    w as f32,
-                    h as f32,
-                )
-            })
+            .map(|v| cam.project(*v, w as f32, h as f32))
             .collect();
         for t in part.indices.chunks_exact(3) {
             if let (Some(a), Some(b), Some(c)) = (

@@ -1,4 +1,6 @@
-//! The viewer application: a winit 0.30 [`ApplicationHandler`] over a wgpu surface.
+//! The viewer application: a winit 0.30 [`ApplicationHandler`] over a wgpu surface. A glTF
+//! model is one character of a `sinew_ecs::Runtime` ([`GpuModel`]): the keys drive its player
+//! and its meshes' deformer stacks, one Runtime frame per drawn frame.
 //!
 //! Keys: Space play/pause · C next clip · +/- speed · M LBS/DQS · G GPU/CPU · K skeleton ·
 //! L lattice cage · R reset lattice (or warp handles) · O open the file again · Esc quit.
@@ -14,8 +16,7 @@ use anyhow::Context as _;
 use glam::{Vec2, Vec3};
 use sinew_deform::skin::SkinMethod;
 use sinew_gpu::{
-    Camera, Deformers, GpuContext, GpuVertex, OffscreenTarget, OrbitCamera, PointSprite, Renderer,
-    Scene,
+    Camera, Deformers, GpuContext, OffscreenTarget, OrbitCamera, PointSprite, Renderer, Scene,
 };
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -70,7 +71,6 @@ struct Gpu {
     renderer: Renderer,
     deformers: Deformers,
     depth: wgpu::TextureView,
-    cpu_vertices: Option<wgpu::Buffer>,
     /// The surface can be copied from (screenshots read the presented frame itself).
     copy_src: bool,
 }
@@ -84,7 +84,7 @@ pub struct App {
     path: Option<PathBuf>,
     orbit: OrbitCamera,
     clip: Option<usize>,
-    time: f32,
+    dt: f32,
     speed: f32,
     playing: bool,
     cpu: bool,
@@ -98,7 +98,6 @@ pub struct App {
     status: String,
     /// First error that ended the run (reported by [`run`]).
     pub error: Option<anyhow::Error>,
-    scratch_cpu: Vec<GpuVertex>,
 }
 
 #[derive(Clone, Copy)]
@@ -120,7 +119,7 @@ impl App {
             path: None,
             orbit: OrbitCamera::framing(Vec3::splat(-1.0), Vec3::splat(1.0)),
             clip: None,
-            time: 0.0,
+            dt: 0.0,
             speed: 1.0,
             playing: true,
             show_skeleton: true,
@@ -132,7 +131,6 @@ impl App {
             frame_ms: 0.0,
             status: String::new(),
             error: None,
-            scratch_cpu: Vec::new(),
         }
     }
 
@@ -166,6 +164,15 @@ impl App {
             } else {
                 SkinMethod::Lbs
             });
+            m.set_gpu(!self.cpu);
+            m.play(self.clip);
+            let mut p = m.player_mut();
+            p.set_speed(self.speed);
+            if self.playing {
+                p.resume();
+            } else {
+                p.pause();
+            }
             let (lo, hi) = m.rest_bounds();
             self.orbit = OrbitCamera::framing(lo, hi);
             // A three-quarter view shows more of a model than its front.
@@ -174,7 +181,6 @@ impl App {
             self.model = Some(m);
             self.image = None;
         }
-        self.time = 0.0;
         self.dragging = None;
         tracing::info!(file = %path.display(), "opened");
         self.path = Some(path);
@@ -194,19 +200,37 @@ impl App {
 
     fn key(&mut self, key: &Key) {
         match key {
-            Key::Named(NamedKey::Space) => self.playing = !self.playing,
+            Key::Named(NamedKey::Space) => {
+                self.playing = !self.playing;
+                if let Some(m) = &mut self.model {
+                    let mut p = m.player_mut();
+                    if self.playing {
+                        p.resume();
+                    } else {
+                        p.pause();
+                    }
+                }
+            }
             Key::Character(c) => match c.as_str() {
                 "c" | "C" => {
-                    if let Some(m) = &self.model {
-                        let n = m.model.animations.len();
+                    if let Some(m) = &mut self.model {
+                        let n = m.model.clips.len();
                         if n > 0 {
                             self.clip = Some(self.clip.map_or(0, |c| (c + 1) % n));
-                            self.time = 0.0;
+                            m.play(self.clip);
                         }
                     }
                 }
-                "+" | "=" => self.speed = (self.speed * 1.25).min(8.0),
-                "-" | "_" => self.speed = (self.speed / 1.25).max(0.05),
+                "+" | "=" | "-" | "_" => {
+                    self.speed = if matches!(c.as_str(), "+" | "=") {
+                        (self.speed * 1.25).min(8.0)
+                    } else {
+                        (self.speed / 1.25).max(0.05)
+                    };
+                    if let Some(m) = &mut self.model {
+                        m.player_mut().set_speed(self.speed);
+                    }
+                }
                 "m" | "M" => {
                     if let Some(m) = &mut self.model {
                         let next = match m.method() {
@@ -216,7 +240,12 @@ impl App {
                         m.set_method(next);
                     }
                 }
-                "g" | "G" => self.cpu = !self.cpu,
+                "g" | "G" => {
+                    self.cpu = !self.cpu;
+                    if let Some(m) = &mut self.model {
+                        m.set_gpu(!self.cpu);
+                    }
+                }
                 "k" | "K" => self.show_skeleton = !self.show_skeleton,
                 "l" | "L" => self.show_lattice = !self.show_lattice,
                 "r" | "R" => {
@@ -304,10 +333,7 @@ impl App {
         let wall = self.last.map_or(0.0, |l| (now - l).as_secs_f32());
         self.last = Some(now);
         self.frame_ms = 0.9 * self.frame_ms + 0.1 * wall * 1000.0;
-        let dt = self.opts.fixed_dt.unwrap_or(wall.min(0.1));
-        if self.playing {
-            self.time += dt * self.speed;
-        }
+        self.dt = self.opts.fixed_dt.unwrap_or(wall.min(0.1));
     }
 
     fn redraw(&mut self) -> anyhow::Result<()> {
@@ -322,41 +348,8 @@ impl App {
         let mut lines = Vec::new();
         let mut points = Vec::new();
         let mut overlay_lines = Vec::new();
-        let mut encoder = gpu.ctx.device.create_command_encoder(&Default::default());
-        let mut use_cpu = false;
         if let Some(m) = &mut self.model {
-            let duration = self
-                .clip
-                .map_or(0.0, |c| m.model.animations[c].duration().max(1e-3));
-            let start = self.clip.map_or(0.0, |c| m.model.animations[c].start);
-            let t = if duration > 0.0 {
-                start + self.time.rem_euclid(duration)
-            } else {
-                0.0
-            };
-            m.set_pose(self.clip, t)?;
-            m.upload_cage()?;
-            if self.cpu {
-                m.cpu_deform(&mut self.scratch_cpu)?;
-                let bytes = (self.scratch_cpu.len() * std::mem::size_of::<GpuVertex>()) as u64;
-                if gpu.cpu_vertices.as_ref().is_none_or(|b| b.size() < bytes) {
-                    gpu.cpu_vertices =
-                        Some(gpu.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                            label: Some("cpu_vertices"),
-                            size: bytes.max(32),
-                            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                            mapped_at_creation: false,
-                        }));
-                }
-                if let Some(b) = &gpu.cpu_vertices {
-                    gpu.ctx
-                        .queue
-                        .write_buffer(b, 0, sinew_gpu::vertex_bytes(&self.scratch_cpu));
-                }
-                use_cpu = true;
-            } else {
-                m.encode(&gpu.ctx, &mut encoder);
-            }
+            m.step(&gpu.ctx, self.dt)?;
             if self.show_skeleton {
                 m.skeleton_lines([1.0, 0.85, 0.2, 1.0], &mut lines);
             }
@@ -388,14 +381,7 @@ impl App {
         };
         let view = texture.texture.create_view(&Default::default());
         let meshes = match &self.model {
-            Some(m) => m.draw_meshes(
-                if use_cpu {
-                    gpu.cpu_vertices.as_ref().unwrap_or(m.batch.output())
-                } else {
-                    m.batch.output()
-                },
-                [0.8, 0.55, 0.35, 1.0],
-            ),
+            Some(m) => m.draw_meshes([0.8, 0.55, 0.35, 1.0]),
             None => Vec::new(),
         };
         let grid_list: Vec<&sinew_gpu::TexturedGrid> =
@@ -409,6 +395,7 @@ impl App {
         scene.grids = &grid_list;
         scene.lines = &lines;
         scene.points = &points;
+        let mut encoder = gpu.ctx.device.create_command_encoder(&Default::default());
         gpu.renderer
             .render(&gpu.ctx, &mut encoder, &view, &gpu.depth, (w, h), &scene);
         gpu.ctx.queue.submit([encoder.finish()]);
@@ -421,7 +408,7 @@ impl App {
         let clip = self
             .model
             .as_ref()
-            .and_then(|m| self.clip.map(|c| m.model.animations[c].name.clone()))
+            .and_then(|m| self.clip.map(|c| m.model.clips[c].name().to_owned()))
             .unwrap_or_else(|| "-".into());
         let status = match (&self.model, &self.image) {
             (_, Some(img)) => format!(
@@ -440,7 +427,7 @@ impl App {
                 method,
                 if self.cpu { "CPU" } else { "GPU" },
                 clip,
-                self.time,
+                self.model.as_ref().map_or(0.0, |m| m.player().time()),
                 self.speed,
                 if self.playing { "PLAYING" } else { "PAUSED" },
                 self.status
@@ -566,7 +553,6 @@ impl ApplicationHandler for App {
                 surface,
                 config,
                 ctx,
-                cpu_vertices: None,
                 copy_src,
             })
         })();

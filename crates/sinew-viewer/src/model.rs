@@ -1,157 +1,82 @@
-//! A glTF model deformed on the GPU: every triangle primitive of every mesh node is one
-//! instance of a single [`DeformBatch`] (one dispatch per stage for the whole model), its
-//! palette computed each frame from the sampled pose (`sinew_gltf::sample`), drawn straight
-//! from the batch output.
+//! A glTF model as one character of a `sinew_ecs::Runtime`, its meshes deformed by
+//! `sinew_gpu::ecs::GpuBackend` (or, switched to the CPU, by the Runtime's Deform set) and drawn
+//! straight from the backend's batch output (or from a buffer of the CPU streams laid out the
+//! same way).
 //!
-//! This file is shared by the viewer and by `sinew render` (the CLI includes it by path).
+//! Every mesh of the character (`CharacterModel::from_gltf`: skinned primitives bound to their
+//! skin, the others placed rigidly by their node) gets its default chain plus a lattice stage
+//! in model space ([`Cage`]), bound every frame: moving the cage's points between frames bends
+//! whatever is inside it. Shared by the viewer and `sinew render`.
 
 use std::path::Path;
+use std::sync::Arc;
 
 use anyhow::Context as _;
-use glam::{Affine3A, Mat4, Vec3};
-use sinew_deform::lattice::{Lattice, LatticeBasis, LatticeBinding};
+use glam::{Mat4, Vec3};
+use sinew_deform::lattice::{Lattice, LatticeBasis};
 use sinew_deform::skin::SkinMethod;
-use sinew_gltf::sample::{self, Pose};
-use sinew_gltf::{Model, PrimitiveMode};
-use sinew_gpu::{
-    DeformBatch, Deformers, DrawMesh, GpuContext, LatticeBindMode, LatticeDesc, LineVertex,
-    MeshDesc, MorphDesc, SkinDesc,
+use sinew_ecs::bevy_ecs::prelude::Entity;
+use sinew_ecs::{
+    AnimationPlayer, CharacterModel, DeformBackend, Deformer, DeformerStack, LatticeBind,
+    LatticeStage, MeshMode, Runtime, RuntimeConfig, SinewClock, SpawnParams, Streams, Topology,
 };
-use sinew_math::SkinPalette;
+use sinew_gpu::ecs::GpuBackend;
+use sinew_gpu::{Deformers, DrawMesh, GpuContext, GpuVertex, LineVertex};
 
-/// Per morph target, one delta per vertex.
-type Targets = Vec<Vec<Vec3>>;
+pub use crate::cage::Cage;
 
-/// One drawn primitive.
+/// One drawn mesh (a triangle primitive of the glTF).
 pub struct Part {
-    /// Node that instances the mesh.
-    pub node: usize,
-    /// Mesh index.
+    /// The mesh entity in the Runtime.
+    pub entity: Entity,
+    /// Index in the character model's meshes.
     pub mesh: usize,
-    /// Primitive index within the mesh.
-    pub primitive: usize,
-    /// Skin of the node, when skinned.
-    pub skin: Option<usize>,
-    /// Instance index in the batch.
-    pub instance: usize,
-    /// Rest normals used (the file's, or computed smooth normals when it has none).
-    pub normals: Vec<Vec3>,
     /// Triangle indices (the file's, or 0..n).
     pub indices: Vec<u32>,
-    /// Where the part sits in model space at the rest pose, i.e. the space the cage is
-    /// bound in: identity for skinned parts, the node's rest global otherwise. The lattice
-    /// stage works on the part's own coordinates: its lattice is the cage placed by
-    /// `bind⁻¹`, and displacements are uploaded as `bind⁻¹ · d`.
-    pub bind: Mat4,
     index_buffer: sinew_gpu::wgpu::Buffer,
 }
 
-/// A lattice cage around a model: control points (rest + displacement), flat index
-/// `i + rx·(j + ry·k)`, edited by the viewer and applied by the batch's lattice stage.
-pub struct Cage {
-    /// Control points per axis.
-    pub res: [usize; 3],
-    /// Box corner (min).
-    pub lo: Vec3,
-    /// Box corner (max).
-    pub hi: Vec3,
-    /// Rest control points.
-    pub rest: Vec<Vec3>,
-    /// Displacements (current − rest).
-    pub disp: Vec<Vec3>,
-}
-
-impl Cage {
-    /// A cage padded by 5% around `lo..hi`.
-    pub fn around(lo: Vec3, hi: Vec3, res: [usize; 3]) -> Self {
-        let pad = (hi - lo) * 0.05 + Vec3::splat(1e-3);
-        let (lo, hi) = (lo - pad, hi + pad);
-        let mut rest = Vec::new();
-        for k in 0..res[2] {
-            for j in 0..res[1] {
-                for i in 0..res[0] {
-                    let f = Vec3::new(
-                        i as f32 / (res[0] - 1) as f32,
-                        j as f32 / (res[1] - 1) as f32,
-                        k as f32 / (res[2] - 1) as f32,
-                    );
-                    rest.push(lo + (hi - lo) * f);
-                }
-            }
-        }
-        let n = rest.len();
-        Self {
-            res,
-            lo,
-            hi,
-            rest,
-            disp: vec![Vec3::ZERO; n],
-        }
-    }
-
-    /// Flat index of control point `(i, j, k)`.
-    pub fn index(&self, i: usize, j: usize, k: usize) -> usize {
-        i + self.res[0] * (j + self.res[1] * k)
-    }
-
-    /// Current control point `c`.
-    pub fn point(&self, c: usize) -> Vec3 {
-        self.rest[c] + self.disp[c]
-    }
-
-    /// Cage edges as a line list.
-    pub fn lines(&self, color: [f32; 4], out: &mut Vec<LineVertex>) {
-        for k in 0..self.res[2] {
-            for j in 0..self.res[1] {
-                for i in 0..self.res[0] {
-                    let a = self.index(i, j, k);
-                    for (di, dj, dk) in [(1, 0, 0), (0, 1, 0), (0, 0, 1)] {
-                        let (ni, nj, nk) = (i + di, j + dj, k + dk);
-                        if ni < self.res[0] && nj < self.res[1] && nk < self.res[2] {
-                            out.push(LineVertex {
-                                position: self.point(a).to_array(),
-                                color,
-                            });
-                            out.push(LineVertex {
-                                position: self.point(self.index(ni, nj, nk)).to_array(),
-                                color,
-                            });
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
-/// The CPU path of one part: sinew-deform's validated bindings, built once.
-struct CpuPart {
-    skin: Option<sinew_deform::skin::SkinBinding>,
-    morph: Option<sinew_deform::morph::MorphTargets>,
-    lattice: sinew_deform::lattice::LatticeBinding,
-    a: Vec<Vec3>,
-    an: Vec<Vec3>,
-    b: Vec<Vec3>,
-    bn: Vec<Vec3>,
-}
-
-/// A loaded model, its GPU batch and its current pose.
+/// A loaded model: one character in a Runtime, its meshes adopted by the GPU backend.
 pub struct GpuModel {
-    /// The imported glTF.
-    pub model: Model,
-    /// Drawn primitives.
+    /// The character model (skeleton, skins, clips, meshes).
+    pub model: Arc<CharacterModel>,
+    /// The Runtime the character lives in.
+    pub runtime: Runtime,
+    /// The character entity.
+    pub character: Entity,
+    /// Every mesh entity of the character, in model order.
+    pub meshes: Vec<Entity>,
+    /// Drawn meshes (triangle lists).
     pub parts: Vec<Part>,
-    /// The deformer batch (output = vertex buffer).
-    pub batch: DeformBatch,
-    pose: Pose,
-    globals: Vec<Mat4>,
-    palettes: Vec<SkinPalette>,
-    skin_matrices: Vec<Affine3A>,
-    method: SkinMethod,
-    /// The lattice cage applied after skinning (identity until its points move).
+    /// The GPU backend that deforms the meshes while [`GpuModel::gpu`] is on.
+    pub backend: GpuBackend,
+    /// The lattice cage (model space) copied into every mesh's lattice stage each frame.
     pub cage: Cage,
+    method: SkinMethod,
+    gpu: bool,
     bounds: (Vec3, Vec3),
-    cpu: Option<(Vec<CpuPart>, sinew_deform::lattice::Lattice)>,
+    cpu_vertices: Vec<GpuVertex>,
+    cpu_buffer: Option<sinew_gpu::wgpu::Buffer>,
+}
+
+/// Bounds of the meshes' rest positions in model space (skinned meshes: their bind-space
+/// positions; rigid ones placed by their joint's rest model matrix).
+fn rest_bounds(model: &CharacterModel) -> (Vec3, Vec3) {
+    let rest = model.skeleton.rest_model();
+    let mut lo = Vec3::splat(f32::MAX);
+    let mut hi = Vec3::splat(f32::MIN);
+    for mesh in &model.meshes {
+        let m = match (&mesh.skin, mesh.joint) {
+            (None, Some(j)) => rest.get(j as usize).copied().unwrap_or_default(),
+            _ => glam::Affine3A::IDENTITY,
+        };
+        for v in &mesh.positions {
+            let w = m.transform_point3(*v);
+            lo = lo.min(w);
+            hi = hi.max(w);
+        }
+    }
+    (lo, hi)
 }
 
 /// Smooth per-vertex normals from triangles (area weighted), +Y where undefined.
@@ -159,6 +84,9 @@ pub fn smooth_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
     let mut n = vec![Vec3::ZERO; positions.len()];
     for t in indices.chunks_exact(3) {
         let (a, b, c) = (t[0] as usize, t[1] as usize, t[2] as usize);
+        if a.max(b).max(c) >= positions.len() {
+            continue;
+        }
         let f = (positions[b] - positions[a]).cross(positions[c] - positions[a]);
         n[a] += f;
         n[b] += f;
@@ -175,145 +103,104 @@ impl GpuModel {
     /// # Errors
     /// Import errors (naming the file), a model without triangle meshes, or GPU input errors.
     pub fn load(ctx: &GpuContext, deformers: &Deformers, path: &Path) -> anyhow::Result<Self> {
-        let model =
+        let mut g =
             sinew_gltf::load(path).with_context(|| format!("loading {}", path.display()))?;
+        // Lighting needs normals: triangle primitives without any get smooth ones (rest pose),
+        // which both deformation paths then carry along.
+        for mesh in &mut g.meshes {
+            for prim in &mut mesh.primitives {
+                if prim.normals.is_none() && prim.mode == sinew_gltf::PrimitiveMode::Triangles {
+                    let indices = prim
+                        .indices
+                        .clone()
+                        .unwrap_or_else(|| (0..prim.positions.len() as u32).collect());
+                    prim.normals = Some(smooth_normals(&prim.positions, &indices));
+                }
+            }
+        }
+        let name = path
+            .file_name()
+            .map_or_else(|| g.name.clone(), |n| n.to_string_lossy().into_owned());
+        let model = CharacterModel::from_gltf(&g, &name)
+            .with_context(|| format!("converting {}", path.display()))?;
         Self::new(ctx, deformers, model)
     }
 
-    /// Uploads an imported model.
+    /// Spawns `model` as one character (rest pose; LBS) and adopts its meshes on the GPU.
     ///
     /// # Errors
-    /// A model without triangle meshes, or GPU input errors naming the mesh.
-    pub fn new(ctx: &GpuContext, deformers: &Deformers, model: Model) -> anyhow::Result<Self> {
+    /// A model without triangle meshes, or what the GPU backend refuses (naming the mesh).
+    pub fn new(
+        ctx: &GpuContext,
+        deformers: &Deformers,
+        model: Arc<CharacterModel>,
+    ) -> anyhow::Result<Self> {
         let _span = tracing::info_span!("gpu_model", model = %model.name).entered();
+        let mut runtime = Runtime::new(RuntimeConfig::default())?;
+        let character = runtime.spawn(
+            &model,
+            &SpawnParams {
+                clip: None,
+                meshes: MeshMode::Cpu(SkinMethod::Lbs),
+                ..SpawnParams::default()
+            },
+        )?;
+        let meshes = runtime.meshes(character).to_vec();
+        let bounds = rest_bounds(&model);
+        let cage = Cage::around(bounds.0, bounds.1, [3, 3, 3]);
+        let lattice = Lattice::from_bounds(cage.lo, cage.hi, cage.res, LatticeBasis::Bernstein)?;
         let mut parts = Vec::new();
-        let mut rest_globals = vec![Mat4::IDENTITY; model.nodes.len()];
-        sample::globals(&model, &Pose::rest(&model), &mut rest_globals);
-        for (ni, node) in model.nodes.iter().enumerate() {
-            let Some(mi) = node.mesh else { continue };
-            for (pi, prim) in model.meshes[mi].primitives.iter().enumerate() {
-                if prim.mode != PrimitiveMode::Triangles {
-                    tracing::warn!(model = %model.name, mesh = mi, primitive = pi, mode = ?prim.mode, "only triangle lists are drawn; primitive skipped");
-                    continue;
-                }
-                let indices = prim
-                    .indices
-                    .clone()
-                    .unwrap_or_else(|| (0..prim.vertex_count() as u32).collect());
-                let normals = prim
-                    .normals
-                    .clone()
-                    .unwrap_or_else(|| smooth_normals(&prim.positions, &indices));
-                let skin = node.skin.filter(|_| prim.influences > 0);
-                parts.push(Part {
-                    node: ni,
-                    mesh: mi,
-                    primitive: pi,
-                    skin,
-                    instance: parts.len(),
-                    bind: if skin.is_some() {
-                        Mat4::IDENTITY
-                    } else {
-                        rest_globals[ni]
-                    },
-                    normals,
-                    index_buffer: sinew_gpu::index_buffer(ctx, &indices),
-                    indices,
-                });
+        for (i, (&e, mesh)) in meshes.iter().zip(&model.meshes).enumerate() {
+            let mut stack = runtime
+                .world_mut()
+                .get_mut::<DeformerStack>(e)
+                .context("mesh entity without a deformer stack")?;
+            stack
+                .stages
+                .push(Deformer::Lattice(Box::new(LatticeStage::new(
+                    lattice.clone(),
+                    LatticeBind::EachFrame,
+                ))));
+            if mesh.topology != Topology::Triangles {
+                tracing::warn!(model = %model.name, mesh = %mesh.name, topology = ?mesh.topology, "only triangle lists are drawn; mesh deformed but not drawn");
+                continue;
             }
+            let indices = if mesh.indices.is_empty() {
+                (0..mesh.vertex_count() as u32).collect()
+            } else {
+                mesh.indices.clone()
+            };
+            parts.push(Part {
+                entity: e,
+                mesh: i,
+                index_buffer: sinew_gpu::index_buffer(ctx, &indices),
+                indices,
+            });
         }
         anyhow::ensure!(
             !parts.is_empty(),
             "{}: no triangle meshes to draw",
             model.name
         );
-        let bounds = rest_bounds(&model, &parts);
-        let cage = Cage::around(bounds.0, bounds.1, [3, 3, 3]);
-        // Per part, the cage in the part's own coordinates and the CPU binding of its rest
-        // positions (the GPU evaluates the lattice at exactly those box coordinates).
-        let cage_box = Lattice::from_bounds(cage.lo, cage.hi, cage.res, LatticeBasis::Bernstein)?;
-        let lattice: Vec<(Lattice, LatticeBinding)> = parts
-            .iter()
-            .map(|p| {
-                let positions = &model.meshes[p.mesh].primitives[p.primitive].positions;
-                let placement = Affine3A::from_mat4(p.bind.inverse()) * cage_box.placement();
-                let lat = Lattice::new(placement, cage.res, LatticeBasis::Bernstein).with_context(
-                    || {
-                        format!(
-                            "{}: cage of mesh {} primitive {}",
-                            model.name, p.mesh, p.primitive
-                        )
-                    },
-                )?;
-                let binding = LatticeBinding::bind(&lat, positions)?;
-                anyhow::Ok((lat, binding))
-            })
-            .collect::<Result<_, _>>()?;
-        let morph_deltas: Vec<(Targets, Targets)> = parts
-            .iter()
-            .map(|p| {
-                let prim = &model.meshes[p.mesh].primitives[p.primitive];
-                let n = prim.vertex_count();
-                let pos = prim
-                    .targets
-                    .iter()
-                    .map(|t| t.positions.clone().unwrap_or_else(|| vec![Vec3::ZERO; n]))
-                    .collect();
-                let nrm = prim
-                    .targets
-                    .iter()
-                    .map(|t| t.normals.clone().unwrap_or_else(|| vec![Vec3::ZERO; n]))
-                    .collect();
-                (pos, nrm)
-            })
-            .collect();
-        let descs: Vec<MeshDesc<'_>> = parts
-            .iter()
-            .zip(&morph_deltas)
-            .zip(&lattice)
-            .map(|((p, (dp, dn)), (lat, binding))| {
-                let prim = &model.meshes[p.mesh].primitives[p.primitive];
-                MeshDesc {
-                    positions: &prim.positions,
-                    normals: &p.normals,
-                    morph: (!dp.is_empty()).then_some(MorphDesc {
-                        position_deltas: dp,
-                        normal_deltas: Some(dn),
-                    }),
-                    skin: p.skin.map(|s| SkinDesc {
-                        influences: prim.influences,
-                        joints: &prim.joints,
-                        weights: &prim.weights,
-                        palette_len: model.skins[s].joints.len(),
-                    }),
-                    lattice: Some(LatticeDesc {
-                        lattice: lat,
-                        bind: LatticeBindMode::Cpu(binding),
-                    }),
-                }
-            })
-            .collect();
-        let batch = DeformBatch::new(ctx, deformers, &descs)
+        let mut backend = GpuBackend::new();
+        backend
+            .adopt(ctx, deformers, runtime.world_mut(), &meshes)
             .with_context(|| format!("{}: GPU upload", model.name))?;
-        let palettes = model
-            .skins
-            .iter()
-            .map(|s| SkinPalette::with_len(s.joints.len()))
-            .collect();
         let mut me = Self {
-            pose: Pose::rest(&model),
-            globals: vec![Mat4::IDENTITY; model.nodes.len()],
-            palettes,
-            skin_matrices: Vec::new(),
-            parts,
-            batch,
             model,
-            method: SkinMethod::Lbs,
+            runtime,
+            character,
+            meshes,
+            parts,
+            backend,
             cage,
+            method: SkinMethod::Lbs,
+            gpu: true,
             bounds,
-            cpu: None,
+            cpu_vertices: Vec::new(),
+            cpu_buffer: None,
         };
-        me.set_pose(None, 0.0)?;
+        me.set_pose(ctx, None, 0.0)?;
         Ok(me)
     }
 
@@ -322,35 +209,70 @@ impl GpuModel {
     /// # Errors
     /// When no clip has that name; the message lists the clips.
     pub fn clip_index(&self, name: Option<&str>) -> anyhow::Result<Option<usize>> {
-        let anims = &self.model.animations;
+        let clips = &self.model.clips;
         let Some(name) = name else {
-            return Ok((!anims.is_empty()).then_some(0));
+            return Ok((!clips.is_empty()).then_some(0));
         };
-        if let Some(i) = anims.iter().position(|a| a.name == name) {
+        if let Some(i) = self.model.clip_index(name) {
             return Ok(Some(i));
         }
         if let Ok(i) = name.parse::<usize>()
-            && i < anims.len()
+            && i < clips.len()
         {
             return Ok(Some(i));
         }
-        let names: Vec<&str> = anims.iter().map(|a| a.name.as_str()).collect();
+        let names: Vec<&str> = clips.iter().map(|c| c.name()).collect();
         anyhow::bail!("{}: no clip {name:?}; clips are {names:?}", self.model.name)
     }
 
-    /// Samples `clip` at `t` (rest pose for `None`) and stores palettes and morph weights
-    /// for the next dispatch.
+    /// The character's player.
+    pub fn player(&self) -> &AnimationPlayer {
+        self.runtime
+            .world()
+            .get::<AnimationPlayer>(self.character)
+            .expect("the character has a player")
+    }
+
+    /// The character's player, to play, pause, seek or change speed (takes effect at the
+    /// next [`GpuModel::step`]).
+    pub fn player_mut(&mut self) -> sinew_ecs::bevy_ecs::prelude::Mut<'_, AnimationPlayer> {
+        self.runtime
+            .player_mut(self.character)
+            .expect("the character has a player")
+    }
+
+    /// Plays `clip` from its start (`None`: the rest pose), keeping speed and pause.
+    pub fn play(&mut self, clip: Option<usize>) {
+        let (speed, paused) = (self.player().speed(), self.player().is_paused());
+        let clips = self.model.clips.clone();
+        let mut p = self.player_mut();
+        match clip {
+            Some(c) => p.play(c),
+            None => *p = AnimationPlayer::new(clips, None, 0.0),
+        }
+        let mut p = self.player_mut();
+        p.set_speed(speed);
+        if paused {
+            p.pause();
+        }
+    }
+
+    /// Holds `clip` at clip time `t` (rest pose for `None`) and evaluates the frame.
     ///
     /// # Errors
-    /// A clip index outside the model, a non-finite time, or GPU input errors (non-finite
-    /// weights from the file).
-    pub fn set_pose(&mut self, clip: Option<usize>, t: f32) -> anyhow::Result<()> {
+    /// A clip index outside the model, a non-finite time, or GPU input errors.
+    pub fn set_pose(
+        &mut self,
+        ctx: &GpuContext,
+        clip: Option<usize>,
+        t: f32,
+    ) -> anyhow::Result<()> {
         if let Some(c) = clip {
             anyhow::ensure!(
-                c < self.model.animations.len(),
+                c < self.model.clips.len(),
                 "{}: clip {c} is outside its {} clips",
                 self.model.name,
-                self.model.animations.len()
+                self.model.clips.len()
             );
         }
         anyhow::ensure!(
@@ -358,62 +280,109 @@ impl GpuModel {
             "{}: clip time {t} is not finite",
             self.model.name
         );
-        match clip {
-            Some(c) => sample::sample(&self.model, c, t, &mut self.pose),
-            None => self.pose.reset(&self.model),
+        if self.player().clip() != clip {
+            self.play(clip);
         }
-        sample::globals(&self.model, &self.pose, &mut self.globals);
-        for (si, skin) in self.model.skins.iter().enumerate() {
-            self.skin_matrices.clear();
-            self.skin_matrices.extend(
-                skin.joints
-                    .iter()
-                    .zip(&skin.inverse_bind)
-                    .map(|(&j, ib)| Affine3A::from_mat4(self.globals[j] * *ib)),
-            );
-            self.palettes[si].set_from_matrices(&self.skin_matrices);
-        }
-        for p in &self.parts {
-            if let Some(s) = p.skin {
-                self.batch.set_palette(p.instance, &self.palettes[s])?;
-            }
-            let targets = self.batch.instances()[p.instance].morph_targets;
-            if targets > 0 {
-                let w = self.morph_weights(p);
-                if w.len() == targets {
-                    self.batch.set_morph_weights(p.instance, &w)?;
+        let mut p = self.player_mut();
+        p.seek(t);
+        p.pause();
+        self.step(ctx, 0.0)
+    }
+
+    /// Runs one Runtime frame of `dt` seconds (the player's speed and pause apply), with the
+    /// cage copied into every lattice stage first, then the GPU backend (when on).
+    ///
+    /// # Errors
+    /// Non-finite cage displacements, or GPU input errors.
+    pub fn step(&mut self, ctx: &GpuContext, dt: f32) -> anyhow::Result<()> {
+        let _span = tracing::trace_span!("model_step").entered();
+        for &e in &self.meshes {
+            if let Some(mut stack) = self.runtime.world_mut().get_mut::<DeformerStack>(e) {
+                for s in &mut stack.stages {
+                    if let Deformer::Lattice(l) = s {
+                        l.lattice.set_displacements(&self.cage.disp)?;
+                    }
                 }
             }
+        }
+        self.runtime.world_mut().resource_mut::<SinewClock>().dt = dt.max(0.0);
+        self.runtime.run_frame();
+        if self.gpu {
+            self.backend.run(ctx, self.runtime.world())?;
+        } else {
+            self.upload_cpu(ctx);
         }
         Ok(())
     }
 
-    /// Current morph weights of a part (sampled, else the node's or mesh's defaults).
-    pub fn morph_weights(&self, p: &Part) -> Vec<f32> {
-        let sampled = &self.pose.weights[p.node];
-        if !sampled.is_empty() {
-            return sampled.clone();
+    /// Copies the Runtime's deformed streams into the CPU vertex buffer (batch layout).
+    fn upload_cpu(&mut self, ctx: &GpuContext) {
+        let Some(batch) = self.backend.batch() else {
+            return;
+        };
+        let total = batch.vertex_count() as usize;
+        self.cpu_vertices.resize(total, GpuVertex::default());
+        for &e in &self.meshes {
+            let (Some(r), Some(d)) = (self.backend.vertices(e), self.runtime.deformed(e)) else {
+                continue;
+            };
+            let s = &d.streams;
+            for (k, out) in self.cpu_vertices[r.start as usize..r.end as usize]
+                .iter_mut()
+                .enumerate()
+            {
+                let n = s.normals.get(k).copied().unwrap_or(Vec3::Z);
+                *out = GpuVertex::new(s.positions[k], n);
+            }
         }
-        self.model.nodes[p.node]
-            .weights
-            .clone()
-            .unwrap_or_else(|| self.model.meshes[p.mesh].weights.clone())
+        let bytes = (total * std::mem::size_of::<GpuVertex>()) as u64;
+        if self.cpu_buffer.as_ref().is_none_or(|b| b.size() < bytes) {
+            self.cpu_buffer = Some(
+                ctx.device
+                    .create_buffer(&sinew_gpu::wgpu::BufferDescriptor {
+                        label: Some("cpu_vertices"),
+                        size: bytes.max(32),
+                        usage: sinew_gpu::wgpu::BufferUsages::VERTEX
+                            | sinew_gpu::wgpu::BufferUsages::COPY_DST,
+                        mapped_at_creation: false,
+                    }),
+            );
+        }
+        if let Some(b) = &self.cpu_buffer {
+            ctx.queue
+                .write_buffer(b, 0, sinew_gpu::vertex_bytes(&self.cpu_vertices));
+        }
     }
 
-    /// The current palette of a skin.
-    pub fn palette(&self, skin: usize) -> &SkinPalette {
-        &self.palettes[skin]
+    /// Deforms on the GPU (`true`, the meshes' stacks External) or leaves the meshes to the
+    /// Runtime's CPU Deform set (`false`); takes effect at the next frame.
+    pub fn set_gpu(&mut self, gpu: bool) {
+        self.gpu = gpu;
+        let backend = if gpu {
+            DeformBackend::External
+        } else {
+            DeformBackend::Cpu
+        };
+        for &e in &self.meshes {
+            if let Some(mut stack) = self.runtime.world_mut().get_mut::<DeformerStack>(e) {
+                stack.backend = backend;
+            }
+        }
     }
 
-    /// Node globals of the current pose.
-    pub fn globals(&self) -> &[Mat4] {
-        &self.globals
+    /// Whether the GPU deforms the meshes.
+    pub fn gpu(&self) -> bool {
+        self.gpu
     }
 
-    /// Chooses LBS or DQS for every skinned part.
+    /// Chooses LBS or DQS for every skinned mesh (CPU and GPU alike).
     pub fn set_method(&mut self, method: SkinMethod) {
         self.method = method;
-        self.batch.set_method_all(method);
+        for &e in &self.meshes {
+            if let Some(mut stack) = self.runtime.world_mut().get_mut::<DeformerStack>(e) {
+                stack.set_skin_method(method);
+            }
+        }
     }
 
     /// The current skinning method.
@@ -421,246 +390,67 @@ impl GpuModel {
         self.method
     }
 
-    /// Model matrix a part is drawn with: identity for skinned parts (the glTF rule: a
-    /// skinned mesh ignores its node's transform), the node's global otherwise.
-    pub fn part_model_matrix(&self, p: &Part) -> Mat4 {
-        if p.skin.is_some() {
-            Mat4::IDENTITY
+    /// The vertex buffer to draw from: the GPU batch output, or the CPU streams' copy.
+    pub fn vertex_buffer(&self) -> Option<&sinew_gpu::wgpu::Buffer> {
+        if self.gpu {
+            self.backend.batch().map(|b| b.output())
         } else {
-            self.globals[p.node]
+            self.cpu_buffer.as_ref()
         }
     }
 
-    /// Draw list of every part from `vertices` (the batch output, or a CPU-filled buffer of the same layout).
-    pub fn draw_meshes<'a>(
-        &'a self,
-        vertices: &'a sinew_gpu::wgpu::Buffer,
-        color: [f32; 4],
-    ) -> Vec<DrawMesh<'a>> {
+    /// Draw list of every part (model space: the meshes come out of the chain placed).
+    pub fn draw_meshes(&self, color: [f32; 4]) -> Vec<DrawMesh<'_>> {
+        let Some(vertices) = self.vertex_buffer() else {
+            return Vec::new();
+        };
         self.parts
             .iter()
-            .map(|p| DrawMesh {
-                vertices,
-                base_vertex: self.batch.instances()[p.instance].vertices.start as i32,
-                indices: &p.index_buffer,
-                index_count: p.indices.len() as u32,
-                model: self.part_model_matrix(p),
-                color,
+            .filter_map(|p| {
+                Some(DrawMesh {
+                    vertices,
+                    base_vertex: self.backend.vertices(p.entity)?.start as i32,
+                    indices: &p.index_buffer,
+                    index_count: p.indices.len() as u32,
+                    model: Mat4::IDENTITY,
+                    color,
+                })
             })
             .collect()
     }
 
-    /// Skeleton overlay: a line from every skin joint to its parent joint (current pose).
+    /// Skeleton overlay: a line from every joint to its parent (current model pose).
     pub fn skeleton_lines(&self, color: [f32; 4], out: &mut Vec<LineVertex>) {
-        for skin in &self.model.skins {
-            for &j in &skin.joints {
-                if let Some(parent) = self.model.nodes[j].parent
-                    && skin.joints.contains(&parent)
-                {
-                    for n in [parent, j] {
-                        out.push(LineVertex {
-                            position: self.globals[n].w_axis.truncate().to_array(),
-                            color,
-                        });
-                    }
+        let Some(pose) = self.runtime.model_pose(self.character) else {
+            return;
+        };
+        let skeleton = &self.model.skeleton;
+        for j in 0..skeleton.len() {
+            if let Some(parent) = skeleton.parent(j)
+                && let (Some(a), Some(b)) = (pose.get(parent), pose.get(j))
+            {
+                for m in [a, b] {
+                    out.push(LineVertex {
+                        position: Vec3::from(m.translation).to_array(),
+                        color,
+                    });
                 }
             }
         }
     }
 
-    /// Bounds of the rest positions of every part, in model space.
+    /// Bounds of the rest positions of every mesh, in model space.
     pub fn rest_bounds(&self) -> (Vec3, Vec3) {
         self.bounds
     }
 
-    /// Uploads the cage's displacements to every part's lattice stage.
-    ///
-    /// # Errors
-    /// Non-finite displacements.
-    pub fn upload_cage(&mut self) -> anyhow::Result<()> {
-        let mut local = Vec::new();
-        for p in &self.parts {
-            if p.bind == Mat4::IDENTITY {
-                self.batch
-                    .set_lattice_displacements(p.instance, &self.cage.disp)?;
-            } else {
-                let inv = glam::Mat3::from_mat4(p.bind).inverse();
-                local.clear();
-                local.extend(self.cage.disp.iter().map(|d| inv * *d));
-                self.batch.set_lattice_displacements(p.instance, &local)?;
-            }
-        }
-        Ok(())
+    /// The CPU-deformed streams of a part (the Runtime's, current while [`GpuModel::gpu`] is off).
+    pub fn cpu_streams(&self, part: usize) -> Option<&Streams> {
+        let p = self.parts.get(part)?;
+        Some(&self.runtime.deformed(p.entity)?.streams)
     }
 
-    /// Deforms every part on the CPU with sinew-deform's kernels (morph → skin → lattice, the
-    /// same chain as the GPU batch) into `out`, laid out like the batch output, so the same
-    /// draw list can draw it. Bindings are built on first use.
-    ///
-    /// # Errors
-    /// Binding or kernel errors naming the part.
-    pub fn cpu_deform(&mut self, out: &mut Vec<sinew_gpu::GpuVertex>) -> anyhow::Result<()> {
-        use sinew_deform::{lattice, morph, skin};
-        let _span = tracing::trace_span!("cpu_deform").entered();
-        if self.cpu.is_none() {
-            let lat = lattice::Lattice::from_bounds(
-                self.cage.lo,
-                self.cage.hi,
-                self.cage.res,
-                lattice::LatticeBasis::Bernstein,
-            )?;
-            let mut parts = Vec::with_capacity(self.parts.len());
-            for p in &self.parts {
-                let prim = &self.model.meshes[p.mesh].primitives[p.primitive];
-                let n = prim.vertex_count();
-                let skin = match p.skin {
-                    Some(s) => Some(
-                        skin::SkinBinding::new(
-                            prim.influences,
-                            prim.joints.clone(),
-                            prim.weights.clone(),
-                            self.model.skins[s].joints.len(),
-                        )
-                        .with_context(|| {
-                            format!(
-                                "{}: mesh {} primitive {}",
-                                self.model.name, p.mesh, p.primitive
-                            )
-                        })?,
-                    ),
-                    None => None,
-                };
-                let morph = if prim.targets.is_empty() {
-                    None
-                } else {
-                    let targets = prim
-                        .targets
-                        .iter()
-                        .map(|t| morph::MorphDeltas {
-                            positions: t.positions.clone(),
-                            normals: t.normals.clone(),
-                            tangents: None,
-                        })
-                        .collect();
-                    Some(morph::MorphTargets::new(n, targets)?)
-                };
-                parts.push(CpuPart {
-                    skin,
-                    morph,
-                    lattice: if p.bind == Mat4::IDENTITY {
-                        lattice::LatticeBinding::bind(&lat, &prim.positions)?
-                    } else {
-                        let placed: Vec<Vec3> = prim
-                            .positions
-                            .iter()
-                            .map(|v| p.bind.transform_point3(*v))
-                            .collect();
-                        lattice::LatticeBinding::bind(&lat, &placed)?
-                    },
-                    a: vec![Vec3::ZERO; n],
-                    an: vec![Vec3::ZERO; n],
-                    b: vec![Vec3::ZERO; n],
-                    bn: vec![Vec3::ZERO; n],
-                });
-            }
-            self.cpu = Some((parts, lat));
-        }
-        let weights: Vec<Vec<f32>> = self.parts.iter().map(|p| self.morph_weights(p)).collect();
-        let Some((cpu, lat)) = self.cpu.as_mut() else {
-            return Ok(());
-        };
-        lat.set_displacements(&self.cage.disp)?;
-        out.clear();
-        for ((p, c), w) in self.parts.iter().zip(cpu.iter_mut()).zip(&weights) {
-            let prim = &self.model.meshes[p.mesh].primitives[p.primitive];
-            c.a.copy_from_slice(&prim.positions);
-            c.an.copy_from_slice(&p.normals);
-            if let Some(t) = &c.morph
-                && w.len() == t.len()
-            {
-                let input = morph::MorphInput {
-                    positions: &prim.positions,
-                    normals: Some(&p.normals),
-                    tangents: None,
-                };
-                morph::morph(
-                    t,
-                    w,
-                    &input,
-                    &mut morph::MorphOutput {
-                        positions: &mut c.a,
-                        normals: Some(&mut c.an),
-                        tangents: None,
-                    },
-                )?;
-            }
-            if let (Some(b), Some(s)) = (&c.skin, p.skin) {
-                let input = skin::SkinInput {
-                    positions: &c.a,
-                    normals: Some(&c.an),
-                    tangents: None,
-                };
-                skin::skin_par(
-                    self.method,
-                    b,
-                    &self.palettes[s],
-                    &input,
-                    &mut skin::SkinOutput {
-                        positions: &mut c.b,
-                        normals: Some(&mut c.bn),
-                        tangents: None,
-                    },
-                )?;
-                std::mem::swap(&mut c.a, &mut c.b);
-                std::mem::swap(&mut c.an, &mut c.bn);
-            }
-            // The cage lives in model space: take a non-skinned part there and back
-            // (normals by the inverse transpose, then by the transpose).
-            let placed = p.bind != Mat4::IDENTITY;
-            if placed {
-                let nm = glam::Mat3::from_mat4(p.bind).inverse().transpose();
-                c.a.iter_mut()
-                    .for_each(|v| *v = p.bind.transform_point3(*v));
-                c.an.iter_mut()
-                    .for_each(|n| *n = (nm * *n).normalize_or_zero());
-            }
-            let input = lattice::LatticeInput {
-                positions: &c.a,
-                normals: Some(&c.an),
-                tangents: None,
-            };
-            lattice::deform(
-                lat,
-                &c.lattice,
-                &input,
-                &mut lattice::LatticeOutput {
-                    positions: &mut c.b,
-                    normals: Some(&mut c.bn),
-                    tangents: None,
-                },
-            )?;
-            if placed {
-                let inv = p.bind.inverse();
-                let lt = glam::Mat3::from_mat4(p.bind).transpose();
-                c.b.iter_mut().for_each(|v| *v = inv.transform_point3(*v));
-                c.bn.iter_mut()
-                    .for_each(|n| *n = (lt * *n).normalize_or_zero());
-            }
-            out.extend(
-                c.b.iter()
-                    .zip(&c.bn)
-                    .map(|(p, n)| sinew_gpu::GpuVertex::new(*p, *n)),
-            );
-        }
-        Ok(())
-    }
-
-    /// Records the model's deformer dispatches (uploads included).
-    pub fn encode(&mut self, ctx: &GpuContext, encoder: &mut sinew_gpu::wgpu::CommandEncoder) {
-        self.batch.encode(ctx, encoder);
-    }
-
-    /// Reads a part's deformed positions and normals back, in model space (model matrix applied).
+    /// Reads a part's GPU-deformed positions and normals back (model space).
     ///
     /// # Errors
     /// A part index outside the model, or readback failures.
@@ -676,37 +466,11 @@ impl GpuModel {
                 self.parts.len()
             )
         })?;
-        let (mut pos, mut nrm) = self.batch.read_back(ctx, p.instance)?;
-        let m = self.part_model_matrix(p);
-        if m != Mat4::IDENTITY {
-            let nm = glam::Mat3::from_mat4(m).inverse().transpose();
-            pos.iter_mut().for_each(|v| *v = m.transform_point3(*v));
-            nrm.iter_mut()
-                .for_each(|v| *v = (nm * *v).normalize_or_zero());
-        }
-        Ok((pos, nrm))
+        let (batch, i) = self
+            .backend
+            .batch()
+            .zip(self.backend.instance_of(p.entity))
+            .context("part not on the GPU")?;
+        Ok(batch.read_back(ctx, i)?)
     }
-}
-
-/// Bounds of the parts' rest positions in model space (skinned parts: bind-space positions,
-/// which glTF skins place in model space at the bind pose).
-fn rest_bounds(model: &Model, parts: &[Part]) -> (Vec3, Vec3) {
-    let mut lo = Vec3::splat(f32::MAX);
-    let mut hi = Vec3::splat(f32::MIN);
-    let rest = Pose::rest(model);
-    let mut g = vec![Mat4::IDENTITY; model.nodes.len()];
-    sample::globals(model, &rest, &mut g);
-    for p in parts {
-        let m = if p.skin.is_some() {
-            Mat4::IDENTITY
-        } else {
-            g[p.node]
-        };
-        for v in &model.meshes[p.mesh].primitives[p.primitive].positions {
-            let w = m.transform_point3(*v);
-            lo = lo.min(w);
-            hi = hi.max(w);
-        }
-    }
-    (lo, hi)
 }
