@@ -14,11 +14,12 @@
 //!   (points outside the box unchanged): [`LatticeBind::Once`] to the stage's input at the
 //!   first frame (and again when the lattice is moved), [`LatticeBind::EachFrame`] every frame;
 //!   its `lattice` (displacements and placement) is uploaded every frame, so editing it between
-//!   frames works as on the CPU.
+//!   frames works as on the CPU. With [`LatticeShapeKeys`](sinew_ecs::LatticeShapeKeys), the
+//!   displacements uploaded are the keys applied (on the CPU, `LatticeShapeKeys::apply`) to the
+//!   character's morph weights of this frame; the stage's own `lattice` is left as it is.
 //!
 //! Refused, naming the mesh: stages in another order (e.g. a lattice before skinning), more
-//! than one lattice stage, both skinning and rigid placement, lattice shape keys (their keys are private to `sinew-ecs`), warp
-//! and custom stages.
+//! than one lattice stage, both skinning and rigid placement, warp and custom stages.
 
 use std::collections::HashMap;
 use std::ops::Range;
@@ -47,6 +48,9 @@ pub struct GpuBackend {
     rigid: Vec<Option<u16>>,
     /// One-entry palette a rigid member's joint matrix is staged in (reused).
     rigid_palette: Option<SkinPalette>,
+    /// Per member with lattice shape keys: the lattice they are applied to and its
+    /// displacements as uploaded (made at first use, reused).
+    keyed: Vec<Option<(Lattice, Vec<Vec3>)>>,
 }
 
 /// Owned copies of one mesh's streams, in the layout [`MeshDesc`] borrows.
@@ -126,6 +130,7 @@ impl GpuBackend {
         }
         self.index = members.iter().enumerate().map(|(i, &e)| (e, i)).collect();
         self.rigid = prepared.iter().map(|p| p.rigid).collect();
+        self.keyed.resize_with(members.len(), || None);
         self.members = members;
         self.batch = Some(batch);
         Ok(())
@@ -196,6 +201,19 @@ impl GpuBackend {
                 _ => None,
             }) {
                 batch.set_lattice(i, &stage.lattice)?;
+                if let Some(keys) = &stage.shape_keys {
+                    let weights = world
+                        .get::<CharacterPose>(cm.character)
+                        .map_or(&[][..], |p| &p.0.morph_weights[..]);
+                    let (lattice, disp) =
+                        self.keyed[i].get_or_insert_with(|| (stage.lattice.clone(), Vec::new()));
+                    keys.apply(weights, lattice).map_err(|err| {
+                        GpuError::Invalid(format!("mesh entity {e:?} (`{}`): {err}", cm.mesh.name))
+                    })?;
+                    disp.clear();
+                    disp.extend(lattice.displacements().iter().map(|d| Vec3::from(*d)));
+                    batch.set_lattice_displacements(i, disp)?;
+                }
             }
             updated += 1;
         }
@@ -241,12 +259,6 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
             Deformer::Morph => 0,
             Deformer::Skin(_) | Deformer::Rigid => 1,
             Deformer::Lattice(l) => {
-                if l.shape_keys.is_some() {
-                    return Err(bad(format!(
-                        "lattice stage of mesh `{}` has shape keys, which the GPU path does not evaluate",
-                        cm.mesh.name
-                    )));
-                }
                 lattice = Some((l.lattice.clone(), l.bind));
                 2
             }

@@ -3,7 +3,7 @@
 //! clip, time and speed), frame after frame, for LBS and DQS switched at run time, and with a
 //! lattice stage after skinning (bound once and every frame); unskinned meshes placed rigidly
 //! by their node (BoxAnimated, InterpolationTest with scaled nodes, AnimatedMorphSphere with
-//! morph → rigid) match theirs too.
+//! morph → rigid) match theirs too, also with a lattice whose shape keys the morph weights drive.
 
 use std::sync::Arc;
 
@@ -12,8 +12,8 @@ use sinew_deform::lattice::{Lattice, LatticeBasis};
 use sinew_deform::skin::SkinMethod;
 use sinew_ecs::bevy_ecs::prelude::Entity;
 use sinew_ecs::{
-    CharacterMesh, CharacterModel, DeformBackend, Deformer, DeformerStack, LatticeBind,
-    LatticeStage, MeshMode, Runtime, RuntimeConfig, SpawnParams,
+    CharacterMesh, CharacterModel, CharacterPose, DeformBackend, Deformer, DeformerStack,
+    LatticeBind, LatticeShapeKeys, LatticeStage, MeshMode, Runtime, RuntimeConfig, SpawnParams,
 };
 use sinew_gpu::ecs::GpuBackend;
 use sinew_gpu::{Deformers, GpuContext};
@@ -187,6 +187,76 @@ fn rigid_meshes_on_the_gpu_match_the_cpu_runtime() {
         }
         assert!(moved > 1e-3, "{file}: the clip moved the meshes ({moved})");
     }
+}
+
+#[test]
+fn lattice_shape_keys_driven_by_morph_weights_match_the_cpu_runtime() {
+    let Some(ctx) = GpuContext::for_tests("ECS GPU backend lattice shape keys") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let file = "AnimatedMorphSphere/AnimatedMorphSphere.gltf";
+    let g = sinew_gltf::load(shared().join("gltf").join(file)).expect(file);
+    let model = CharacterModel::from_gltf(&g, file).expect("model");
+    assert!(model.morph_count >= 2, "{file} has two morph weights");
+    let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
+    let p = SpawnParams {
+        clip: Some(0),
+        time: 1.0,
+        meshes: MeshMode::Cpu(SkinMethod::Lbs),
+        ..SpawnParams::default()
+    };
+    let (cpu, gpu) = twins(&mut rt, &model, &p);
+    rt.run_frame();
+    for (&cm, &gm) in cpu.iter().zip(&gpu) {
+        // A cage around the placed mesh (model space), two keys over every control point.
+        let b = rt.deformed(cm).unwrap().bounds.expect("bounds");
+        let pad = (b.max - b.min) * 0.1;
+        let mut lattice =
+            Lattice::from_bounds(b.min - pad, b.max + pad, [3, 4, 3], LatticeBasis::Bernstein)
+                .unwrap();
+        let size = (b.max - b.min).length();
+        let key = |k: f32| -> Vec<Vec3> {
+            (0..lattice.len())
+                .map(|c| {
+                    let a = c as f32 * 0.9 + k;
+                    Vec3::new(a.sin(), (1.7 * a).cos(), (0.3 * a).sin()) * size * 0.2
+                })
+                .collect()
+        };
+        let keys = vec![key(0.0), key(2.0)];
+        lattice
+            .set_displacement(1, 1, 1, Vec3::splat(0.01 * size))
+            .unwrap();
+        let shape = LatticeShapeKeys::new(&lattice, 0, keys).unwrap();
+        for m in [cm, gm] {
+            let stage = LatticeStage::new(lattice.clone(), LatticeBind::EachFrame)
+                .with_shape_keys(shape.clone());
+            let mut stack = rt.world_mut().get_mut::<DeformerStack>(m).unwrap();
+            stack.stages.push(Deformer::Lattice(Box::new(stage)));
+        }
+    }
+    let mut backend = GpuBackend::new();
+    backend
+        .adopt(&ctx, &deformers, rt.world_mut(), &gpu)
+        .expect("adopt");
+    let mut weights_seen = 0.0f32;
+    for frame in 0..30 {
+        rt.run_frame();
+        assert_eq!(backend.run(&ctx, rt.world()).expect("gpu run"), gpu.len());
+        let ch = rt.world().get::<CharacterMesh>(cpu[0]).unwrap().character;
+        let w = &rt.world().get::<CharacterPose>(ch).unwrap().0.morph_weights;
+        weights_seen = weights_seen.max(w[0].abs() + w[1].abs());
+        if frame % 5 == 4 {
+            for (&cm, &gm) in cpu.iter().zip(&gpu) {
+                assert_twins(&ctx, &rt, &backend, cm, gm, &format!("frame {frame}"));
+            }
+        }
+    }
+    assert!(
+        weights_seen > 0.1,
+        "the clip drives the keys ({weights_seen})"
+    );
 }
 
 #[test]
