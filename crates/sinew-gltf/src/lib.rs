@@ -9,8 +9,8 @@
 //!   on the glTF timeline, morph-weight slots and their defaults).
 //! - [`export`]: writing baked meshes and rigs as `.glb`.
 //!
-//! Apart from the hidden, deprecated `sample` module, this crate evaluates nothing: characters
-//! are sampled, posed and deformed on the one evaluation path, `sinew-character`
+//! This crate evaluates nothing: characters are sampled, posed and deformed on the one
+//! evaluation path, `sinew-character`
 //! (`CharacterModel::from_gltf`, `CharacterInstance`). It knows nothing of ECS or the GPU; the
 //! math lives in `sinew-deform` and `sinew-anim`.
 
@@ -22,10 +22,6 @@ pub mod error;
 pub mod export;
 mod import;
 pub mod model;
-// Deprecated, for removal: a second glTF sampler left for its last two users (the viewer's
-// `model.rs` and `sinew weights` in the CLI) until they move to `sinew-character`.
-#[doc(hidden)]
-pub mod sample;
 mod source;
 
 /// The `gltf` crate this one builds on, re-exported so tools and benchmarks can compare against

@@ -18,7 +18,6 @@
 //! This crate knows nothing of glTF, ECS or the GPU; it takes plain position/index slices.
 
 #![forbid(unsafe_code)]
-
 // Index loops mirror the formulas (rows, columns, stencil neighbours) in the numerical code.
 #![allow(clippy::needless_range_loop)]
 

@@ -190,13 +190,8 @@ fn builtin_character_walk_volume() {
         bone_heat(&rest, &tris, &bones, c.skin.len(), &opts).expect("bone heat on the character");
     let inf = w.to_influences(4);
     check_influences(&inf, rest.len());
-    let binding = SkinBinding::new(
-        4,
-        inf.joints.clone(),
-        inf.weights.clone(),
-        c.skin.len(),
-    )
-    .expect("binding");
+    let binding = SkinBinding::new(4, inf.joints.clone(), inf.weights.clone(), c.skin.len())
+        .expect("binding");
     let duration = c.clip("walk").expect("walk clip").duration();
     let skin_len = c.skin.len();
     let character = CharacterModel::new("character", c.skeleton, vec![c.skin], c.clips, Vec::new())
