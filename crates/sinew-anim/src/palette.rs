@@ -96,12 +96,13 @@ pub fn compute_palette_parts(
     while start < n {
         let end = (start + BLOCK).min(n);
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and FMA creates;
-        // joints validated against `model` above; the arrays the block writes have n ≥ end
-        // entries.
         if let Some(cpu) = cpu
             && end - start == BLOCK
-            && unsafe {
+        {
+            // SAFETY: `cpu` is an `Avx2Fma` token, which only detection of AVX2 and FMA
+            // creates; joints validated against `model` above; the arrays the block writes
+            // have n ≥ end entries.
+            let done = unsafe {
                 if whole {
                     avx2::block(
                         cpu,
@@ -124,10 +125,11 @@ pub fn compute_palette_parts(
                         &mut out.matrices,
                     )
                 }
+            };
+            if done {
+                start = end;
+                continue;
             }
-        {
-            start = end;
-            continue;
         }
         any |= scalar_range(skin, model, out, start..end, whole, expect_stretch);
         start = end;

@@ -11,7 +11,7 @@
 
 use glam::{Affine3A, Mat3, Vec3, Vec4};
 use sinew_deform::morph;
-use sinew_deform::skin::{self, SkinInput, SkinMethod, SkinOutput};
+use sinew_deform::skin::{self, SkinMethod};
 use sinew_math::SkinPalette;
 
 use crate::lattice_stage::LatticeStage;
@@ -182,17 +182,8 @@ impl Deformer {
                 let (Some((_, binding)), Some(palette)) = (&ctx.mesh.skin, ctx.palette) else {
                     return Err(err(format!("mesh `{}` has no skin", ctx.mesh.name)));
                 };
-                let inp = SkinInput {
-                    positions: input.positions,
-                    normals: input.normals,
-                    tangents: input.tangents,
-                };
-                let mut out = SkinOutput {
-                    positions: output.positions,
-                    normals: output.normals,
-                    tangents: output.tangents,
-                };
-                skin::skin(*method, binding, palette, &inp, &mut out)
+                let mut output = output;
+                skin::skin(*method, binding, palette, &input, &mut output)
                     .map_err(|e| err(e.to_string()))
             }
             Self::Custom(d) => d.deform(ctx, input, output),

@@ -42,7 +42,6 @@ mod scalar;
 #[cfg(target_arch = "x86_64")]
 mod sse2;
 
-use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 use sinew_math::SkinPalette;
 
@@ -238,27 +237,13 @@ pub enum SkinMethod {
 
 pub use crate::{Backend, simd_available};
 
-/// Rest-pose vertex streams.
-#[derive(Clone, Copy, Debug)]
-pub struct SkinInput<'a> {
-    /// Rest positions.
-    pub positions: &'a [Vec3],
-    /// Rest normals (unit).
-    pub normals: Option<&'a [Vec3]>,
-    /// Rest tangents: xyz direction, w handedness (copied through).
-    pub tangents: Option<&'a [Vec4]>,
-}
+/// Rest vertex streams skinned by [`skin`] (normals unit; tangent w, the handedness, is
+/// copied through).
+pub type SkinInput<'a> = crate::VertexStreams<'a>;
 
-/// Skinned vertex streams, written by [`skin`]; each must match the input's length.
-#[derive(Debug)]
-pub struct SkinOutput<'a> {
-    /// Skinned positions.
-    pub positions: &'a mut [Vec3],
-    /// Skinned normals (unit), when the input has normals.
-    pub normals: Option<&'a mut [Vec3]>,
-    /// Skinned tangents (xyz unit, w copied), when the input has tangents.
-    pub tangents: Option<&'a mut [Vec4]>,
-}
+/// Skinned vertex streams written by [`skin`], each of the input's length: positions, unit
+/// normals when the input has normals, tangents (xyz unit, w copied) when it has tangents.
+pub type SkinOutput<'a> = crate::VertexStreamsMut<'a>;
 
 /// Which path a call takes, decided once before any chunking. The AVX2 paths carry the
 /// token their detection made, which is what lets them reach the kernels.
