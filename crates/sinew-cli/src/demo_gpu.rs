@@ -58,13 +58,9 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
     // Instances: twist LBS, twist DQS, bend LBS, bend DQS — one batch, one dispatch.
     let mut batch = DeformBatch::new(&ctx, &deformers, &[mesh; 4])?;
     let mut pal = SkinPalette::with_len(2);
+    // The rig's own palette rule (`ArmRig::skin_matrices`, as the CPU arms section uses).
     let pose_palette = |pose: [glam::Affine3A; 2], pal: &mut SkinPalette| {
-        let m: Vec<glam::Affine3A> = pose
-            .iter()
-            .zip(&rig.inverse_bind)
-            .map(|(g, ib)| *g * *ib)
-            .collect();
-        pal.set_from_matrices(&m);
+        pal.set_from_matrices(&rig.skin_matrices(&pose));
     };
     pose_palette(arms::twist_pose(160f32.to_radians()), &mut pal);
     batch.set_palette(0, &pal)?;
