@@ -499,28 +499,35 @@ fn advance_clock(
     weight: f32,
     rm: &mut RootMotion,
 ) {
-    let clip = c.clip.clone();
+    // Borrowed, not cloned: a crowd shares one `Arc<Clip>`, and a clone per step would make
+    // every thread bump the same reference count.
+    let ClipClock {
+        clip,
+        time: clock,
+        reversed,
+    } = c;
+    let clip: &Clip = clip;
     let d = clip.duration() as f64;
     if d <= 0.0 {
-        c.time = 0.0;
+        *clock = 0.0;
         return;
     }
     let root = root.map(|j| {
         (
-            find_track(&clip, Channel::Translation, j),
-            find_track(&clip, Channel::Rotation, j),
+            find_track(clip, Channel::Translation, j),
+            find_track(clip, Channel::Rotation, j),
         )
     });
     let mut seg = Segments {
-        clip: &clip,
+        clip,
         events,
         fading,
         root,
         weight,
         rm,
     };
-    let mut t = c.time.clamp(0.0, d);
-    let mut forward = (delta >= 0.0) != c.reversed;
+    let mut t = clock.clamp(0.0, d);
+    let mut forward = (delta >= 0.0) != *reversed;
     let mut rem = delta.abs();
     // A step spanning more than MAX_LOOPS_PER_STEP whole loops skips the excess (same final
     // phase; the skipped loops' events and root motion are not reported) so that a huge `dt`
@@ -560,7 +567,7 @@ fn advance_clock(
                     LoopMode::PingPong => {
                         t = d;
                         forward = false;
-                        c.reversed = !c.reversed;
+                        *reversed = !*reversed;
                     }
                 }
             }
@@ -588,12 +595,12 @@ fn advance_clock(
                     LoopMode::PingPong => {
                         t = 0.0;
                         forward = true;
-                        c.reversed = !c.reversed;
+                        *reversed = !*reversed;
                     }
                 }
             }
         }
     }
     // Loop mode keeps time in [0, d) going forwards and (0, d] going backwards.
-    c.time = t;
+    *clock = t;
 }
