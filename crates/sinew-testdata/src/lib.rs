@@ -7,6 +7,10 @@
 
 #![forbid(unsafe_code)]
 
+/// An f64 reference of glTF evaluation (the `gltf` crate's readers, the spec's formulas),
+/// sharing no code with Sinew: what the glTF and character tests compare against.
+pub mod reference;
+
 use std::path::PathBuf;
 
 /// The shared test data folder: `$SINEW_SHARED`, else `shared/` beside the checkout.
@@ -59,4 +63,39 @@ pub fn image(rel: &str) -> PathBuf {
         p.display()
     );
     p
+}
+
+/// Every `.gltf` / `.glb` under the shared glTF folder, sorted by path.
+pub fn all_models() -> Vec<PathBuf> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
+        let mut entries: Vec<_> = std::fs::read_dir(dir)
+            .expect("read_dir")
+            .flatten()
+            .map(|e| e.path())
+            .collect();
+        entries.sort();
+        for p in entries {
+            if p.is_dir() {
+                walk(&p, out);
+            } else if matches!(p.extension().and_then(|e| e.to_str()), Some("gltf" | "glb")) {
+                out.push(p);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(&gltf_dir(), &mut out);
+    out
+}
+
+/// Diagonal of the axis-aligned bounds of `points` (the scale tests measure errors against).
+pub fn diagonal(points: impl IntoIterator<Item = [f64; 3]>) -> f64 {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for c in 0..3 {
+            lo[c] = lo[c].min(p[c]);
+            hi[c] = hi[c].max(p[c]);
+        }
+    }
+    (0..3).map(|c| (hi[c] - lo[c]).powi(2)).sum::<f64>().sqrt()
 }

@@ -1,7 +1,9 @@
 //! A straightforward f64 reference of glTF evaluation, written for the tests and sharing no
 //! code with the crate: data comes from the `gltf` crate's readers, matrices are `[[f64; 4]; 4]`
 //! (column-major: `m[col][row]`), sampling follows the spec text.
-#![allow(dead_code)]
+
+// Test-only: the functions are named after the spec steps they compute, documented above.
+#![allow(missing_docs)]
 
 use gltf::animation::util::ReadOutputs;
 use gltf::animation::{Interpolation, Property};
