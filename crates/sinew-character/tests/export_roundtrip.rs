@@ -1,5 +1,6 @@
 //! A rig exported with `sinew_gltf::export::rig_glb` (8 influences per vertex, JOINTS_1 and
-//! WEIGHTS_1) and loaded back skins on a `CharacterInstance` like an f64 reference written here.
+//! WEIGHTS_1) loads back equal and skins on a `CharacterInstance` like an f64 reference written
+//! here.
 #![cfg(feature = "gltf")]
 
 mod common;
@@ -69,6 +70,26 @@ fn chain_rig() -> Rig {
             channels,
         }],
     }
+}
+
+#[test]
+fn eight_influences_round_trip() {
+    let rig = chain_rig();
+    let bytes = rig_glb(&rig).unwrap();
+    assert_eq!(bytes, rig_glb(&rig).unwrap(), "export is deterministic");
+    let m = sinew_gltf::from_slice(&bytes, None, "chain.glb", &LoadOptions::default()).unwrap();
+    let p = &m.meshes[0].primitives[0];
+    assert_eq!(p.influences, 8);
+    assert!(
+        p.attributes.contains(&"JOINTS_1".to_string())
+            && p.attributes.contains(&"WEIGHTS_1".to_string())
+    );
+    assert_eq!(p.joints, rig.mesh.joints);
+    for (a, b) in p.weights.iter().zip(&rig.mesh.weights) {
+        assert!((a - b).abs() < 1e-6);
+    }
+    assert_eq!(m.skins[0].inverse_bind, rig.mesh.inverse_bind);
+    assert_eq!(p.max_influences(), 8);
 }
 
 /// The f64 reference at clip time `t`: every joint rotated by `0.3 t` rad about z relative to its
