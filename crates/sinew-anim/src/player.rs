@@ -41,11 +41,13 @@ pub struct FiredEvent {
     pub fading_out: bool,
 }
 
-/// Root motion accumulated by [`Player::advance`]: the root joint's change in local translation
-/// and in yaw (rotation about +Y) over the clip time played, including across loop wraps.
+/// Root motion accumulated by [`Player::advance`]: the root joint's change in horizontal local
+/// translation (x, z) and in yaw (rotation about +Y) over the clip time played, including
+/// across loop wraps. Exactly what [`Player::hold_root`] takes out of the pose: the root's
+/// height stays in the pose, so `y` is always 0 and a host can apply the motion as it is.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct RootMotion {
-    /// Translation delta in the root joint's parent space.
+    /// Translation delta in the root joint's parent space (`y` = 0).
     pub translation: Vec3,
     /// Yaw delta in radians.
     pub yaw: f32,
@@ -475,7 +477,7 @@ impl Segments<'_> {
         let (a, b) = (a as f32, b as f32);
         if let Some(tr) = tt {
             let d = eval_vec3(tr, self.clip, &mut 0, b) - eval_vec3(tr, self.clip, &mut 0, a);
-            self.rm.translation += d * self.weight;
+            self.rm.translation += Vec3::new(d.x, 0.0, d.z) * self.weight;
         }
         if let Some(tr) = rt {
             let qa = eval_quat(tr, self.clip, &mut 0, a, RotationMode::Slerp);

@@ -27,7 +27,7 @@ pub struct CharacterTransform(pub Affine3A);
 /// Root motion of a character whose player extracts it
 /// ([`AnimationPlayer::set_root_motion`](crate::AnimationPlayer::set_root_motion)): Advance
 /// writes the motion of each evaluated frame here and, with `apply`, moves the
-/// [`CharacterTransform`] by its horizontal part (see [`RootMotionDelta::moved`]).
+/// [`CharacterTransform`] by it (see [`RootMotionDelta::moved`]).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
 pub struct RootMotionDelta {
     /// This frame's root motion as the player reports it (zero on frames the character is not
@@ -38,16 +38,13 @@ pub struct RootMotionDelta {
 }
 
 impl RootMotionDelta {
-    /// `transform` moved by `delta`: `transform · (T(x, 0, z) · R_y(yaw))`. Only the
-    /// horizontal translation moves the character: the player holds the root's x, z and yaw at
-    /// their clip-start values but leaves its height in the pose, so applying the height too
-    /// would count it twice.
+    /// `transform` moved by `delta`: `transform · (T(translation) · R_y(yaw))` (the player
+    /// reports only what it holds out of the pose: horizontal translation and yaw).
     pub fn moved(transform: Affine3A, delta: RootMotion) -> Affine3A {
-        let t = delta.translation;
         transform
             * Affine3A::from_rotation_translation(
                 Quat::from_rotation_y(delta.yaw),
-                glam::Vec3::new(t.x, 0.0, t.z),
+                delta.translation,
             )
     }
 }

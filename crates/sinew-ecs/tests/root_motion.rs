@@ -64,9 +64,9 @@ fn root_motion_moves_the_character_and_holds_the_root() {
     for frame in 1..=5 {
         rt.run_frame();
         let d = rt.world().get::<RootMotionDelta>(a).unwrap().delta;
-        // 0.1 s per frame: 0.2 m along x (and 0.05 m up, which stays in the pose), 9° of yaw.
+        // 0.1 s per frame: 0.2 m along x, 9° of yaw (the 0.05 m rise stays in the pose).
         assert!(
-            (d.translation - Vec3::new(0.2, 0.05, 0.0)).length() < 1e-5,
+            (d.translation - Vec3::new(0.2, 0.0, 0.0)).length() < 1e-5,
             "frame {frame}: {d:?}"
         );
         assert!(
