@@ -4,7 +4,6 @@
 //! thread count).
 
 use bevy_ecs::prelude::*;
-use sinew_anim::RotationMode;
 use sinew_character::state::{self, EvalSettings};
 use sinew_character::{
     Aabb, AnimationPlayer, CharacterPose, DeformBackend, DeformContext, DeformerStack, ModelPose,
@@ -15,42 +14,22 @@ use crate::components::*;
 use crate::playback::{AnimationEvent, PlayerCommand};
 
 /// Settings every set reads.
-#[derive(Resource, Clone, Copy, Debug)]
+#[derive(Resource, Clone, Copy, Debug, Default)]
 pub struct SinewSettings {
-    /// Rotation interpolation used when sampling.
-    pub rotation_mode: RotationMode,
-    /// `sinew_anim::blend` threshold below which the rest pose fills in.
-    pub blend_threshold: f32,
+    /// Rotation interpolation and blend threshold of the per-character stages (the same
+    /// settings a `CharacterInstance` takes).
+    pub eval: EvalSettings,
     /// Runs Sample, Blend, Pose and Palette for one character after another inside the Sample
     /// set, instead of one set after another over all characters: each character's arrays
     /// stay in cache from sampling to palette, and the layer poses live in a per-thread scratch
     /// instead of each character's [`SampledLayers`] (left empty), so 10,000 characters, whose
-    /// arrays do not fit in cache, run about 3× faster, with bit-identical results. The Blend, Pose and Palette
-    /// sets still run (attachments follow their joints in Pose), but their systems find the
-    /// work done, so a system of yours placed between Sample and Palette sees this frame's
-    /// palette and cannot change it: leave this off (the default for [`crate::install`]) when
-    /// you add such systems. The headless [`crate::Runtime`] turns it on.
+    /// arrays do not fit in cache, run about 3× faster, with bit-identical results. The Blend,
+    /// Pose and Palette sets still run (attachments follow their joints in Pose), but their
+    /// systems find the work done, so a system of yours placed between Sample and Palette sees
+    /// this frame's palette and cannot change it: leave this off (the default for
+    /// [`crate::install`]) when you add such systems. The headless [`crate::Runtime`] turns it
+    /// on.
     pub fuse_pose_stages: bool,
-}
-
-impl SinewSettings {
-    /// The settings of the per-character stages.
-    pub fn eval(&self) -> EvalSettings {
-        EvalSettings {
-            rotation_mode: self.rotation_mode,
-            blend_threshold: self.blend_threshold,
-        }
-    }
-}
-
-impl Default for SinewSettings {
-    fn default() -> Self {
-        Self {
-            rotation_mode: RotationMode::Slerp,
-            blend_threshold: sinew_anim::DEFAULT_BLEND_THRESHOLD,
-            fuse_pose_stages: false,
-        }
-    }
 }
 
 /// Advance: swaps the message buffers of the Sinew message types.
@@ -215,7 +194,7 @@ pub(crate) fn sample_layers(
 ) {
     let _span =
         tracing::trace_span!("sinew::sample_layers", fused = settings.fuse_pose_stages).entered();
-    let (eval, fused) = (settings.eval(), settings.fuse_pose_stages);
+    let (eval, fused) = (settings.eval, settings.fuse_pose_stages);
     if fused && let Ok(tables) = q.contiguous_iter_mut() {
         let pool = bevy_tasks::ComputeTaskPool::get();
         let threads = pool.thread_num().max(1);
@@ -403,7 +382,7 @@ pub(crate) fn blend_layers(
     if settings.fuse_pose_stages {
         return;
     }
-    let threshold = settings.blend_threshold;
+    let threshold = settings.eval.blend_threshold;
     q.par_iter_mut().for_each(|(ch, layers, mut pose, fs)| {
         if fs.evaluate {
             state::blend(&ch.model, ch.id, layers, threshold, &mut pose);
