@@ -145,9 +145,13 @@ impl CharacterInstance {
     /// Advances the clocks by `dt` seconds and returns the events crossed (clip index, event),
     /// in order.
     pub fn advance(&mut self, dt: f64) -> impl ExactSizeIterator<Item = (usize, &FiredEvent)> {
+        self.advance_clocks(dt);
+        self.state.player.fired()
+    }
+
+    fn advance_clocks(&mut self, dt: f64) {
         self.time += dt;
         self.state.player.advance(dt);
-        self.state.player.fired()
     }
 
     /// The root motion accumulated since the last call (see
@@ -212,7 +216,7 @@ impl CharacterInstance {
     /// # Errors
     /// As [`deform`](Self::deform).
     pub fn step(&mut self, dt: f64) -> Result<(), CharacterError> {
-        self.advance(dt).for_each(drop);
+        self.advance_clocks(dt);
         self.evaluate();
         self.deform()
     }
