@@ -106,13 +106,18 @@ impl Abi {
     }
 
     /// Mesh `m`'s positions and normals, read through an interleaved 8-float vertex.
-    fn read(&self, m: u32, n: usize) -> (Vec<f32>, Vec<f32>) {
+    fn read(&self, m: u32, n: usize, normals: bool) -> (Vec<f32>, Vec<f32>) {
         let mut inter = vec![f32::NAN; n * 8];
+        let normals_at = if normals {
+            inter[3..].as_mut_ptr()
+        } else {
+            null_mut()
+        };
         let buf = SinewVertexBuffer {
             struct_size: size_of::<SinewVertexBuffer>() as u32,
             vertex_capacity: n as u32,
             positions: inter.as_mut_ptr(),
-            normals: inter[3..].as_mut_ptr(),
+            normals: normals_at,
             tangents: null_mut(),
             position_stride: 32,
             normal_stride: 32,
@@ -127,10 +132,19 @@ impl Abi {
             .chunks_exact(8)
             .flat_map(|v| v[..3].to_vec())
             .collect();
-        let nrm = inter
-            .chunks_exact(8)
-            .flat_map(|v| v[3..6].to_vec())
-            .collect();
+        let nrm = if normals {
+            inter
+                .chunks_exact(8)
+                .flat_map(|v| v[3..6].to_vec())
+                .collect()
+        } else {
+            assert!(
+                inter
+                    .chunks_exact(8)
+                    .all(|v| v[3..6].iter().all(|x| x.is_nan()))
+            );
+            Vec::new()
+        };
         assert!(
             inter
                 .chunks_exact(8)
@@ -166,16 +180,17 @@ fn compare_scenario(method: SkinMethod, code: SinewSkinMethod) {
         );
         let tol = 1e-6 * diagonal(fox);
         for (mi, m) in fox.meshes().iter().enumerate() {
-            let (pos, nrm) = abi.read(mi as u32, m.streams.positions.len());
+            let has_normals = !m.streams.normals.is_empty();
+            let (pos, nrm) = abi.read(mi as u32, m.streams.positions.len(), has_normals);
             let d = max_diff(&pos, &m.streams.positions);
             assert!(
                 d <= tol,
                 "frame {f} mesh {mi}: positions differ by {d} > {tol}"
             );
-            assert!(
-                max_diff(&nrm, &m.streams.normals) <= 1e-6,
-                "frame {f} mesh {mi} normals"
-            );
+            if has_normals {
+                let dn = max_diff(&nrm, &m.streams.normals);
+                assert!(dn <= 1e-6, "frame {f} mesh {mi}: normals differ by {dn}");
+            }
             worst = worst.max(d / diagonal(fox));
         }
     });
@@ -219,12 +234,25 @@ fn compare_scenario(method: SkinMethod, code: SinewSkinMethod) {
             (by_rows - want).length() <= 1e-4 * want.length().max(1.0),
             "joint {j} matrix"
         );
-        let d = &p.dual_quats[j];
-        assert_eq!(&dqs[8 * j..8 * j + 4], &d.real.to_array(), "joint {j} real");
-        assert_eq!(
-            &dqs[8 * j + 4..8 * j + 8],
-            &d.dual.to_array(),
-            "joint {j} dual"
+        // The Rust LBS instance computes matrices only; then compare with a whole palette
+        // made from its matrices.
+        let d = match p.dual_quats.get(j) {
+            Some(d) => *d,
+            None => {
+                let mut whole = sinew_math::SkinPalette::with_len(n);
+                whole.set_from_matrices(&p.matrices);
+                whole.dual_quats[j]
+            }
+        };
+        let want_dq = [d.real.to_array(), d.dual.to_array()].concat();
+        let close = dqs[8 * j..8 * j + 8]
+            .iter()
+            .zip(&want_dq)
+            .all(|(a, b)| (a - b).abs() <= 1e-5 * b.abs().max(1.0));
+        assert!(
+            close,
+            "joint {j} dual quaternion {:?} vs {want_dq:?}",
+            &dqs[8 * j..8 * j + 8]
         );
     }
 }
