@@ -131,12 +131,26 @@ int main(int argc, char **argv) {
                SINEW_E_BUFFER_TOO_SMALL, "needed");
         expect_true("clip_name: needed = 5 (Walk + NUL), nothing written",
                     need == 5 && name[0] == 'z' && name[1] == 'z');
+        SinewMeshInfo mi;
+        memset(&mi, 0, sizeof mi);
+        mi.struct_size = sizeof mi;
+        sinew_model_mesh_info(fox, 0, &mi);
         uint32_t idx[4] = {9, 9, 9, 9};
-        size_t nidx = 0;
-        expect("mesh_indices: buffer too small", sinew_model_mesh_indices(fox, 0, idx, 4, &nidx),
-               SINEW_E_BUFFER_TOO_SMALL, "index buffer");
-        expect_true("mesh_indices: needed written, buffer untouched",
-                    nidx > 4 && idx[0] == 9 && idx[1] == 9 && idx[2] == 9 && idx[3] == 9);
+        size_t nidx = 99;
+        if (mi.index_count > 0) {
+            expect("mesh_indices: buffer too small",
+                   sinew_model_mesh_indices(fox, 0, idx, mi.index_count - 1, &nidx),
+                   SINEW_E_BUFFER_TOO_SMALL, "index buffer");
+        } else {
+            /* The Fox is not indexed: the size query succeeds with 0 and writes no index. */
+            expect("mesh_indices: non-indexed mesh", sinew_model_mesh_indices(fox, 0, idx, 0, &nidx),
+                   SINEW_OK, NULL);
+        }
+        expect_true("mesh_indices: needed = index count, buffer untouched",
+                    nidx == mi.index_count && idx[0] == 9 && idx[1] == 9 && idx[2] == 9 &&
+                        idx[3] == 9);
+        expect("mesh_indices: NULL needed", sinew_model_mesh_indices(fox, 0, idx, 4, NULL),
+               SINEW_E_NULL, "needed");
     }
 
     /* --- instance creation -------------------------------------------------------------- */
