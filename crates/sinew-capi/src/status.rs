@@ -287,10 +287,8 @@ mod tests {
         let mut buf = [0u8; 256];
         let mut n = 0;
         // SAFETY: a 256-byte buffer and a valid `n`.
-        assert_eq!(
-            unsafe { sinew_last_error(buf.as_mut_ptr().cast(), buf.len(), &mut n) },
-            SinewStatus::SinewOk
-        );
+        let s = unsafe { sinew_last_error(buf.as_mut_ptr().cast(), buf.len(), &mut n) };
+        assert_eq!(s, SinewStatus::SinewOk);
         String::from_utf8(buf[..n].to_vec()).unwrap()
     }
 
@@ -332,11 +330,10 @@ mod tests {
     /// Every status has its header name.
     #[test]
     fn status_names() {
-        // SAFETY: static NUL-terminated strings.
         let name = |s: u32| {
-            unsafe { std::ffi::CStr::from_ptr(sinew_status_str(s)) }
-                .to_str()
-                .unwrap()
+            // SAFETY: static NUL-terminated strings.
+            let c = unsafe { std::ffi::CStr::from_ptr(sinew_status_str(s)) };
+            c.to_str().unwrap()
         };
         assert_eq!(name(0), "SINEW_OK");
         assert_eq!(
