@@ -2,6 +2,10 @@
 //! `CharacterInstance`, in the same run (target: ABI ≤ 1.05× Rust).
 //!
 //! `flock /work/bench.lock cargo bench -p sinew-capi --bench abi`
+//!
+//! Besides criterion's per-function numbers, `interleaved` runs the Rust and the ABI frame
+//! turn by turn (blocks of 20 frames, 300 rounds) and prints both medians and the median of
+//! the per-round ratios, so a host whose speed drifts does not bias the comparison.
 
 use std::ffi::CString;
 use std::hint::black_box;
@@ -68,6 +72,19 @@ fn abi(c: &mut Criterion) {
             struct_size: size_of::<SinewAdvanceResult>() as u32,
             ..Default::default()
         };
+        let mut frame_abi = || {
+            // SAFETY: a live instance used by this thread only.
+            unsafe {
+                assert_eq!(
+                    sinew_instance_advance(inst, 1.0 / 60.0, &mut adv),
+                    SinewStatus::SinewOk
+                );
+                assert_eq!(sinew_instance_evaluate(inst), SinewStatus::SinewOk);
+                assert_eq!(sinew_instance_deform(inst), SinewStatus::SinewOk);
+            }
+            black_box(adv.event_count);
+        };
+        interleaved(label, &mut fox, &mut frame_abi);
         group.bench_function(format!("abi_{label}"), |b| {
             b.iter(|| {
                 // SAFETY: a live instance used by this thread only.
@@ -89,6 +106,51 @@ fn abi(c: &mut Criterion) {
         }
     }
     group.finish();
+}
+
+/// Rust and ABI frames turn by turn; prints medians (µs per frame) and the median ratio.
+fn interleaved(label: &str, fox: &mut CharacterInstance, abi: &mut dyn FnMut()) {
+    const BLOCK: usize = 20;
+    const ROUNDS: usize = 300;
+    let mut rust_t = Vec::with_capacity(ROUNDS);
+    let mut abi_t = Vec::with_capacity(ROUNDS);
+    let mut ratio = Vec::with_capacity(ROUNDS);
+    for round in 0..ROUNDS {
+        let time = |f: &mut dyn FnMut()| {
+            let t = std::time::Instant::now();
+            for _ in 0..BLOCK {
+                f();
+            }
+            t.elapsed().as_secs_f64() / BLOCK as f64
+        };
+        let mut rust = || {
+            black_box(fox.advance(1.0 / 60.0).len());
+            fox.evaluate();
+            fox.deform().expect("deform");
+            black_box(&fox.meshes()[0].streams.positions[0]);
+        };
+        // Alternate which goes first so neither always follows the other.
+        let (r, a) = if round % 2 == 0 {
+            (time(&mut rust), time(abi))
+        } else {
+            let a = time(abi);
+            (time(&mut rust), a)
+        };
+        rust_t.push(r);
+        abi_t.push(a);
+        ratio.push(a / r);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "interleaved {label}: rust {:.2} µs, abi {:.2} µs per frame (medians of {ROUNDS} rounds); \
+         median abi/rust ratio {:.3}",
+        median(&mut rust_t) * 1e6,
+        median(&mut abi_t) * 1e6,
+        median(&mut ratio)
+    );
 }
 
 criterion_group!(benches, abi);
