@@ -127,12 +127,13 @@ fn finite(v: f64, what: &str) -> Result<()> {
 }
 
 /// Copies owned streams into a caller's strided buffer, after checking it whole (nothing is
-/// written on an error). `needed` gets the vertex count first.
+/// written on an error). `needed` gets the vertex count first; `what` (formatted only on an
+/// error, so the success path allocates nothing) names the mesh.
 ///
 /// # Safety
 /// `buf` describes writable memory as its docs say; `needed` is writable.
 pub(crate) unsafe fn write_streams(
-    what: &str,
+    what: &dyn std::fmt::Display,
     streams: &Streams,
     buf: *const SinewVertexBuffer,
     needed: *mut u32,
@@ -718,7 +719,7 @@ pub unsafe extern "C" fn sinew_instance_read_mesh(
                 ));
             }
             write_streams(
-                &format!("mesh `{}`", m.mesh.name),
+                &format_args!("mesh `{}`", m.mesh.name),
                 &m.streams,
                 buffer,
                 needed,

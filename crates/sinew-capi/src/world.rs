@@ -293,7 +293,7 @@ pub unsafe extern "C" fn sinew_world_read_mesh(
                     )
                 })?;
             write_streams(
-                &format!("character {character_id:#x} mesh {mesh}"),
+                &format_args!("character {character_id:#x} mesh {mesh}"),
                 &d.streams,
                 buffer,
                 needed,
