@@ -495,3 +495,52 @@ fn warp_equals_the_rust_warp() {
         );
     }
 }
+
+/// A model from bytes (no folder: the GLB's BIN chunk) equals the model from the file; an
+/// instance keeps its model alive after the caller's last release.
+#[test]
+fn model_from_bytes_equals_model_from_file_and_outlives_release() {
+    let bytes = std::fs::read(sinew_testdata::gltf("Fox/Fox.glb")).unwrap();
+    let mut a = Abi::new(SinewSkinMethod::SinewSkinLbs, 0);
+    let (mut m, mut inst) = (null_mut(), null_mut());
+    // SAFETY: valid pointers; handles freed below.
+    unsafe {
+        ok(sinew_model_load_bytes(
+            bytes.as_ptr(),
+            bytes.len(),
+            std::ptr::null(),
+            c"Fox".as_ptr(),
+            &mut m,
+        ));
+        let (mut ca, mut cb) = (0, 0);
+        ok(sinew_model_clip_count(a.model, &mut ca));
+        ok(sinew_model_clip_count(m, &mut cb));
+        assert_eq!((ca, cb), (3, 3));
+        let desc = SinewInstanceDesc {
+            struct_size: size_of::<SinewInstanceDesc>() as u32,
+            clip: 1,
+            time: 0.0,
+            speed: 1.0,
+            skin_method: SinewSkinMethod::SinewSkinLbs as u32,
+            flags: 0,
+            id: 0,
+        };
+        ok(sinew_instance_create(m, &desc, &mut inst));
+        // Two references (retain), both released: the instance still holds its own.
+        sinew_model_retain(m);
+        sinew_model_release(m);
+        sinew_model_release(m);
+    }
+    let mut b = Abi {
+        model: null_mut(),
+        inst,
+        run: a.run,
+    };
+    for f in 0..20 {
+        a.frame(f);
+        b.frame(f);
+    }
+    let (pa, _) = a.read(0, 1728, false);
+    let (pb, _) = b.read(0, 1728, false);
+    assert_eq!(pa, pb, "bytes-loaded model deforms differently");
+}
