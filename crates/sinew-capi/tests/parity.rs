@@ -544,3 +544,82 @@ fn model_from_bytes_equals_model_from_file_and_outlives_release() {
     let (pb, _) = b.read(0, 1728, false);
     assert_eq!(pa, pb, "bytes-loaded model deforms differently");
 }
+
+/// Root motion through `sinew_instance_advance` equals the instance's `take_root_motion`, frame
+/// by frame, across the Walk → Run cross-fade.
+#[test]
+fn root_motion_equals_the_instance() {
+    let model = fox_model();
+    let rust_instance = |root: usize| {
+        let mut fox = CharacterInstance::new(
+            &model,
+            0,
+            &sinew_character::PlayParams {
+                clip: model.clip_index("Walk"),
+                meshes: None,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        fox.player_mut().set_root_motion(Some(root));
+        fox
+    };
+    // The joint with the most horizontal motion (the Fox walks in place at its skeleton root).
+    let motion = |root: usize| {
+        let mut fox = rust_instance(root);
+        (0..scenario::FRAMES)
+            .map(|_| {
+                let _ = fox.advance(scenario::DT).len();
+                fox.take_root_motion().translation.length()
+            })
+            .sum::<f32>()
+    };
+    let root = (0..model.joint_count())
+        .max_by(|a, b| motion(*a).total_cmp(&motion(*b)))
+        .unwrap();
+    let mut abi = Abi::new(SinewSkinMethod::SinewSkinLbs, SINEW_INSTANCE_NO_MESHES);
+    let mut fox = rust_instance(root);
+    // SAFETY: a live instance.
+    unsafe { ok(sinew_instance_set_root_motion(abi.inst, root as i32)) };
+    let mut moved = 0.0f32;
+    for f in 0..scenario::FRAMES {
+        let mut r = SinewAdvanceResult {
+            struct_size: size_of::<SinewAdvanceResult>() as u32,
+            ..Default::default()
+        };
+        // SAFETY: a live instance.
+        unsafe {
+            if f == scenario::FADE_AT {
+                ok(sinew_instance_cross_fade(abi.inst, abi.run, scenario::FADE));
+                fox.player_mut()
+                    .cross_fade(abi.run as usize, scenario::FADE);
+            }
+            ok(sinew_instance_advance(abi.inst, scenario::DT, &mut r));
+            ok(sinew_instance_evaluate(abi.inst));
+        }
+        let _ = fox.advance(scenario::DT).len();
+        let rm = fox.take_root_motion();
+        fox.evaluate();
+        assert_eq!(r.root_translation, rm.translation.to_array(), "frame {f}");
+        assert_eq!(r.root_yaw, rm.yaw, "frame {f}");
+        moved += rm.translation.length();
+    }
+    assert!(moved > 0.0, "the Fox's root did not move");
+    // Reading meshes of an instance without meshes is a state error.
+    let mut needed = 0;
+    let mut pos = vec![0.0f32; 3 * 1728];
+    let buf = SinewVertexBuffer {
+        struct_size: size_of::<SinewVertexBuffer>() as u32,
+        vertex_capacity: 1728,
+        positions: pos.as_mut_ptr(),
+        normals: null_mut(),
+        tangents: null_mut(),
+        position_stride: 0,
+        normal_stride: 0,
+        tangent_stride: 0,
+        reserved: 0,
+    };
+    // SAFETY: a live instance and a buffer of 1728 positions.
+    let s = unsafe { sinew_instance_read_mesh(abi.inst, 0, &buf, &mut needed) };
+    assert_eq!(s, SinewStatus::SinewEState);
+}
