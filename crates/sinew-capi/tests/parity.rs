@@ -577,7 +577,7 @@ fn root_motion_equals_the_instance() {
     let root = (0..model.joint_count())
         .max_by(|a, b| motion(*a).total_cmp(&motion(*b)))
         .unwrap();
-    let mut abi = Abi::new(SinewSkinMethod::SinewSkinLbs, SINEW_INSTANCE_NO_MESHES);
+    let abi = Abi::new(SinewSkinMethod::SinewSkinLbs, SINEW_INSTANCE_NO_MESHES);
     let mut fox = rust_instance(root);
     // SAFETY: a live instance.
     unsafe { ok(sinew_instance_set_root_motion(abi.inst, root as i32)) };
