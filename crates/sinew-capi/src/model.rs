@@ -63,9 +63,15 @@ fn gltf_error(e: sinew_gltf::GltfError) -> Error {
 }
 
 fn publish(model: Arc<CharacterModel>, out: *mut *mut SinewModel) {
-    let handle = Arc::into_raw(Arc::new(SinewModel { model })).cast_mut();
+    let handle = model_handle(model);
     // SAFETY: `out` was checked non-NULL by the caller.
     unsafe { write_out(out, handle) };
+}
+
+/// A model handle for a model built in Rust (procedural rigs, tests, a Rust host handing
+/// models to C code). The handle holds one reference; release it with `sinew_model_release`.
+pub fn model_handle(model: Arc<CharacterModel>) -> *mut SinewModel {
+    Arc::into_raw(Arc::new(SinewModel { model })).cast_mut()
 }
 
 /// Loads a character model from a `.gltf` or `.glb` file. On success `*out` holds one

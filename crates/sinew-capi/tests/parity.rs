@@ -623,3 +623,87 @@ fn root_motion_equals_the_instance() {
     let s = unsafe { sinew_instance_read_mesh(abi.inst, 0, &buf, &mut needed) };
     assert_eq!(s, SinewStatus::SinewEState);
 }
+
+/// Events crossed by an advance come out of `sinew_instance_events` in order, with their clip,
+/// index, time and name; a too-small buffer gets the count and nothing else.
+#[test]
+fn events_through_the_abi() {
+    use sinew_anim::{ClipBuilder, Interpolation, JointDef, Skeleton, Transform};
+    let (skeleton, _) =
+        Skeleton::new(vec![JointDef::new("root", None, Transform::IDENTITY)]).unwrap();
+    let clip = ClipBuilder::new("steps")
+        .translation(
+            0,
+            Interpolation::Linear,
+            &[0.0, 1.0],
+            &[Vec3::ZERO, Vec3::X],
+        )
+        .event("left", 0.25)
+        .event("right", 0.75)
+        .build()
+        .unwrap();
+    let model = CharacterModel::new("stepper", skeleton, vec![], vec![clip], vec![]).unwrap();
+    let m = model_handle(model);
+    let mut inst = null_mut();
+    let desc = SinewInstanceDesc {
+        struct_size: size_of::<SinewInstanceDesc>() as u32,
+        clip: 0,
+        time: 0.0,
+        speed: 1.0,
+        skin_method: 0,
+        flags: SINEW_INSTANCE_NO_MESHES,
+        id: 0,
+    };
+    let mut r = SinewAdvanceResult {
+        struct_size: size_of::<SinewAdvanceResult>() as u32,
+        ..Default::default()
+    };
+    let mut ev = [SinewEvent::default(); 4];
+    let mut needed = 0u32;
+    // SAFETY: valid pointers; handles freed at the end.
+    unsafe {
+        ok(sinew_instance_create(m, &desc, &mut inst));
+        ok(sinew_instance_advance(inst, 0.5, &mut r));
+        assert_eq!(r.event_count, 1);
+        ok(sinew_instance_advance(inst, 0.8, &mut r));
+        assert_eq!(
+            r.event_count, 2,
+            "right at 0.75, then left at 0.25 of the next loop"
+        );
+        let sentinel = SinewEvent {
+            clip: 9,
+            event: 9,
+            time: 9.0,
+            fading_out: 9,
+        };
+        ev[0] = sentinel;
+        assert_eq!(
+            sinew_instance_events(inst, ev.as_mut_ptr(), 1, &mut needed),
+            SinewStatus::SinewEBufferTooSmall
+        );
+        assert_eq!((needed, ev[0]), (2, sentinel));
+        ok(sinew_instance_events(inst, ev.as_mut_ptr(), 4, &mut needed));
+        let got: Vec<(u32, u32, f32, u32)> = ev[..2]
+            .iter()
+            .map(|e| (e.clip, e.event, e.time, e.fading_out))
+            .collect();
+        assert_eq!(got, vec![(0, 1, 0.75, 0), (0, 0, 0.25, 0)]);
+        let mut name = [0u8; 8];
+        let mut n = 0usize;
+        ok(sinew_model_event_name(
+            m,
+            0,
+            1,
+            name.as_mut_ptr().cast(),
+            name.len(),
+            &mut n,
+        ));
+        assert_eq!(&name[..n + 1], b"right\0");
+        assert_eq!(
+            sinew_model_event_name(m, 0, 2, name.as_mut_ptr().cast(), name.len(), &mut n),
+            SinewStatus::SinewENotFound
+        );
+        sinew_instance_destroy(inst);
+        sinew_model_release(m);
+    }
+}
