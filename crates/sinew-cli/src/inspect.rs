@@ -57,7 +57,11 @@ fn interpolations(a: &sinew_gltf::Animation) -> Vec<&'static str> {
 
 /// The model as JSON (the `--json` output).
 pub fn summary(model: &Model) -> Value {
-    fn tree(model: &Model, i: usize) -> Value {
+    // Built bottom-up (children before parents, the reverse of the parents-first order), so
+    // no walk recurses however deep the hierarchy is (the importer caps it at
+    // `LoadOptions::max_depth`, which keeps serialising the nested result bounded too).
+    let mut built: Vec<Option<Value>> = vec![None; model.nodes.len()];
+    for &i in model.order.iter().rev() {
         let n = &model.nodes[i];
         let mut v = json!({"index": i, "name": n.name});
         if let Some(m) = n.mesh {
@@ -67,9 +71,14 @@ pub fn summary(model: &Model) -> Value {
             v["skin"] = json!(s);
         }
         if !n.children.is_empty() {
-            v["children"] = Value::Array(n.children.iter().map(|&c| tree(model, c)).collect());
+            v["children"] = Value::Array(
+                n.children
+                    .iter()
+                    .map(|&c| built[c].take().unwrap_or(Value::Null))
+                    .collect(),
+            );
         }
-        v
+        built[i] = Some(v);
     }
     let roots: Vec<usize> = model
         .order
@@ -77,11 +86,16 @@ pub fn summary(model: &Model) -> Value {
         .copied()
         .filter(|&i| model.nodes[i].parent.is_none())
         .collect();
+    let tree: Vec<Value> = roots
+        .iter()
+        .map(|&r| built[r].take().unwrap_or(Value::Null))
+        .collect();
     json!({
         "model": model.name,
         "nodes": model.nodes.len(),
         "scene_roots": model.scene_roots,
-        "tree": roots.iter().map(|&r| tree(model, r)).collect::<Vec<_>>(),
+        "tree": tree,
+        "warnings": model.warnings,
         "meshes": model.meshes.iter().enumerate().map(|(i, m)| json!({
             "index": i,
             "name": m.name,
@@ -132,7 +146,17 @@ pub fn text(model: &Model) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "{}", model.name);
     let _ = writeln!(s, "nodes ({}):", model.nodes.len());
-    fn walk(model: &Model, i: usize, depth: usize, s: &mut String) {
+    // Depth-first with an explicit stack (no recursion); indentation stops growing at
+    // `MAX_INDENT` levels, deeper lines say their depth instead.
+    const MAX_INDENT: usize = 32;
+    let mut stack: Vec<(usize, usize)> = model
+        .order
+        .iter()
+        .rev()
+        .filter(|&&i| model.nodes[i].parent.is_none())
+        .map(|&i| (i, 0))
+        .collect();
+    while let Some((i, depth)) = stack.pop() {
         let n = &model.nodes[i];
         let mut extra = String::new();
         if let Some(m) = n.mesh {
@@ -141,17 +165,18 @@ pub fn text(model: &Model) -> String {
         if let Some(k) = n.skin {
             let _ = write!(extra, " skin={k}");
         }
-        let _ = writeln!(s, "  {}[{i}] {}{extra}", "  ".repeat(depth), n.name);
-        for &c in &n.children {
-            walk(model, c, depth + 1, s);
-        }
-    }
-    for &r in model
-        .order
-        .iter()
-        .filter(|&&i| model.nodes[i].parent.is_none())
-    {
-        walk(model, r, 0, &mut s);
+        let deep = if depth > MAX_INDENT {
+            format!("(depth {depth}) ")
+        } else {
+            String::new()
+        };
+        let _ = writeln!(
+            s,
+            "  {}{deep}[{i}] {}{extra}",
+            "  ".repeat(depth.min(MAX_INDENT)),
+            n.name
+        );
+        stack.extend(n.children.iter().rev().map(|&c| (c, depth + 1)));
     }
     let _ = writeln!(s, "meshes ({}):", model.meshes.len());
     for (i, m) in model.meshes.iter().enumerate() {
@@ -221,6 +246,12 @@ pub fn text(model: &Model) -> String {
             a.channels.len(),
             interpolations(a).join(" ")
         );
+    }
+    if !model.warnings.is_empty() {
+        let _ = writeln!(s, "warnings ({}):", model.warnings.len());
+        for w in &model.warnings {
+            let _ = writeln!(s, "  {w}");
+        }
     }
     s
 }

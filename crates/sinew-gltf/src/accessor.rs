@@ -6,6 +6,31 @@ use gltf::json::accessor::{ComponentType, Type};
 use gltf::json::validation::Checked;
 
 use crate::error::{ErrorKind, GltfError, Result, invalid};
+use crate::import::Buffers;
+
+/// The decoded-bytes budget of one load: every accessor decode is charged before it allocates.
+pub(crate) struct Budget<'a> {
+    pub used: &'a std::cell::Cell<u64>,
+    pub limit: u64,
+}
+
+impl Budget<'_> {
+    fn charge(&self, index: usize, bytes: u64) -> Result<()> {
+        let used = self.used.get().saturating_add(bytes);
+        if used > self.limit {
+            return Err(GltfError::new(
+                ErrorKind::Limit,
+                format!("accessor {index}"),
+                format!(
+                    "resource limit: decoding {bytes} more bytes would bring the total to {used}, over the budget of {} decoded bytes",
+                    self.limit
+                ),
+            ));
+        }
+        self.used.set(used);
+        Ok(())
+    }
+}
 
 /// What a caller accepts from an accessor: element types and (component type, normalized) pairs.
 pub(crate) struct Want {
@@ -85,9 +110,9 @@ fn element_layout(ty: Type, ct: ComponentType) -> (Vec<usize>, usize) {
 }
 
 /// Byte range of a buffer view, checked against the loaded buffer.
-fn view_bytes<'a>(
+pub(crate) fn view_bytes<'a>(
     root: &Root,
-    buffers: &'a [Vec<u8>],
+    buffers: &'a Buffers<'_>,
     view: usize,
 ) -> Result<(&'a [u8], Option<usize>)> {
     let v = root
@@ -95,11 +120,25 @@ fn view_bytes<'a>(
         .get(view)
         .ok_or_else(|| invalid("buffer view", view, "does not exist"))?;
     let buf = v.buffer.value();
-    let data = buffers
-        .get(buf)
-        .ok_or_else(|| invalid("buffer view", view, format!("buffer {buf} does not exist")))?;
-    let off = v.byte_offset.map_or(0, |o| o.0) as usize;
-    let len = v.byte_length.0 as usize;
+    if buf >= root.buffers.len() {
+        return Err(invalid(
+            "buffer view",
+            view,
+            format!("buffer {buf} does not exist"),
+        ));
+    }
+    let off = v.byte_offset.map_or(0, |o| o.0);
+    let len = v.byte_length.0;
+    let declared = root.buffers[buf].byte_length.0;
+    if off.checked_add(len).is_none_or(|e| e > declared) {
+        return Err(invalid(
+            "buffer view",
+            view,
+            format!("offset {off} + length {len} exceeds buffer {buf} byteLength {declared}"),
+        ));
+    }
+    let data = buffers.get(buf)?;
+    let (off, len) = (off as usize, len as usize);
     let end = off
         .checked_add(len)
         .filter(|&e| e <= data.len())
@@ -115,12 +154,12 @@ fn view_bytes<'a>(
         })?;
     let stride = v.byte_stride.map(|s| s.0);
     if let Some(s) = stride
-        && !(4..=252).contains(&s)
+        && (!(4..=252).contains(&s) || s % 4 != 0)
     {
         return Err(invalid(
             "buffer view",
             view,
-            format!("byteStride {s} outside 4..=252"),
+            format!("byteStride {s} is not a multiple of 4 in 4..=252"),
         ));
     }
     Ok((&data[off..end], stride))
@@ -181,7 +220,7 @@ fn header(
 /// Visits each (element, component, bytes) of the accessor's dense data and sparse substitution.
 fn visit(
     root: &Root,
-    buffers: &[Vec<u8>],
+    buffers: &Buffers<'_>,
     index: usize,
     want: &Want,
     max_bytes: u64,
@@ -333,12 +372,14 @@ fn visit(
 /// values.
 pub(crate) fn read_f32(
     root: &Root,
-    buffers: &[Vec<u8>],
+    buffers: &Buffers<'_>,
     index: usize,
     want: &Want,
     max_bytes: u64,
+    budget: &Budget<'_>,
 ) -> Result<Decoded<f32>> {
     let (ty, ct, normalized, count) = header(root, index, want, max_bytes)?;
+    budget.charge(index, (count * ty.multiplicity() * 4) as u64)?;
     let mut values = vec![0f32; count * ty.multiplicity()];
     let (count, components, _, _) = visit(root, buffers, index, want, max_bytes, |i, b| {
         if let Some(v) = values.get_mut(i) {
@@ -368,12 +409,14 @@ pub(crate) fn read_f32(
 /// Decodes an integer accessor (indices, joints) into u32.
 pub(crate) fn read_u32(
     root: &Root,
-    buffers: &[Vec<u8>],
+    buffers: &Buffers<'_>,
     index: usize,
     want: &Want,
     max_bytes: u64,
+    budget: &Budget<'_>,
 ) -> Result<Decoded<u32>> {
     let (ty, ct, _, count) = header(root, index, want, max_bytes)?;
+    budget.charge(index, (count * ty.multiplicity() * 4) as u64)?;
     let mut values = vec![0u32; count * ty.multiplicity()];
     let (count, components, _, _) = visit(root, buffers, index, want, max_bytes, |i, b| {
         if let Some(v) = values.get_mut(i) {

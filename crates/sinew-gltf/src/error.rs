@@ -13,7 +13,9 @@ pub enum ErrorKind {
     Json,
     /// A URI is absolute, escapes the model's folder, or is malformed.
     Uri,
-    /// A file, buffer or accessor is larger than the configured limit.
+    /// A file, buffer or accessor is larger than the configured limit, or the decoded-bytes
+    /// budget ([`crate::LoadOptions::max_decoded_bytes`]) is spent: the resource-limit error.
+    #[doc(alias = "ResourceLimit")]
     Limit,
     /// The data contradicts the glTF specification (bounds, counts, types, NaN, cycles...).
     Invalid,

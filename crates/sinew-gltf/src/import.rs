@@ -1,15 +1,18 @@
 //! Building a [`Model`] from glTF JSON + buffers, validating everything the spec requires that
 //! the runtime relies on.
 
+use std::cell::{Cell, OnceCell, RefCell};
 use std::path::Path;
 
 use glam::Vec3;
 use gltf::json::Root;
 
-use crate::accessor::{Want, read_f32};
+use crate::accessor::{Budget, Want, read_f32, read_u32};
 use crate::error::{ErrorKind, GltfError, Result, invalid};
 use crate::model::*;
-use crate::source::{LoadOptions, data_uri, read_limited, resolve_relative_uri, split_container};
+use crate::source::{
+    LoadOptions, data_uri, read_confined, read_limited, resolve_relative_uri, split_container,
+};
 
 /// Extensions that change how geometry is stored; a file requiring them cannot be read here.
 const UNSUPPORTED_REQUIRED: &[&str] = &[
@@ -70,9 +73,13 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
             ),
         ));
     }
+    if bytes.is_empty() {
+        return Err(GltfError::new(ErrorKind::Json, "file", "the file is empty"));
+    }
     let container = split_container(bytes)?;
-    let root: Root = gltf::json::deserialize::from_slice(container.json)
-        .map_err(|e| GltfError::new(ErrorKind::Json, "json", e.to_string()))?;
+    // No gltf-json validation (it panics on some dangling indices and refuses valid files):
+    // the builder checks every index and value it reads.
+    let (root, repairs) = crate::json::parse(container.json)?;
     for ext in &root.extensions_required {
         if UNSUPPORTED_REQUIRED.contains(&ext.as_str()) {
             return Err(GltfError::new(
@@ -82,27 +89,66 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
             ));
         }
     }
-    let root = gltf::Document::from_json(root)
-        .map_err(|e| GltfError::new(ErrorKind::Json, "json", e.to_string()))?
-        .into_json();
-    let buffers = load_buffers(&root, container.bin, base, options)?;
-    Builder {
+    let buffers = Buffers::new(&root, container.bin, base, options);
+    let builder = Builder {
         root: &root,
         buffers: &buffers,
         max: options.max_buffer_bytes,
+        options,
+        decoded: Cell::new(0),
+        repairs: &repairs,
+        warnings: RefCell::new(Vec::new()),
+    };
+    for w in container.warnings.iter().chain(&repairs.warnings) {
+        builder.warn(w.clone());
     }
-    .build(name)
+    builder.build(name)
 }
 
-fn load_buffers(
-    root: &Root,
-    bin: Option<&[u8]>,
-    base: Option<&Path>,
-    o: &LoadOptions,
-) -> Result<Vec<Vec<u8>>> {
-    let mut total = 0u64;
-    let mut out = Vec::with_capacity(root.buffers.len());
-    for (i, b) in root.buffers.iter().enumerate() {
+/// The buffers of a model, each read (file, data URI or GLB BIN chunk) only when an accessor
+/// first needs it: a placeholder buffer nothing reads is never touched.
+pub(crate) struct Buffers<'a> {
+    root: &'a Root,
+    bin: Option<&'a [u8]>,
+    base: Option<&'a Path>,
+    options: &'a LoadOptions,
+    slots: Vec<OnceCell<Vec<u8>>>,
+    total: Cell<u64>,
+}
+
+impl<'a> Buffers<'a> {
+    fn new(
+        root: &'a Root,
+        bin: Option<&'a [u8]>,
+        base: Option<&'a Path>,
+        options: &'a LoadOptions,
+    ) -> Self {
+        Self {
+            root,
+            bin,
+            base,
+            options,
+            slots: (0..root.buffers.len()).map(|_| OnceCell::new()).collect(),
+            total: Cell::new(0),
+        }
+    }
+
+    /// The bytes of buffer `i` (exactly `byteLength` of them), loading it on first use.
+    pub(crate) fn get(&self, i: usize) -> Result<&[u8]> {
+        let slot = self
+            .slots
+            .get(i)
+            .ok_or_else(|| invalid("buffer", i, "does not exist"))?;
+        if let Some(d) = slot.get() {
+            return Ok(d);
+        }
+        let data = self.load(i)?;
+        Ok(slot.get_or_init(|| data))
+    }
+
+    fn load(&self, i: usize) -> Result<Vec<u8>> {
+        let o = self.options;
+        let b = &self.root.buffers[i];
         let ctx = format!("buffer {i}");
         let declared = b.byte_length.0;
         if declared > o.max_buffer_bytes {
@@ -115,20 +161,34 @@ fn load_buffers(
                 ),
             ));
         }
-        let data = match (&b.uri, i, bin) {
-            (None, 0, Some(bin)) => bin.to_vec(),
+        let total = self.total.get().saturating_add(declared);
+        if total > o.max_total_bytes {
+            return Err(GltfError::new(
+                ErrorKind::Limit,
+                ctx,
+                format!(
+                    "buffers total over the limit of {} bytes",
+                    o.max_total_bytes
+                ),
+            ));
+        }
+        let mut data = match (&b.uri, i, self.bin) {
+            (None, 0, Some(bin)) => bin
+                .get(..(declared as usize).min(bin.len()))
+                .unwrap_or(bin)
+                .to_vec(),
             (None, _, _) => {
                 return Err(invalid(
                     "buffer",
                     i,
-                    "has no uri and is not the GLB BIN chunk",
+                    "is used but has no uri and is not the GLB BIN chunk",
                 ));
             }
             (Some(uri), _, _) => {
                 if let Some(d) = data_uri(uri, &ctx) {
                     d?
                 } else {
-                    let Some(base) = base else {
+                    let Some(base) = self.base else {
                         return Err(GltfError::new(
                             ErrorKind::Uri,
                             ctx,
@@ -136,7 +196,8 @@ fn load_buffers(
                         ));
                     };
                     let p = resolve_relative_uri(base, uri, &ctx)?;
-                    read_limited(&p, o.max_buffer_bytes, &ctx)?
+                    // At most byteLength bytes, from a regular file inside the folder.
+                    read_confined(base, &p, declared, &ctx)?
                 }
             }
         };
@@ -150,22 +211,10 @@ fn load_buffers(
                 ),
             ));
         }
-        total += data.len() as u64;
-        if total > o.max_total_bytes {
-            return Err(GltfError::new(
-                ErrorKind::Limit,
-                ctx,
-                format!(
-                    "buffers total over the limit of {} bytes",
-                    o.max_total_bytes
-                ),
-            ));
-        }
-        let mut data = data;
         data.truncate(declared as usize);
-        out.push(data);
+        self.total.set(total);
+        Ok(data)
     }
-    Ok(out)
 }
 
 mod mesh;
@@ -174,8 +223,13 @@ mod skin_anim;
 
 struct Builder<'a> {
     root: &'a Root,
-    buffers: &'a [Vec<u8>],
+    buffers: &'a Buffers<'a>,
     max: u64,
+    options: &'a LoadOptions,
+    /// Bytes decoded from accessors so far (the decoded-bytes budget).
+    decoded: Cell<u64>,
+    repairs: &'a crate::json::Repairs,
+    warnings: RefCell<Vec<String>>,
 }
 
 fn vec3s(v: &[f32]) -> Vec<Vec3> {
@@ -184,7 +238,38 @@ fn vec3s(v: &[f32]) -> Vec<Vec3> {
 
 impl Builder<'_> {
     fn f32s(&self, index: usize, want: &Want) -> Result<crate::accessor::Decoded<f32>> {
-        read_f32(self.root, self.buffers, index, want, self.max)
+        read_f32(
+            self.root,
+            self.buffers,
+            index,
+            want,
+            self.max,
+            &self.budget(),
+        )
+    }
+
+    fn u32s(&self, index: usize, want: &Want) -> Result<crate::accessor::Decoded<u32>> {
+        read_u32(
+            self.root,
+            self.buffers,
+            index,
+            want,
+            self.max,
+            &self.budget(),
+        )
+    }
+
+    fn budget(&self) -> Budget<'_> {
+        Budget {
+            used: &self.decoded,
+            limit: self.options.max_decoded_bytes,
+        }
+    }
+
+    /// Records a warning (also sent to `tracing`), `"<object>: <message>"`.
+    fn warn(&self, message: String) {
+        tracing::warn!("{message}");
+        self.warnings.borrow_mut().push(message);
     }
 
     fn build(&self, name: &str) -> Result<Model> {
@@ -203,8 +288,10 @@ impl Builder<'_> {
             meshes,
             skins,
             animations: Vec::new(),
+            warnings: Vec::new(),
         };
         self.check_instances(&mut model)?;
+        self.check_skins(&mut model)?;
         model.animations = (0..self.root.animations.len())
             .map(|i| self.animation(i, &model))
             .collect::<Result<Vec<_>>>()?;
@@ -216,6 +303,7 @@ impl Builder<'_> {
             }
         }
         model.scene_roots = self.scene_roots(&model)?;
+        model.warnings = self.warnings.take();
         Ok(model)
     }
 }

@@ -15,12 +15,16 @@
 //! math lives in `sinew-deform` and `sinew-anim`.
 
 #![forbid(unsafe_code)]
+// Checks on untrusted floats are written `!(x > limit)` on purpose: NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod accessor;
 pub mod anim;
 pub mod error;
 pub mod export;
+pub mod fuzz;
 mod import;
+mod json;
 pub mod model;
 mod source;
 

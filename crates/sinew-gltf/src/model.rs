@@ -23,6 +23,10 @@ pub struct Model {
     pub skins: Vec<Skin>,
     /// Animations (clips).
     pub animations: Vec<Animation>,
+    /// Every documented repair the loader made (`"<object>: <message>"`, also sent to
+    /// `tracing` as a warning): skipped channels, normalised rotations, ignored skeletons...
+    /// See `docs/bad-input.md`.
+    pub warnings: Vec<String>,
 }
 
 /// A node: a local transform, an optional mesh (+ skin) and its children.

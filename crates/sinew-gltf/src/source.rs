@@ -16,6 +16,24 @@ pub struct LoadOptions {
     pub max_buffer_bytes: u64,
     /// Largest sum of all buffers, in bytes.
     pub max_total_bytes: u64,
+    /// Budget on the bytes decoded from all accessors together (the resource limit: an
+    /// [`crate::ErrorKind::Limit`] error once exceeded). The default is a quarter of the
+    /// machine's memory, clamped to 256 MiB..=4 GiB (1 GiB where it cannot be read).
+    pub max_decoded_bytes: u64,
+    /// Deepest node hierarchy accepted (a root has depth 1). Deeper chains are an error, so no
+    /// later walk over the hierarchy can be made to run out of stack or time.
+    pub max_depth: usize,
+}
+
+/// A quarter of the machine's memory, clamped to 256 MiB..=4 GiB; 1 GiB if unknown.
+fn default_decoded_budget() -> u64 {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        m.lines()
+            .find_map(|l| l.strip_prefix("MemTotal:"))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    });
+    total.map_or(1 << 30, |t| (t / 4).clamp(256 << 20, 4 << 30))
 }
 
 impl Default for LoadOptions {
@@ -24,6 +42,8 @@ impl Default for LoadOptions {
             max_file_bytes: 512 << 20,
             max_buffer_bytes: 512 << 20,
             max_total_bytes: 1 << 30,
+            max_decoded_bytes: default_decoded_budget(),
+            max_depth: 4096,
         }
     }
 }
@@ -36,6 +56,8 @@ const CHUNK_BIN: u32 = 0x004E_4942;
 pub(crate) struct Container<'a> {
     pub json: &'a [u8],
     pub bin: Option<&'a [u8]>,
+    /// Repairs made while splitting (reported as model warnings).
+    pub warnings: Vec<String>,
 }
 
 fn u32_at(data: &[u8], at: usize) -> Option<u32> {
@@ -49,6 +71,7 @@ pub(crate) fn split_container(data: &[u8]) -> Result<Container<'_>> {
         return Ok(Container {
             json: data,
             bin: None,
+            warnings: Vec::new(),
         });
     }
     let ctx = "glb header";
@@ -75,12 +98,12 @@ pub(crate) fn split_container(data: &[u8]) -> Result<Container<'_>> {
             "declared length {total} is shorter than the header"
         )));
     }
+    let mut warnings = Vec::new();
     if total < data.len() {
-        tracing::warn!(
-            declared = total,
-            actual = data.len(),
-            "glb: trailing bytes after the declared length are ignored"
-        );
+        warnings.push(format!(
+            "glb header: declared length {total} is shorter than the file's {} bytes; trailing bytes ignored",
+            data.len()
+        ));
     }
     let data = &data[..total];
     let mut at = 12usize;
@@ -107,6 +130,12 @@ pub(crate) fn split_container(data: &[u8]) -> Result<Container<'_>> {
                 ))
             })?;
         let body = &data[start..end];
+        if len % 4 != 0 {
+            // GLB_CHUNK_LENGTH_UNALIGNED: read the chunk as declared, skip to the next boundary.
+            warnings.push(format!(
+                "glb chunk {index}: length {len} is not a multiple of 4 (GLB_CHUNK_LENGTH_UNALIGNED); read as declared"
+            ));
+        }
         match (index, kind) {
             (0, CHUNK_JSON) => json = Some(body),
             (0, _) => {
@@ -124,7 +153,11 @@ pub(crate) fn split_container(data: &[u8]) -> Result<Container<'_>> {
         index += 1;
     }
     let json = json.ok_or_else(|| err("no JSON chunk".into()))?;
-    Ok(Container { json, bin })
+    Ok(Container {
+        json,
+        bin,
+        warnings,
+    })
 }
 
 /// Reads a whole file, refusing files larger than `limit` bytes.
@@ -137,7 +170,15 @@ pub(crate) fn read_limited(path: &Path, limit: u64, context: &str) -> Result<Vec
         )
     };
     let file = std::fs::File::open(path).map_err(io)?;
-    let len = file.metadata().map_err(io)?.len();
+    let meta = file.metadata().map_err(io)?;
+    if !meta.is_file() {
+        return Err(GltfError::new(
+            ErrorKind::Io,
+            context,
+            format!("{} is not a regular file", path.display()),
+        ));
+    }
+    let len = meta.len();
     if len > limit {
         return Err(GltfError::new(
             ErrorKind::Limit,
@@ -160,6 +201,59 @@ pub(crate) fn read_limited(path: &Path, limit: u64, context: &str) -> Result<Vec
     Ok(out)
 }
 
+/// Reads a buffer file that [`resolve_relative_uri`] found: it must, after resolving symbolic
+/// links, still lie inside `base` and be a regular file (not a device such as `/dev/zero`, a
+/// FIFO or a folder); at most `limit` bytes are read, so a file longer than the buffer's
+/// `byteLength` is cut there and never allocated whole.
+pub(crate) fn read_confined(
+    base: &Path,
+    path: &Path,
+    limit: u64,
+    context: &str,
+) -> Result<Vec<u8>> {
+    let io = |e: std::io::Error| {
+        GltfError::new(
+            ErrorKind::Io,
+            context,
+            format!("cannot read {}: {e}", path.display()),
+        )
+    };
+    let canon_base = base.canonicalize().map_err(io)?;
+    let canon = path.canonicalize().map_err(io)?;
+    if !canon.starts_with(&canon_base) {
+        return Err(GltfError::new(
+            ErrorKind::Uri,
+            context,
+            format!(
+                "{} resolves (through a link) to {}, outside the model's folder",
+                path.display(),
+                canon.display()
+            ),
+        ));
+    }
+    let meta = std::fs::metadata(&canon).map_err(io)?;
+    if !meta.is_file() {
+        return Err(GltfError::new(
+            ErrorKind::Uri,
+            context,
+            format!("{} is not a regular file", path.display()),
+        ));
+    }
+    let file = std::fs::File::open(&canon).map_err(io)?;
+    let cap = meta.len().min(limit);
+    let mut out = Vec::with_capacity(usize::try_from(cap).unwrap_or(0));
+    file.take(limit).read_to_end(&mut out).map_err(io)?;
+    if meta.len() > limit {
+        tracing::debug!(
+            file = %path.display(),
+            len = meta.len(),
+            limit,
+            "buffer file longer than byteLength; only byteLength bytes read"
+        );
+    }
+    Ok(out)
+}
+
 /// Decodes `%XX` escapes of a URI path.
 fn percent_decode(s: &str) -> Option<String> {
     let b = s.as_bytes();
@@ -167,8 +261,11 @@ fn percent_decode(s: &str) -> Option<String> {
     let mut i = 0;
     while i < b.len() {
         if b[i] == b'%' {
-            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
-            out.push(u8::from_str_radix(hex, 16).ok()?);
+            let hex = b.get(i + 1..i + 3)?;
+            if !hex.iter().all(u8::is_ascii_hexdigit) {
+                return None;
+            }
+            out.push(u8::from_str_radix(std::str::from_utf8(hex).ok()?, 16).ok()?);
             i += 3;
         } else {
             out.push(b[i]);
@@ -184,6 +281,9 @@ pub(crate) fn resolve_relative_uri(base: &Path, uri: &str, context: &str) -> Res
     let decoded = percent_decode(uri).ok_or_else(|| err(format!("malformed URI {uri:?}")))?;
     if decoded.is_empty() {
         return Err(err("empty URI".into()));
+    }
+    if decoded.contains('\0') {
+        return Err(err(format!("URI {uri:?} contains a NUL byte")));
     }
     if decoded.starts_with('/') || decoded.starts_with('\\') || decoded.contains(':') {
         return Err(err(format!(

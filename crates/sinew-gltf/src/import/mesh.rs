@@ -8,7 +8,7 @@ use gltf::json::validation::Checked;
 use sinew_deform::skin::{SkinError, repair_influences};
 
 use super::{Builder, vec3s};
-use crate::accessor::{F32, U8, U8N, U16, U16N, U32, Want, read_u32};
+use crate::accessor::{F32, U8, U8N, U16, U16N, U32, Want};
 use crate::error::{ErrorKind, GltfError, Result, invalid};
 use crate::model::*;
 
@@ -202,7 +202,7 @@ impl Builder<'_> {
         let indices = match jp.indices {
             Some(a) => {
                 let a = a.value();
-                let d = read_u32(self.root, self.buffers, a, &INDICES, self.max)?;
+                let d = self.u32s(a, &INDICES)?;
                 if let Some(k) = d.values.iter().position(|&i| i as usize >= n) {
                     return Err(invalid(
                         "accessor",
@@ -238,7 +238,7 @@ impl Builder<'_> {
         let mut jv = vec![0u16; n * k];
         let mut wv = vec![0f32; n * k];
         for (s, (&(_, ja), &(_, wa))) in joints.iter().zip(&weights).enumerate() {
-            let jd = read_u32(self.root, self.buffers, ja, &JOINTS, self.max)?;
+            let jd = self.u32s(ja, &JOINTS)?;
             same_count(ja, jd.count, "JOINTS")?;
             let wd = self.f32s(wa, &WEIGHTS)?;
             same_count(wa, wd.count, "WEIGHTS")?;

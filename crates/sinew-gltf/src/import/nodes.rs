@@ -17,9 +17,28 @@ impl Builder<'_> {
                     return Err(invalid("node", i, "matrix is not finite"));
                 }
                 let m = Mat4::from_cols_array(&m);
+                if j.translation.is_some() || j.rotation.is_some() || j.scale.is_some() {
+                    self.warn(format!(
+                        "node {i}: has both matrix and translation/rotation/scale (NODE_MATRIX_TRS); the matrix is used"
+                    ));
+                }
                 let (s, r, t) = m.to_scale_rotation_translation();
                 if !r.is_finite() || !s.is_finite() {
                     return Err(invalid("node", i, "matrix cannot be decomposed"));
+                }
+                // NODE_MATRIX_NON_TRS: a projection row or a shear cannot be a joint's TRS.
+                let back = Mat4::from_scale_rotation_translation(s, r.normalize(), t);
+                let tol = 1e-4
+                    * m.abs()
+                        .to_cols_array()
+                        .iter()
+                        .fold(1.0f32, |a, &b| a.max(b));
+                if !back.abs_diff_eq(m, tol) {
+                    return Err(invalid(
+                        "node",
+                        i,
+                        "matrix is not a translation-rotation-scale (it has shear or a projection row; NODE_MATRIX_NON_TRS)",
+                    ));
                 }
                 (t, r.normalize(), s, Some(m))
             } else {
@@ -33,8 +52,14 @@ impl Builder<'_> {
                         "translation, rotation or scale is not finite",
                     ));
                 }
-                if r.length_squared() < 1e-12 {
+                if !(r.length_squared() >= 1e-12) {
                     return Err(invalid("node", i, "rotation is a zero quaternion"));
+                }
+                if !((r.length() - 1.0).abs() <= 1e-3) {
+                    self.warn(format!(
+                        "node {i}: rotation has length {} (ROTATION_NON_UNIT); normalised",
+                        r.length()
+                    ));
                 }
                 (t, r.normalize(), s, None)
             };
@@ -85,6 +110,21 @@ impl Builder<'_> {
             }
             e => GltfError::new(ErrorKind::Invalid, "nodes", e.to_string()),
         })?;
+        // Depth cap, in the parents-first order (iterative: a parent's depth is known first).
+        let mut depth = vec![0usize; n];
+        for &i in &order {
+            depth[i] = nodes[i].parent.map_or(1, |p| depth[p] + 1);
+            if depth[i] > self.options.max_depth {
+                return Err(GltfError::new(
+                    ErrorKind::Limit,
+                    format!("node {i}"),
+                    format!(
+                        "lies {} levels deep; the hierarchy limit is {} (LoadOptions::max_depth)",
+                        depth[i], self.options.max_depth
+                    ),
+                ));
+            }
+        }
         Ok((nodes, order))
     }
 
@@ -94,7 +134,7 @@ impl Builder<'_> {
             let node = &model.nodes[i];
             let Some(m) = node.mesh else {
                 if node.skin.is_some() {
-                    tracing::warn!(node = i, "node has a skin but no mesh; skin ignored");
+                    self.warn(format!("node {i}: has a skin but no mesh; skin ignored"));
                 }
                 continue;
             };
@@ -124,12 +164,9 @@ impl Builder<'_> {
                     let nj = skin.joints.len();
                     for (pi, p) in mesh.primitives.iter().enumerate() {
                         if p.influences == 0 {
-                            tracing::warn!(
-                                node = i,
-                                mesh = m,
-                                primitive = pi,
-                                "skinned node but primitive has no JOINTS_0; drawn rigidly"
-                            );
+                            self.warn(format!(
+                                "node {i}: skinned, but mesh {m} primitive {pi} has no JOINTS_0; drawn rigidly"
+                            ));
                             continue;
                         }
                         for (v, (j, w)) in p.joints.iter().zip(&p.weights).enumerate() {
@@ -148,11 +185,9 @@ impl Builder<'_> {
                 }
                 None => {
                     if mesh.primitives.iter().any(|p| p.influences > 0) {
-                        tracing::warn!(
-                            node = i,
-                            mesh = m,
-                            "primitive has JOINTS_0 but the node has no skin; drawn rigidly"
-                        );
+                        self.warn(format!(
+                            "node {i}: mesh {m} has JOINTS_0 but the node has no skin; drawn rigidly"
+                        ));
                     }
                 }
             }

@@ -86,6 +86,17 @@ impl Builder<'_> {
                     .take(n)
                     .map(Mat4::from_cols_slice)
                     .collect();
+                for (k, ibm) in m.iter().enumerate() {
+                    check_ibm(ibm).map_err(|why| {
+                        invalid(
+                            "skin",
+                            si,
+                            format!(
+                                "inverse bind matrix {k} (accessor {a}) is {why} (ACCESSOR_INVALID_IBM)"
+                            ),
+                        )
+                    })?;
+                }
                 (m, true)
             }
             None => (vec![Mat4::IDENTITY; n], false),
@@ -97,6 +108,60 @@ impl Builder<'_> {
             has_inverse_bind: has,
             skeleton: js.skeleton.map(|s| s.value()),
         })
+    }
+
+    /// Skin checks that need the hierarchy: the `skeleton` node must exist and be an ancestor
+    /// (or itself) of every joint (else SKIN_SKELETON_INVALID: warned and ignored), and the
+    /// joints should share one root (SKIN_NO_COMMON_ROOT: warned; every node is a joint of the
+    /// one skeleton here, so skinning does not need it).
+    pub(super) fn check_skins(&self, model: &mut Model) -> Result<()> {
+        let root_of = |mut i: usize| {
+            // Bounded: the hierarchy is a forest (checked), so this ends within its depth.
+            while let Some(p) = model.nodes[i].parent {
+                i = p;
+            }
+            i
+        };
+        let is_ancestor_or_self = |a: usize, mut i: usize| loop {
+            if i == a {
+                return true;
+            }
+            match model.nodes[i].parent {
+                Some(p) => i = p,
+                None => return false,
+            }
+        };
+        let mut ignore = Vec::new();
+        for (si, skin) in model.skins.iter().enumerate() {
+            let mut roots: Vec<usize> = skin.joints.iter().map(|&j| root_of(j)).collect();
+            roots.sort_unstable();
+            roots.dedup();
+            if roots.len() > 1 {
+                self.warn(format!(
+                    "skin {si}: joints hang from {} different roots {roots:?} (SKIN_NO_COMMON_ROOT)",
+                    roots.len()
+                ));
+            }
+            if let Some(k) = skin.skeleton {
+                if k >= model.nodes.len() {
+                    return Err(invalid(
+                        "skin",
+                        si,
+                        format!("skeleton node {k} does not exist"),
+                    ));
+                }
+                if let Some(&j) = skin.joints.iter().find(|&&j| !is_ancestor_or_self(k, j)) {
+                    self.warn(format!(
+                        "skin {si}: skeleton node {k} is not an ancestor of joint node {j} (SKIN_SKELETON_INVALID); skeleton ignored"
+                    ));
+                    ignore.push(si);
+                }
+            }
+        }
+        for si in ignore {
+            model.skins[si].skeleton = None;
+        }
+        Ok(())
     }
 
     pub(super) fn animation(&self, ai: usize, model: &Model) -> Result<Animation> {
@@ -112,6 +177,12 @@ impl Builder<'_> {
         };
         let mut channels = Vec::with_capacity(ja.channels.len());
         for (ci, ch) in ja.channels.iter().enumerate() {
+            if self.repairs.channels_without_node.contains(&(ai, ci)) {
+                self.warn(format!(
+                    "animation {ai}: channel {ci}: target has no node (e.g. KHR_animation_pointer); skipped"
+                ));
+                continue;
+            }
             let si = ch.sampler.value();
             let sampler = ja.samplers.get(si).ok_or_else(|| {
                 ctx(invalid(
@@ -153,7 +224,8 @@ impl Builder<'_> {
             };
             let input = sampler.input.value();
             let times = self.f32s(input, &TIMES).map_err(&ctx)?.values;
-            if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
+            // NaN-proof: `!(next > prev)` also catches NaN (read_f32 refuses those already).
+            if let Some(k) = times.windows(2).position(|w| !(w[1] > w[0])) {
                 return Err(ctx(invalid(
                     "sampler",
                     si,
@@ -211,11 +283,15 @@ impl Builder<'_> {
             }
             let mut values = d.values;
             if property == Property::Rotation {
+                let mut non_unit = None;
                 for (k, q) in values.chunks_exact_mut(4).enumerate() {
                     let is_tangent = parts == 3 && k % 3 != 1;
                     let len2: f32 = q.iter().map(|x| x * x).sum();
                     if !is_tangent {
-                        if len2 < 1e-12 {
+                        if non_unit.is_none() && !((len2.sqrt() - 1.0).abs() <= 1e-3) {
+                            non_unit = Some((k / parts, len2.sqrt()));
+                        }
+                        if !(len2 >= 1e-12) {
                             return Err(ctx(invalid(
                                 "sampler",
                                 si,
@@ -225,6 +301,14 @@ impl Builder<'_> {
                         let inv = len2.sqrt().recip();
                         q.iter_mut().for_each(|x| *x *= inv);
                     }
+                }
+                let normalized = self.root.accessors[output].normalized;
+                if let Some((k, len)) = non_unit
+                    && !normalized
+                {
+                    self.warn(format!(
+                        "animation {ai}: sampler {si}: rotation key {k} has length {len} (ACCESSOR_NON_UNIT); keys normalised"
+                    ));
                 }
             }
             channels.push(Channel {
@@ -259,4 +343,23 @@ impl Builder<'_> {
             end,
         })
     }
+}
+
+/// Why an inverse bind matrix cannot be one: not affine (last row not `0 0 0 1`), singular, or
+/// so close to singular that its inverse (the bind pose) is meaningless.
+fn check_ibm(m: &Mat4) -> std::result::Result<(), &'static str> {
+    let row = m.row(3);
+    let scale =
+        m.x_axis.truncate().length() + m.y_axis.truncate().length() + m.z_axis.truncate().length();
+    let tol = 1e-3 * scale.max(1.0);
+    if !((row - glam::Vec4::W).abs().max_element() <= tol) {
+        return Err("not affine (its last row is not 0 0 0 1)");
+    }
+    let s = scale / 3.0;
+    let det = glam::Mat3::from_mat4(*m).determinant();
+    // Relative to the size of the matrix: a uniform scale s has determinant s^3.
+    if !(det.abs() > 1e-6 * s * s * s) || !(s > 0.0) {
+        return Err("singular (determinant 0)");
+    }
+    Ok(())
 }

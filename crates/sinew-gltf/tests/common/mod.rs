@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests: where the test models are.
 #![allow(dead_code, unused_imports)]
 
+pub mod hostile;
+
 pub use sinew_testdata::{all_models, diagonal, reference};
 
 pub use sinew_testdata::gltf_dir;
