@@ -266,6 +266,21 @@ impl Builder<'_> {
         }
     }
 
+    /// Warns when accessor `a` (already read: it exists) lies in a buffer view with a
+    /// `byteStride` where the spec forbids one (the data is still read with that stride).
+    fn warn_stride(&self, a: usize, code: &str) {
+        let stride = self.root.accessors[a]
+            .buffer_view
+            .and_then(|v| self.root.buffer_views.get(v.value()))
+            .and_then(|v| v.byte_stride);
+        if let Some(s) = stride {
+            self.warn(format!(
+                "accessor {a}: its buffer view has byteStride {} where none is allowed ({code}); read with that stride",
+                s.0
+            ));
+        }
+    }
+
     /// Records a warning (also sent to `tracing`), `"<object>: <message>"`.
     fn warn(&self, message: String) {
         tracing::warn!("{message}");

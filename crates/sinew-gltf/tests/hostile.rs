@@ -533,7 +533,7 @@ fn rotation_key_non_unit() {
     let m = ok_case("rotation_key_non_unit", |_, b| {
         set_f32(b, 240, &[0.0, 0.0, 0.0, 2.0])
     });
-    assert_warned(&m, "rotation key 0 has length 2 (ACCESSOR_NON_UNIT)");
+    assert_warned(&m, "rotation key 0 has length 2 (ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION)");
     assert_eq!(
         &m.animations[0].channels[0].values[..4],
         &[0.0, 0.0, 0.0, 1.0]
@@ -558,6 +558,16 @@ fn scale_keys_zero() {
         .push(json!({"sampler": 1, "target": {"node": 1, "path": "scale"}}));
     let s = sinew_gltf::fuzz::import_one_frame(&glb(&j, &base_bin())).unwrap();
     assert_eq!(s.skinned_vertices, 3);
+}
+
+#[test]
+fn sampler_view_with_byte_stride() {
+    // A byteStride on the key-times view is not allowed; the keys are still read with it.
+    let m = ok_case("sampler_view_with_byte_stride", |j, _| {
+        j["bufferViews"][5]["byteStride"] = json!(4)
+    });
+    assert_warned(&m, "accessor 5: its buffer view has byteStride 4 where none is allowed (ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE)");
+    assert_eq!(m.animations[0].channels[0].times, [0.0, 1.0]);
 }
 
 // ---- Morph targets --------------------------------------------------------------------------

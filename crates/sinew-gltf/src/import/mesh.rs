@@ -203,6 +203,7 @@ impl Builder<'_> {
             Some(a) => {
                 let a = a.value();
                 let d = self.u32s(a, &INDICES)?;
+                self.warn_stride(a, "MESH_PRIMITIVE_INDICES_ACCESSOR_WITH_BYTESTRIDE");
                 if let Some(k) = d.values.iter().position(|&i| i as usize >= n) {
                     return Err(invalid(
                         "accessor",

@@ -70,6 +70,7 @@ impl Builder<'_> {
             Some(a) => {
                 let a = a.value();
                 let d = self.f32s(a, &IBM)?;
+                self.warn_stride(a, "SKIN_IBM_ACCESSOR_WITH_BYTESTRIDE");
                 if d.count < n {
                     return Err(invalid(
                         "skin",
@@ -224,6 +225,7 @@ impl Builder<'_> {
             };
             let input = sampler.input.value();
             let times = self.f32s(input, &TIMES).map_err(&ctx)?.values;
+            self.warn_stride(input, "ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE");
             // NaN-proof: `!(next > prev)` also catches NaN (read_f32 refuses those already).
             if let Some(k) = times.windows(2).position(|w| !(w[1] > w[0])) {
                 return Err(ctx(invalid(
@@ -264,6 +266,7 @@ impl Builder<'_> {
                 }
             };
             let d = self.f32s(output, want).map_err(&ctx)?;
+            self.warn_stride(output, "ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE");
             let parts = if interpolation == Interpolation::CubicSpline {
                 3
             } else {
@@ -307,7 +310,7 @@ impl Builder<'_> {
                     && !normalized
                 {
                     self.warn(format!(
-                        "animation {ai}: sampler {si}: rotation key {k} has length {len} (ACCESSOR_NON_UNIT); keys normalised"
+                        "animation {ai}: sampler {si}: rotation key {k} has length {len} (ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION); keys normalised"
                     ));
                 }
             }
