@@ -58,10 +58,20 @@ fn interpolations(a: &sinew_gltf::Animation) -> Vec<&'static str> {
 /// The model as JSON (the `--json` output).
 pub fn summary(model: &Model) -> Value {
     // Built bottom-up (children before parents, the reverse of the parents-first order), so
-    // no walk recurses however deep the hierarchy is (the importer caps it at
-    // `LoadOptions::max_depth`, which keeps serialising the nested result bounded too).
+    // no walk recurses. The nested "tree" stops at `MAX_TREE_DEPTH` node levels (deeper
+    // children are counted in "children_elided"), which keeps the JSON readable by parsers
+    // with a nesting limit (serde_json's is 128) and its serialising shallow; "parents" holds
+    // the whole hierarchy flat.
+    const MAX_TREE_DEPTH: usize = 32;
+    let mut depth = vec![0usize; model.nodes.len()];
+    for &i in &model.order {
+        depth[i] = model.nodes[i].parent.map_or(0, |p| depth[p] + 1);
+    }
     let mut built: Vec<Option<Value>> = vec![None; model.nodes.len()];
     for &i in model.order.iter().rev() {
+        if depth[i] >= MAX_TREE_DEPTH {
+            continue;
+        }
         let n = &model.nodes[i];
         let mut v = json!({"index": i, "name": n.name});
         if let Some(m) = n.mesh {
@@ -71,12 +81,16 @@ pub fn summary(model: &Model) -> Value {
             v["skin"] = json!(s);
         }
         if !n.children.is_empty() {
-            v["children"] = Value::Array(
-                n.children
-                    .iter()
-                    .map(|&c| built[c].take().unwrap_or(Value::Null))
-                    .collect(),
-            );
+            if depth[i] + 1 >= MAX_TREE_DEPTH {
+                v["children_elided"] = json!(n.children.len());
+            } else {
+                v["children"] = Value::Array(
+                    n.children
+                        .iter()
+                        .map(|&c| built[c].take().unwrap_or(Value::Null))
+                        .collect(),
+                );
+            }
         }
         built[i] = Some(v);
     }
@@ -95,6 +109,7 @@ pub fn summary(model: &Model) -> Value {
         "nodes": model.nodes.len(),
         "scene_roots": model.scene_roots,
         "tree": tree,
+        "parents": model.nodes.iter().map(|n| n.parent).collect::<Vec<_>>(),
         "warnings": model.warnings,
         "meshes": model.meshes.iter().enumerate().map(|(i, m)| json!({
             "index": i,

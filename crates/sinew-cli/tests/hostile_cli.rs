@@ -100,13 +100,17 @@ fn chain_under_the_cap_inspects() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // serde_json's reader stops at 128 levels; count the nesting by hand instead.
-    let depth = out
-        .stdout
-        .windows(11)
-        .filter(|w| w == b"\"children\":")
-        .count();
-    assert_eq!(depth, 3999);
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["parents"].as_array().unwrap().len(), 4000);
+    assert_eq!(v["parents"][3999], 3998);
+    // The nested tree stops at 32 levels and says how many children it left out.
+    let mut n = &v["tree"][0];
+    for level in 0..31 {
+        assert_eq!(n["index"], level);
+        n = &n["children"][0];
+    }
+    assert_eq!(n["index"], 31);
+    assert_eq!(n["children_elided"], 1);
 }
 
 #[test]

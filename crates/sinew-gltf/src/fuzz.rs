@@ -119,7 +119,9 @@ pub fn import_one_frame(bytes: &[u8]) -> Result<FrameSummary> {
                 let small = |v: &Vec3| v.abs().max_element() < 1e4;
                 if finite
                     && p.positions.iter().all(small)
-                    && world.iter().all(|m| m.translation.abs().max_element() < 1e4)
+                    && world
+                        .iter()
+                        .all(|m| m.translation.abs().max_element() < 1e4)
                     && palette.matrices.iter().all(|m| {
                         m.matrix3.abs().to_cols_array().iter().all(|x| *x < 1e4)
                             && m.translation.abs().max_element() < 1e4
@@ -220,7 +222,11 @@ pub fn sample_clip(bytes: &[u8]) -> usize {
                 t
             })
             .collect();
-        let per = if interp == Interpolation::CubicSpline { 3 } else { 1 };
+        let per = if interp == Interpolation::CubicSpline {
+            3
+        } else {
+            1
+        };
         let n = keys * per + (r.u8() % 4 == 0) as usize;
         match kind % 4 {
             0 => {
@@ -229,7 +235,9 @@ pub fn sample_clip(bytes: &[u8]) -> usize {
             }
             1 => {
                 let v: Vec<Quat> = (0..n)
-                    .map(|_| Quat::from_xyzw(r.mixed_f32(), r.mixed_f32(), r.mixed_f32(), r.mixed_f32()))
+                    .map(|_| {
+                        Quat::from_xyzw(r.mixed_f32(), r.mixed_f32(), r.mixed_f32(), r.mixed_f32())
+                    })
                     .collect();
                 b = b.rotation(joint, interp, &times, &v);
             }
@@ -261,7 +269,11 @@ pub fn sample_clip(bytes: &[u8]) -> usize {
         };
         let a = sinew_anim::sample(&clip, &skeleton, &mut ctx, t, mode, &mut cached);
         let u = sinew_anim::sample_uncached(&clip, &skeleton, t, mode, &mut fresh);
-        assert_eq!(a.is_ok(), u.is_ok(), "sample and sample_uncached disagree at t = {t}");
+        assert_eq!(
+            a.is_ok(),
+            u.is_ok(),
+            "sample and sample_uncached disagree at t = {t}"
+        );
         if a.is_ok() {
             let flat = |p: &LocalPose| -> Vec<f32> {
                 let mut v: Vec<f32> = p.translations.iter().flat_map(|x| x.to_array()).collect();
@@ -338,7 +350,11 @@ pub fn skin_streams(bytes: &[u8]) -> usize {
     for method in [SkinMethod::Lbs, SkinMethod::Dqs] {
         let one = run(method, false);
         let par = run(method, true);
-        assert_eq!(one.is_ok(), par.is_ok(), "{method:?}: skin and skin_par disagree");
+        assert_eq!(
+            one.is_ok(),
+            par.is_ok(),
+            "{method:?}: skin and skin_par disagree"
+        );
         if let (Ok(a), Ok(b)) = (one, par) {
             assert!(same_bits(&a, &b), "{method:?}: skin and skin_par differ");
         }

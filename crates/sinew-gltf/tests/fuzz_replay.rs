@@ -19,7 +19,7 @@ fn replay(target: &str, f: impl Fn(&[u8])) -> usize {
         let p = e.unwrap().path();
         if p.is_file() && p.extension().is_none_or(|x| x != "md") {
             let bytes = std::fs::read(&p).unwrap();
-            let r = std::panic::catch_unwind(|| f(&bytes));
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(&bytes)));
             assert!(r.is_ok(), "{target}: {} panics", p.display());
             n += 1;
         }
@@ -88,6 +88,11 @@ fn warp_regressions_and_noise() {
     replay("warp", |b| {
         fuzz::lattice_and_warp(b);
     });
-    let warped: usize = (0..200).map(|i| fuzz::lattice_and_warp(&noise(i, 1500))).sum();
-    assert!(warped > 0, "no noise input got past the lattice or MLS validation");
+    let warped: usize = (0..200)
+        .map(|i| fuzz::lattice_and_warp(&noise(i, 1500)))
+        .sum();
+    assert!(
+        warped > 0,
+        "no noise input got past the lattice or MLS validation"
+    );
 }
