@@ -164,7 +164,7 @@ impl Reader<'_> {
     }
     /// One in 16 values raw, the rest finite.
     fn mixed_f32(&mut self) -> f32 {
-        if self.u8() % 16 == 0 {
+        if self.u8().is_multiple_of(16) {
             self.raw_f32()
         } else {
             self.f32()
@@ -227,7 +227,7 @@ pub fn sample_clip(bytes: &[u8]) -> usize {
         } else {
             1
         };
-        let n = keys * per + (r.u8() % 4 == 0) as usize;
+        let n = keys * per + r.u8().is_multiple_of(4) as usize;
         match kind % 4 {
             0 => {
                 let v: Vec<Vec3> = (0..n).map(|_| r.vec3()).collect();
@@ -262,7 +262,7 @@ pub fn sample_clip(bytes: &[u8]) -> usize {
     let mut samples = 0;
     for _ in 0..(1 + r.u8() % 8) {
         let t = r.mixed_f32();
-        let mode = if r.u8() % 2 == 0 {
+        let mode = if r.u8().is_multiple_of(2) {
             RotationMode::Slerp
         } else {
             RotationMode::Nlerp
@@ -312,7 +312,7 @@ pub fn skin_streams(bytes: &[u8]) -> usize {
     let mats: Vec<Affine3A> = (0..palette_len)
         .map(|_| {
             let q = Quat::from_xyzw(r.f32(), r.f32(), r.f32(), r.f32() + 8.0).normalize();
-            let s = if r.u8() % 4 == 0 { r.vec3() } else { Vec3::ONE };
+            let s = if r.u8().is_multiple_of(4) { r.vec3() } else { Vec3::ONE };
             Affine3A::from_scale_rotation_translation(s, q, r.vec3())
         })
         .collect();
@@ -381,7 +381,7 @@ pub fn lattice_and_warp(bytes: &[u8]) -> usize {
         2 + (r.u8() % 4) as usize,
         2 + (r.u8() % 4) as usize,
     ];
-    let basis = if r.u8() % 2 == 0 {
+    let basis = if r.u8().is_multiple_of(2) {
         LatticeBasis::Bernstein
     } else {
         LatticeBasis::BSpline
