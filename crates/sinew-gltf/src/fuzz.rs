@@ -312,7 +312,11 @@ pub fn skin_streams(bytes: &[u8]) -> usize {
     let mats: Vec<Affine3A> = (0..palette_len)
         .map(|_| {
             let q = Quat::from_xyzw(r.f32(), r.f32(), r.f32(), r.f32() + 8.0).normalize();
-            let s = if r.u8().is_multiple_of(4) { r.vec3() } else { Vec3::ONE };
+            let s = if r.u8().is_multiple_of(4) {
+                r.vec3()
+            } else {
+                Vec3::ONE
+            };
             Affine3A::from_scale_rotation_translation(s, q, r.vec3())
         })
         .collect();

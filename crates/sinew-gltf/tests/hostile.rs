@@ -533,7 +533,10 @@ fn rotation_key_non_unit() {
     let m = ok_case("rotation_key_non_unit", |_, b| {
         set_f32(b, 240, &[0.0, 0.0, 0.0, 2.0])
     });
-    assert_warned(&m, "rotation key 0 has length 2 (ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION)");
+    assert_warned(
+        &m,
+        "rotation key 0 has length 2 (ACCESSOR_ANIMATION_SAMPLER_OUTPUT_NON_NORMALIZED_QUATERNION)",
+    );
     assert_eq!(
         &m.animations[0].channels[0].values[..4],
         &[0.0, 0.0, 0.0, 1.0]
@@ -566,7 +569,10 @@ fn sampler_view_with_byte_stride() {
     let m = ok_case("sampler_view_with_byte_stride", |j, _| {
         j["bufferViews"][5]["byteStride"] = json!(4)
     });
-    assert_warned(&m, "accessor 5: its buffer view has byteStride 4 where none is allowed (ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE)");
+    assert_warned(
+        &m,
+        "accessor 5: its buffer view has byteStride 4 where none is allowed (ANIMATION_SAMPLER_ACCESSOR_WITH_BYTESTRIDE)",
+    );
     assert_eq!(m.animations[0].channels[0].times, [0.0, 1.0]);
 }
 
