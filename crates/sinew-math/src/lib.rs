@@ -8,6 +8,8 @@
 //!   for skinning bones that carry scale or shear.
 //! - [`SkinPalette`]: the per-skin palette (matrices, dual quaternions, stretches) that the
 //!   skinning kernels of `sinew-deform` consume.
+//! - [`registration`]: rigid registration (Horn/Kabsch closed form with weights, ICP).
+//! - [`se3`]: keyframed rigid-transform paths (camera paths) by sclerp and a C¹ spline.
 //!
 //! Conventions: column vectors, right-handed, quaternions `(x, y, z, w)` as in glam, and
 //! `(a * b)` applies `b` first. This crate knows nothing of skeletons, meshes, files or threads.
@@ -16,12 +18,18 @@ pub mod dual_quat;
 pub mod palette;
 pub mod polar;
 pub mod quat;
+pub mod registration;
+pub mod se3;
 #[cfg(target_arch = "x86_64")]
 pub mod simd;
 
 pub use dual_quat::DualQuat;
 pub use palette::SkinPalette;
 pub use polar::polar_decompose;
+pub use registration::{
+    IcpOptions, IcpResult, PointTree, RegistrationError, RigidFit, fit_rigid, icp,
+};
+pub use se3::{Se3Interpolation, Se3Path, Se3PathError};
 
 /// Proof that this CPU has AVX2 and FMA, which Sinew's 8-wide kernels (skinning, palettes,
 /// local → model, blending, image warps) need. Zero-sized and `Copy`; the only way to get one
