@@ -33,6 +33,9 @@
 //!    [`compute_palette_parts`] with [`PaletteParts::Matrices`] writes the matrices alone, for
 //!    linear blend skinning.
 //!
+//! 5. [`ik`]: two-bone, aim and foot-placement IK jobs (local rotation corrections, applied
+//!    after blending and before the palette); [`retarget`] and [`mirror`] transform clips.
+//!
 //! [`Player::advance`] moves the clocks and reports [`FiredEvent`]s crossed since the previous
 //! call (in order, across loop wraps, each exactly once) and, when enabled with
 //! [`Player::set_root_motion`], the root joint's translation and yaw change ([`RootMotion`]).
@@ -59,10 +62,13 @@
 mod blend;
 mod clip;
 mod error;
+pub mod ik;
+pub mod mirror;
 mod model;
 mod palette;
 mod player;
 mod pose;
+pub mod retarget;
 mod sample;
 mod skeleton;
 
