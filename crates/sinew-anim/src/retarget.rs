@@ -301,6 +301,7 @@ impl Retargeter {
     ///
     /// # Errors
     /// [`AnimError::SizeMismatch`] when the poses do not match their skeletons.
+    #[allow(clippy::needless_range_loop)] // walks both skeletons by joint index
     pub fn retarget_pose(&mut self, src: &LocalPose, out: &mut LocalPose) -> Result<(), AnimError> {
         let (ns, nd) = (self.source.len(), self.target.len());
         if src.len() != ns || !src.is_consistent() {

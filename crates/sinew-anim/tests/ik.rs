@@ -516,7 +516,10 @@ fn feet_stand_on_steps() {
     let (_skel, legs, model, offset) = place(&field);
     // Lowered by the right foot's correction: its target minus its rest ankle height.
     let rest_ankle = pos(&biped().0.rest_model()[legs[1].ankle]).y;
-    assert!((offset - (-0.08 + 0.1 - rest_ankle)).abs() < 1e-4, "{offset}");
+    assert!(
+        (offset - (-0.08 + 0.1 - rest_ankle)).abs() < 1e-4,
+        "{offset}"
+    );
     for (leg, floor) in legs.iter().zip([0.12f32, -0.08]) {
         let ankle = pos(&model[leg.ankle]);
         assert!(

@@ -205,6 +205,7 @@ fn renamed_rig_through_a_map_file() {
 }
 
 #[test]
+#[allow(clippy::needless_range_loop)]
 fn mirroring_reflects_model_positions_and_swaps_sides() {
     // The rig's rest rotations must be mirror-symmetric for an exact check: use one without
     // the hips' yaw.

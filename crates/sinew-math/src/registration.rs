@@ -123,6 +123,7 @@ struct Moments {
     pq: [[f64; 3]; 3],
 }
 
+#[allow(clippy::needless_range_loop)] // 3×3 / 4×4 matrix code reads best with indices
 impl Moments {
     #[inline]
     fn add(&mut self, p: Vec3, q: Vec3, w: f64) {
@@ -185,6 +186,7 @@ impl Moments {
     }
 }
 
+#[allow(clippy::needless_range_loop)] // 4×4 matrix code reads best with indices
 /// Cyclic Jacobi eigenvalue iteration on a symmetric 4×4 matrix: on return `a` is (almost)
 /// diagonal with the eigenvalues and the columns of `v` are the eigenvectors.
 fn jacobi4(a: &mut [[f64; 4]; 4], v: &mut [[f64; 4]; 4]) {
@@ -322,7 +324,7 @@ impl PointTree {
         }
         let mut index: Vec<u32> = (0..points.len() as u32).collect();
         let mut axis = vec![0u8; points.len()];
-        build(points, &mut index, &mut axis, 0);
+        build(points, &mut index, &mut axis);
         let points = index.iter().map(|&i| points[i as usize]).collect();
         Ok(Self {
             points,
@@ -373,7 +375,7 @@ impl PointTree {
     }
 }
 
-fn build(points: &[Vec3], index: &mut [u32], axis: &mut [u8], depth: usize) {
+fn build(points: &[Vec3], index: &mut [u32], axis: &mut [u8]) {
     if index.len() <= 1 {
         if let Some(a) = axis.first_mut() {
             *a = 0;
@@ -402,8 +404,8 @@ fn build(points: &[Vec3], index: &mut [u32], axis: &mut [u8], depth: usize) {
     axis[mid] = ax as u8;
     let (li, ri) = index.split_at_mut(mid);
     let (la, ra) = axis.split_at_mut(mid);
-    build(points, li, la, depth + 1);
-    build(points, &mut ri[1..], &mut ra[1..], depth + 1);
+    build(points, li, la);
+    build(points, &mut ri[1..], &mut ra[1..]);
 }
 
 /// Settings for [`icp`].

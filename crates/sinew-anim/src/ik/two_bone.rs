@@ -134,7 +134,7 @@ impl TwoBoneIkJob {
         } else {
             (target_orig_ss, target_orig_len2)
         };
-        let reached = !(dt > da) && dt > bones_diff;
+        let reached = dt <= da && dt > bones_diff;
 
         // Mid joint: law of cosines for the corrected and the current interior angle.
         let half_rlen = 0.5 / (l1_2 * l2_2).sqrt();
