@@ -10,6 +10,7 @@ use sinew_math::SkinPalette;
 
 use crate::chain::{DeformContext, DeformerError, DeformerStack, Streams};
 use crate::error::CharacterError;
+use crate::ik::CharacterIk;
 use crate::model::{Aabb, CharacterModel, MeshAsset};
 use crate::player::AnimationPlayer;
 use crate::state::{self, CharacterState, EvalSettings};
@@ -73,6 +74,7 @@ pub struct CharacterInstance {
     settings: EvalSettings,
     full_palettes: bool,
     time: f64,
+    ik: Option<CharacterIk>,
 }
 
 impl CharacterInstance {
@@ -108,6 +110,7 @@ impl CharacterInstance {
             settings: EvalSettings::default(),
             full_palettes: false,
             time: 0.0,
+            ik: None,
         })
     }
 
@@ -179,6 +182,21 @@ impl CharacterInstance {
             (full, &mut s.palettes),
             self.settings,
         );
+        // IK after Blend and local → model; the palettes again from the corrected matrices.
+        if let Some(ik) = &mut self.ik {
+            crate::ik::apply(&self.model, self.id, ik, &mut s.pose, &mut s.model_pose);
+            state::palettes(&self.model, self.id, &s.model_pose, full, &mut s.palettes);
+        }
+    }
+
+    /// Sets (or with `None` removes) the IK stage run by [`CharacterInstance::evaluate`].
+    pub fn set_ik(&mut self, ik: Option<CharacterIk>) {
+        self.ik = ik;
+    }
+
+    /// The IK stage, to move targets between frames.
+    pub fn ik_mut(&mut self) -> Option<&mut CharacterIk> {
+        self.ik.as_mut()
     }
 
     /// Runs every mesh's chain over the current pose and palettes.

@@ -7,6 +7,8 @@
 //!   root motion) over the model's clips by index.
 //! - [`state`]: a character's per-instance arrays and the stages that advance them — sample,
 //!   blend, local → model, palette. They are the only code that evaluates a character.
+//! - [`ik`]: the IK stage ([`CharacterIk`]: two-bone, aim, foot placement), after Blend and
+//!   local → model, before Palette.
 //! - [`DeformerStack`]: the deformer chain (morph → skin | rigid → lattice → warp, custom
 //!   stages), defined once for every mesh.
 //! - [`CharacterInstance`]: one character driven by those, for hosts without an ECS (the C ABI,
@@ -33,6 +35,7 @@ mod chain;
 mod error;
 #[cfg(feature = "gltf")]
 mod gltf;
+pub mod ik;
 mod instance;
 mod lattice_stage;
 mod model;
@@ -45,6 +48,7 @@ pub use chain::{
     StreamsMut, StreamsRef,
 };
 pub use error::CharacterError;
+pub use ik::{AimTask, CharacterIk, FootTask, IkTask, TwoBoneTask};
 pub use instance::{CharacterInstance, MeshInstance, PlayParams};
 pub use lattice_stage::{LatticeBind, LatticeShapeKeys, LatticeStage};
 pub use model::{Aabb, CharacterModel, MeshAsset, MeshSource, Topology};

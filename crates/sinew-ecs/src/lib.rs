@@ -36,6 +36,7 @@
 //! characters with [`spawn_character`], and run your schedule.
 
 mod components;
+mod ik;
 mod playback;
 mod runtime;
 mod sprite;
@@ -69,6 +70,8 @@ pub use sinew_character::{
     PlayerAction, SampledLayers, SkinPalettes, Streams, StreamsMut, StreamsRef, Topology,
     WarpStage,
 };
+/// The IK stage's component and tasks (run by the Pose stage's IK system).
+pub use sinew_character::{AimTask, CharacterIk, FootTask, IkTask, TwoBoneTask};
 pub use sprite::{
     HandleAnimation, HandleAnimationError, HandleTargets, Sprite, SpriteImage, spawn_sprite,
 };
@@ -159,7 +162,11 @@ pub fn install(world: &mut World, schedule: &mut Schedule) {
     schedule.add_systems(systems::sample_layers.in_set(Sample));
     schedule.add_systems(systems::blend_layers.in_set(Blend));
     schedule.add_systems(
-        (systems::compute_model_pose, systems::follow_joints)
+        (
+            systems::compute_model_pose,
+            ik::apply_ik,
+            systems::follow_joints,
+        )
             .chain()
             .in_set(Pose),
     );
