@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 
 mod bake;
+mod camera_path;
 mod demo;
 mod demo_arms;
 mod demo_crowd;
@@ -13,7 +14,9 @@ mod demo_gpu;
 mod demo_lattice_warp;
 mod gen_assets;
 mod inspect;
+mod register;
 mod render;
+mod retarget;
 mod simulate;
 mod warp;
 mod weights;
@@ -44,6 +47,10 @@ enum Command {
     Render(render::Args),
     /// Regenerate the project's own assets under assets/.
     GenAssets(gen_assets::Args),
+    /// Retarget a clip onto another model's skeleton and write a GLB.
+    Retarget(retarget::Args),
+    /// Find the rigid transform between two meshes or point sets (Horn fit or ICP).
+    Register(register::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -63,5 +70,7 @@ fn main() -> anyhow::Result<()> {
         Command::Weights(a) => weights::run(a),
         Command::Render(a) => render::run(a),
         Command::GenAssets(a) => gen_assets::run(a),
+        Command::Retarget(a) => retarget::run(a),
+        Command::Register(a) => register::run(a),
     }
 }

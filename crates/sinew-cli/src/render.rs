@@ -54,6 +54,10 @@ pub struct Args {
     /// Output PNG.
     #[arg(short, long, default_value = "frame.png")]
     pub output: PathBuf,
+    /// Follow a camera path (JSON, see `camera_path.rs`) and write a frame sequence
+    /// `OUTPUT_0000.png`, ….
+    #[arg(long)]
+    pub camera_path: Option<PathBuf>,
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -83,6 +87,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut m = GpuModel::load(&ctx, &deformers, &args.model)?;
     let clip = m.clip_index(args.clip.as_deref())?;
     m.set_method(args.skin.into());
+    if let Some(path) = &args.camera_path {
+        return crate::camera_path::render_sequence(&args, path, &ctx, &mut m, clip);
+    }
     m.set_pose(&ctx, clip, args.time)?;
     let (w, h) = args.size;
     let target = OffscreenTarget::new(&ctx, w, h)?;
