@@ -109,11 +109,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             }
         })
         .collect();
+    // The exporter's skin lists every rig joint: vertex joint indices go from the glTF skin's
+    // order to skeleton joints, non-skin joints get an identity inverse bind (no vertex uses
+    // them).
     let skin = &dst.skins[skin_i];
-    let skin_joints: Vec<usize> = skin
+    let skin_to_joint: Vec<usize> = skin
         .joints
         .iter()
         .map(|&n| da.node_to_joint[n] as usize)
+        .collect();
+    let mut inverse_bind = vec![Mat4::IDENTITY; skel.len()];
+    for (k, &j) in skin_to_joint.iter().enumerate() {
+        inverse_bind[j] = skin.inverse_bind.get(k).copied().unwrap_or(Mat4::IDENTITY);
+    }
+    let vertex_joints: Vec<u16> = prim
+        .joints
+        .iter()
+        .map(|&k| skin_to_joint.get(k as usize).map_or(0, |&j| j as u16))
         .collect();
     let indices = match &prim.indices {
         Some(i) => i.clone(),
@@ -167,10 +179,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             },
             indices,
             influences: prim.influences,
-            joints: prim.joints.clone(),
+            joints: vertex_joints,
             weights: prim.weights.clone(),
-            skin_joints,
-            inverse_bind: skin.inverse_bind.iter().copied().collect::<Vec<Mat4>>(),
+            skin_joints: (0..skel.len()).collect(),
+            inverse_bind,
         },
         clips: vec![RigClip {
             name: out.name().to_string(),
