@@ -99,6 +99,7 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
             } else {
                 [0.35, 0.6, 0.85, 1.0]
             },
+            look: None,
         })
         .collect();
     let target = OffscreenTarget::new(&ctx, 640, 480)?;
@@ -209,6 +210,7 @@ fn lattice_character(
         index_count: mesh.indices.len() as u32,
         model: Mat4::IDENTITY,
         color: [0.8, 0.6, 0.4, 1.0],
+        look: None,
     }];
     let (w, h) = target.size();
     let orbit = OrbitCamera {

@@ -203,11 +203,13 @@ pub fn character_rig() -> Rig {
 
 /// The generated files: (file name, bytes).
 pub fn generate() -> anyhow::Result<Vec<(&'static str, Vec<u8>)>> {
-    Ok(vec![
+    let mut files = vec![
         ("twist_arm.glb", rig_glb(&twist_arm_rig())?),
         ("bent_arm.glb", rig_glb(&bent_arm_rig())?),
         ("character.glb", rig_glb(&character_rig())?),
-    ])
+    ];
+    files.extend(crate::gen_material_assets::generate()?);
+    Ok(files)
 }
 
 /// Runs `sinew gen-assets`.

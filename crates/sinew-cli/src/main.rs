@@ -12,6 +12,7 @@ mod demo_crowd;
 mod demo_gpu;
 mod demo_lattice_warp;
 mod gen_assets;
+mod gen_material_assets;
 mod inspect;
 mod render;
 mod simulate;

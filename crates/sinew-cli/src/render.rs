@@ -6,7 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Context as _;
 use sinew_deform::skin::SkinMethod;
-use sinew_gpu::{Deformers, GpuContext, OffscreenTarget, OrbitCamera, Renderer, Scene};
+use sinew_gpu::{
+    BACKGROUND_GRADIENT, Deformers, GpuContext, Ground, OffscreenTarget, OrbitCamera, Renderer,
+    Scene, Shading,
+};
 
 use sinew_viewer::model::GpuModel;
 
@@ -51,9 +54,88 @@ pub struct Args {
     /// Draw the skeleton on top.
     #[arg(long)]
     pub skeleton: bool,
+    /// Ground grid at the model's feet (`--grid false` to leave it out).
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set, num_args = 0..=1, default_missing_value = "true")]
+    pub grid: bool,
+    /// Background: `gradient` (default), `flat` (the old dark grey), or one or two colours
+    /// `#rrggbb` / `#rrggbb,#rrggbb` (top, bottom).
+    #[arg(long, default_value = "gradient", value_parser = parse_background)]
+    pub background: Background,
+    /// Shading: `lit` (default); `unlit` (base colour only) and `texcoords` (texture
+    /// coordinates as colours) are for checking textures.
+    #[arg(long, value_enum, default_value_t = ShadingArg::Lit)]
+    pub shading: ShadingArg,
+    /// Draw every part in one flat colour instead of its material.
+    #[arg(long)]
+    pub untextured: bool,
     /// Output PNG.
     #[arg(short, long, default_value = "frame.png")]
     pub output: PathBuf,
+}
+
+/// Shading flag.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum ShadingArg {
+    /// Directional light + ambient.
+    Lit,
+    /// Base colour and emissive, no lighting.
+    Unlit,
+    /// Texture coordinates encoded as colours (see `sinew_gpu::Shading::TexCoords`).
+    Texcoords,
+}
+
+/// A background: clear colour plus an optional vertical gradient (linear RGBA).
+#[derive(Clone, Copy, Debug)]
+pub struct Background {
+    /// Clear colour.
+    pub clear: [f64; 4],
+    /// Gradient top and bottom.
+    pub gradient: Option<[[f32; 4]; 2]>,
+}
+
+fn hex_colour(s: &str) -> Result<[f32; 4], String> {
+    let h = s.trim().trim_start_matches('#');
+    if h.len() != 6 || !h.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Err(format!("colour {s:?} is not #rrggbb"));
+    }
+    let byte = |i: usize| u8::from_str_radix(&h[i..i + 2], 16).map_err(|e| e.to_string());
+    // sRGB bytes to the linear values the renderer works in.
+    let lin = |b: u8| {
+        let c = b as f32 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    Ok([lin(byte(0)?), lin(byte(2)?), lin(byte(4)?), 1.0])
+}
+
+/// Parses `--background`.
+pub fn parse_background(s: &str) -> Result<Background, String> {
+    let flat = |c: [f32; 4]| Background {
+        clear: c.map(f64::from),
+        gradient: None,
+    };
+    match s.trim() {
+        "gradient" => Ok(Background {
+            clear: BACKGROUND_GRADIENT[1].map(f64::from),
+            gradient: Some(BACKGROUND_GRADIENT),
+        }),
+        "flat" => Ok(flat([0.08, 0.09, 0.11, 1.0])),
+        other => match other.split_once(',') {
+            Some((top, bottom)) => {
+                let (t, b) = (hex_colour(top)?, hex_colour(bottom)?);
+                Ok(Background {
+                    clear: b.map(f64::from),
+                    gradient: Some([t, b]),
+                })
+            }
+            None => hex_colour(other).map(flat).map_err(|e| {
+                format!("{e}; --background takes gradient, flat, #rrggbb or #rrggbb,#rrggbb")
+            }),
+        },
+    }
 }
 
 /// Parses `WIDTHxHEIGHT`.
@@ -87,7 +169,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (w, h) = args.size;
     let target = OffscreenTarget::new(&ctx, w, h)?;
     let mut renderer = Renderer::new(&ctx, sinew_gpu::OFFSCREEN_FORMAT);
-    let (lo, hi) = m.rest_bounds();
+    // Frame the pose as deformed (a walk cycle can leave the rest bounds).
+    let (lo, hi) = m.deformed_bounds(&ctx)?;
     anyhow::ensure!(args.yaw.is_finite(), "--yaw {} is not a number", args.yaw);
     let mut orbit = OrbitCamera::framing(lo, hi);
     orbit.yaw = args.yaw.to_radians();
@@ -96,8 +179,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.skeleton {
         m.skeleton_lines([1.0, 0.8, 0.2, 1.0], &mut lines);
     }
+    m.textured = !args.untextured;
+    m.grid = args.grid;
     let meshes = m.draw_meshes([0.8, 0.55, 0.35, 1.0]);
     let mut scene = Scene::new(camera);
+    m.dress(&mut scene);
+    scene.ground = args.grid.then(|| Ground::under(lo, hi));
+    scene.clear = Some(args.background.clear);
+    scene.background = args.background.gradient;
+    scene.shading = match args.shading {
+        ShadingArg::Lit => Shading::Lit,
+        ShadingArg::Unlit => Shading::Unlit,
+        ShadingArg::Texcoords => Shading::TexCoords,
+    };
     scene.meshes = &meshes;
     scene.lines = &lines;
     target.render(&ctx, &mut renderer, &scene, |_| {});

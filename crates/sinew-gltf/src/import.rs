@@ -86,12 +86,14 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
         .map_err(|e| GltfError::new(ErrorKind::Json, "json", e.to_string()))?
         .into_json();
     let buffers = load_buffers(&root, container.bin, base, options)?;
-    Builder {
+    let mut model = Builder {
         root: &root,
         buffers: &buffers,
         max: options.max_buffer_bytes,
     }
-    .build(name)
+    .build(name)?;
+    model.materials = crate::material::read(&root, &buffers, base, options)?;
+    Ok(model)
 }
 
 fn load_buffers(
@@ -203,6 +205,7 @@ impl Builder<'_> {
             meshes,
             skins,
             animations: Vec::new(),
+            materials: Default::default(),
         };
         self.check_instances(&mut model)?;
         model.animations = (0..self.root.animations.len())

@@ -21,8 +21,10 @@ pub mod anim;
 pub mod error;
 pub mod export;
 mod import;
+pub mod material;
 pub mod model;
 mod source;
+pub mod texture;
 
 /// The `gltf` crate this one builds on, re-exported so tools and benchmarks can compare against
 /// it without a dependency of their own.
@@ -30,5 +32,6 @@ pub use gltf;
 
 pub use error::{ErrorKind, GltfError};
 pub use import::{from_slice, load, load_with};
+pub use material::Materials;
 pub use model::*;
 pub use source::LoadOptions;

@@ -23,6 +23,8 @@ pub struct Model {
     pub skins: Vec<Skin>,
     /// Animations (clips).
     pub animations: Vec<Animation>,
+    /// Materials, textures (decoded images) and each primitive's material and extra streams.
+    pub materials: crate::material::Materials,
 }
 
 /// A node: a local transform, an optional mesh (+ skin) and its children.

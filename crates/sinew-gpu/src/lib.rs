@@ -30,6 +30,11 @@ pub use deform::{
     MAX_GPU_BERNSTEIN, MeshDesc, MorphDesc, SkinDesc, read_buffer, vertex_bytes,
 };
 pub use error::GpuError;
+pub use render::gltf::{GltfMaterials, vertex_attributes};
+pub use render::{
+    AlphaMode, BACKGROUND_GRADIENT, GpuMaterial, GpuTexture, Ground, MaterialDesc, MeshLook,
+    SamplerDesc, Shading, TextureSlot, VertexAttributes, attribute_buffer,
+};
 pub use render::{
     Camera, DEPTH_FORMAT, DrawMesh, GridVertex, LineVertex, OFFSCREEN_FORMAT, OffscreenTarget,
     OrbitCamera, PointSprite, Renderer, Scene, TexturedGrid, depth_view, index_buffer,

@@ -61,6 +61,7 @@ fn lbs_and_dqs_renders_of_a_twisted_cylinder_differ() {
             index_count: rig.indices.len() as u32,
             model: Mat4::IDENTITY,
             color: [0.9, 0.9, 0.9, 1.0],
+            look: None,
         };
         let meshes = [mesh];
         let mut scene = Scene::new(cam);

@@ -395,6 +395,9 @@ impl App {
         scene.grids = &grid_list;
         scene.lines = &lines;
         scene.points = &points;
+        if let (Some(m), None) = (&self.model, &self.image) {
+            m.dress(&mut scene);
+        }
         let mut encoder = gpu.ctx.device.create_command_encoder(&Default::default());
         gpu.renderer
             .render(&gpu.ctx, &mut encoder, &view, &gpu.depth, (w, h), &scene);

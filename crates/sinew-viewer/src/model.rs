@@ -21,7 +21,9 @@ use sinew_ecs::{
     LatticeStage, MeshMode, Runtime, RuntimeConfig, SinewClock, SpawnParams, Streams, Topology,
 };
 use sinew_gpu::ecs::GpuBackend;
-use sinew_gpu::{Deformers, DrawMesh, GpuContext, GpuVertex, LineVertex};
+use sinew_gpu::{
+    Deformers, DrawMesh, GltfMaterials, GpuContext, GpuVertex, Ground, LineVertex, MeshLook,
+};
 
 pub use crate::cage::Cage;
 
@@ -34,6 +36,9 @@ pub struct Part {
     /// Triangle indices (the file's, or 0..n).
     pub indices: Vec<u32>,
     index_buffer: sinew_gpu::wgpu::Buffer,
+    /// glTF material index and the static vertex attributes (texture coordinates, colours,
+    /// tangents) its textures read; `None` until materials are set.
+    look: Option<(Option<usize>, sinew_gpu::wgpu::Buffer, Vec3)>,
 }
 
 /// A loaded model: one character in a Runtime, its meshes adopted by the GPU backend.
@@ -57,6 +62,13 @@ pub struct GpuModel {
     bounds: (Vec3, Vec3),
     cpu_vertices: Vec<GpuVertex>,
     cpu_buffer: Option<sinew_gpu::wgpu::Buffer>,
+    /// The glTF file's materials on the GPU (textures uploaded once, shared by every part).
+    pub materials: Option<Arc<GltfMaterials>>,
+    /// Draw the materials (`false`: every part in the flat colour given to
+    /// [`GpuModel::draw_meshes`]).
+    pub textured: bool,
+    /// Draw a ground grid at the model's feet ([`GpuModel::dress`]).
+    pub grid: bool,
 }
 
 /// Bounds of the meshes' rest positions in model space (skinned meshes: their bind-space
@@ -118,12 +130,50 @@ impl GpuModel {
                 }
             }
         }
+        // Normal maps need tangents: MikkTSpace where the file has none.
+        sinew_gltf::material::add_missing_tangents(&mut g);
         let name = path
             .file_name()
             .map_or_else(|| g.name.clone(), |n| n.to_string_lossy().into_owned());
         let model = CharacterModel::from_gltf(&g, &name)
             .with_context(|| format!("converting {}", path.display()))?;
-        Self::new(ctx, deformers, model)
+        let mut me = Self::new(ctx, deformers, model)?;
+        me.set_materials(ctx, &g.materials)
+            .with_context(|| format!("{}: materials", path.display()))?;
+        Ok(me)
+    }
+
+    /// Uploads a glTF file's materials and gives every part drawn from one of its primitives
+    /// that primitive's material and vertex attributes.
+    ///
+    /// # Errors
+    /// What the GPU refuses (a texture over the size limit, naming it).
+    pub fn set_materials(
+        &mut self,
+        ctx: &GpuContext,
+        materials: &sinew_gltf::Materials,
+    ) -> anyhow::Result<()> {
+        let gpu = Arc::new(GltfMaterials::new(ctx, materials)?);
+        for p in &mut self.parts {
+            let mesh = &self.model.meshes[p.mesh];
+            let look = mesh
+                .source
+                .and_then(|s| materials.primitive(s.mesh, s.primitive));
+            let attrs = sinew_gpu::vertex_attributes(
+                &mesh.name,
+                mesh.vertex_count(),
+                look,
+                mesh.tangents.as_deref(),
+            );
+            let b = &mesh.rest_bounds;
+            p.look = Some((
+                look.and_then(|l| l.material),
+                sinew_gpu::attribute_buffer(ctx, &attrs),
+                (b.min + b.max) * 0.5,
+            ));
+        }
+        self.materials = Some(gpu);
+        Ok(())
     }
 
     /// Spawns `model` as one character (rest pose; LBS) and adopts its meshes on the GPU.
@@ -175,6 +225,7 @@ impl GpuModel {
                 mesh: i,
                 index_buffer: sinew_gpu::index_buffer(ctx, &indices),
                 indices,
+                look: None,
             });
         }
         anyhow::ensure!(
@@ -199,6 +250,9 @@ impl GpuModel {
             bounds,
             cpu_vertices: Vec::new(),
             cpu_buffer: None,
+            materials: None,
+            textured: true,
+            grid: true,
         };
         me.set_pose(ctx, None, 0.0)?;
         Ok(me)
@@ -399,24 +453,69 @@ impl GpuModel {
         }
     }
 
-    /// Draw list of every part (model space: the meshes come out of the chain placed).
+    /// Draw list of every part (model space: the meshes come out of the chain placed): with
+    /// its material when materials are set and [`GpuModel::textured`] is on, else flat `color`.
     pub fn draw_meshes(&self, color: [f32; 4]) -> Vec<DrawMesh<'_>> {
         let Some(vertices) = self.vertex_buffer() else {
             return Vec::new();
         };
+        let materials = self.materials.as_deref().filter(|_| self.textured);
         self.parts
             .iter()
             .filter_map(|p| {
+                let look = materials
+                    .zip(p.look.as_ref())
+                    .map(|(m, (i, attributes, c))| MeshLook {
+                        material: m.material(*i),
+                        attributes,
+                        center: *c,
+                    });
                 Some(DrawMesh {
                     vertices,
                     base_vertex: self.backend.vertices(p.entity)?.start as i32,
                     indices: &p.index_buffer,
                     index_count: p.indices.len() as u32,
                     model: Mat4::IDENTITY,
-                    color,
+                    color: if look.is_some() { [1.0; 4] } else { color },
+                    look,
                 })
             })
             .collect()
+    }
+
+    /// Bounds of the current deformed positions of every drawn part (read back from the GPU
+    /// while [`GpuModel::gpu`] is on), for framing a camera on the pose.
+    ///
+    /// # Errors
+    /// Readback failures.
+    pub fn deformed_bounds(&self, ctx: &GpuContext) -> anyhow::Result<(Vec3, Vec3)> {
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for i in 0..self.parts.len() {
+            let positions = if self.gpu {
+                self.read_back(ctx, i)?.0
+            } else {
+                self.cpu_streams(i)
+                    .map(|s| s.positions.clone())
+                    .unwrap_or_default()
+            };
+            for p in positions {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        if lo.x > hi.x {
+            return Ok(self.bounds);
+        }
+        Ok((lo, hi))
+    }
+
+    /// Sets a scene up around the model: the background gradient and, when
+    /// [`GpuModel::grid`] is on, a ground grid under the rest bounds.
+    pub fn dress(&self, scene: &mut sinew_gpu::Scene<'_>) {
+        scene.background = Some(sinew_gpu::BACKGROUND_GRADIENT);
+        scene.ground = self
+            .grid
+            .then(|| Ground::under(self.bounds.0, self.bounds.1));
     }
 
     /// Skeleton overlay: a line from every joint to its parent (current model pose).

@@ -1,8 +1,10 @@
 //! Pipeline setup: the render shader module, bind group layouts and the mesh, line, point and
 //! grid pipelines of a [`Renderer`].
 
+use super::material::material_layout;
 use super::{
-    DEPTH_FORMAT, Dynamic, Globals, GridVertex, LineVertex, PointSprite, Renderer, UNIFORM_STRIDE,
+    DEPTH_FORMAT, Dynamic, Globals, GpuMaterial, GridVertex, LineVertex, MaterialDesc,
+    MeshPipelines, PointSprite, Renderer, UNIFORM_STRIDE, VertexAttributes,
 };
 use crate::GpuContext;
 use crate::deform::GpuVertex;
@@ -63,7 +65,12 @@ impl Renderer {
                 immediate_size: 0,
             })
         };
-        let mesh_layout = layout(Some(&mesh_bgl));
+        let material_bgl = material_layout(device);
+        let mesh_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mesh"),
+            bind_group_layouts: &[Some(&globals_bgl), Some(&mesh_bgl), Some(&material_bgl)],
+            immediate_size: 0,
+        });
         let plain_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: None,
             bind_group_layouts: &[Some(&globals_bgl)],
@@ -76,7 +83,8 @@ impl Renderer {
                         fs: &str,
                         buffers: &[Option<wgpu::VertexBufferLayout<'_>>],
                         topology: wgpu::PrimitiveTopology,
-                        depth: (bool, wgpu::CompareFunction)| {
+                        depth: (bool, wgpu::CompareFunction),
+                        cull_mode: Option<wgpu::Face>| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(layout),
@@ -88,7 +96,7 @@ impl Renderer {
                 },
                 primitive: wgpu::PrimitiveState {
                     topology,
-                    cull_mode: None,
+                    cull_mode,
                     ..Default::default()
                 },
                 depth_stencil: Some(wgpu::DepthStencilState {
@@ -113,14 +121,44 @@ impl Renderer {
                 cache: None,
             })
         };
-        let mesh_pipeline = pipeline(
-            "mesh",
-            &mesh_layout,
-            "vs_mesh",
-            "fs_mesh",
-            &[Some(GpuVertex::LAYOUT)],
+        let mesh = |label: &str, blend: bool, cull: bool| {
+            pipeline(
+                label,
+                &mesh_layout,
+                "vs_mesh",
+                "fs_mesh",
+                &[Some(GpuVertex::LAYOUT), Some(VertexAttributes::LAYOUT)],
+                wgpu::PrimitiveTopology::TriangleList,
+                // Blended meshes are depth tested but do not hide what is drawn after them.
+                (!blend, wgpu::CompareFunction::Less),
+                cull.then_some(wgpu::Face::Back),
+            )
+        };
+        let mesh_pipelines = MeshPipelines {
+            opaque_two_sided: mesh("mesh", false, false),
+            opaque_culled: mesh("mesh_culled", false, true),
+            blend_two_sided: mesh("mesh_blend", true, false),
+            blend_culled: mesh("mesh_blend_culled", true, true),
+        };
+        let sky_pipeline = pipeline(
+            "sky",
+            &plain_layout,
+            "vs_sky",
+            "fs_sky",
+            &[],
             wgpu::PrimitiveTopology::TriangleList,
-            (true, wgpu::CompareFunction::Less),
+            (false, wgpu::CompareFunction::Always),
+            None,
+        );
+        let ground_pipeline = pipeline(
+            "ground",
+            &plain_layout,
+            "vs_ground",
+            "fs_ground",
+            &[],
+            wgpu::PrimitiveTopology::TriangleList,
+            (false, wgpu::CompareFunction::LessEqual),
+            None,
         );
         let line_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<LineVertex>() as u64,
@@ -135,6 +173,7 @@ impl Renderer {
             &[Some(line_layout)],
             wgpu::PrimitiveTopology::LineList,
             (false, wgpu::CompareFunction::Always),
+            None,
         );
         let point_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<PointSprite>() as u64,
@@ -149,6 +188,7 @@ impl Renderer {
             &[Some(point_layout)],
             wgpu::PrimitiveTopology::TriangleList,
             (false, wgpu::CompareFunction::Always),
+            None,
         );
         let grid_vertex_layout = wgpu::VertexBufferLayout {
             array_stride: std::mem::size_of::<GridVertex>() as u64,
@@ -163,6 +203,7 @@ impl Renderer {
             &[Some(grid_vertex_layout)],
             wgpu::PrimitiveTopology::TriangleList,
             (true, wgpu::CompareFunction::LessEqual),
+            None,
         );
 
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
@@ -192,9 +233,21 @@ impl Renderer {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
+        let legacy_material = GpuMaterial::build(ctx, &MaterialDesc::default(), true)
+            .expect("the default material is valid");
         Self {
             format,
-            mesh_pipeline,
+            mesh_pipelines,
+            sky_pipeline,
+            ground_pipeline,
+            legacy_material,
+            default_attributes: Dynamic::new(
+                ctx,
+                "default_attributes",
+                wgpu::BufferUsages::VERTEX,
+                0,
+            ),
+            order: Vec::new(),
             line_pipeline,
             point_pipeline,
             grid_pipeline,
