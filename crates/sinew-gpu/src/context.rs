@@ -27,9 +27,17 @@ impl GpuContext {
     /// [`GpuError::NoAdapter`] when no adapter exists, [`GpuError::Device`] when the adapter
     /// refuses to create a device.
     pub fn new() -> Result<Self, GpuError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        Self::with_instance(instance, None)
+        let desc = quiet_backends(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let primary_only = desc.backends == wgpu::Backends::PRIMARY;
+        match Self::with_instance(wgpu::Instance::new(desc), None) {
+            Err(GpuError::NoAdapter(_)) if primary_only => {
+                // No Vulkan / Metal / DX12 adapter: try GL (noisier to probe, so second).
+                let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+                desc.backends = wgpu::Backends::SECONDARY;
+                Self::with_instance(wgpu::Instance::new(desc), None)
+            }
+            other => other,
+        }
     }
 
     /// Opens an adapter on `instance` that can present to `surface` (when given).
@@ -106,6 +114,36 @@ impl GpuContext {
             .map(|_| ())
             .map_err(|e| GpuError::Device(e.to_string()))
     }
+}
+
+/// Makes adapter probing quiet on a normal headless or X11 start, and returns `desc` with the
+/// backends to probe first.
+///
+/// Two things printed alarming lines before: Mesa's Vulkan device-select layer connects to
+/// Wayland to find the default GPU, and libwayland prints `error: XDG_RUNTIME_DIR is invalid or
+/// not set in the environment.` when there is no session at all; and probing the GL backend
+/// next to Vulkan logs EGL driver errors. So: without a Wayland display or a runtime dir
+/// (headless: no compositor to ask) the layer is switched off (`NODEVICE_SELECT=1`, unless
+/// the user set it; wgpu enumerates and ranks adapters itself), and when `WGPU_BACKEND` does not
+/// choose the backends, only the primary ones (Vulkan, Metal, DX12) are probed;
+/// [`GpuContext::new`] falls back to GL when they give no adapter.
+pub fn quiet_backends(mut desc: wgpu::InstanceDescriptor) -> wgpu::InstanceDescriptor {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let session = std::env::var_os("WAYLAND_DISPLAY").is_some()
+            || std::env::var_os("XDG_RUNTIME_DIR").is_some();
+        if !session && std::env::var_os("NODEVICE_SELECT").is_none() {
+            // SAFETY: set once (`Once`), before this process creates its first wgpu instance
+            // (the Vulkan loader reads it then); Sinew's own threads do not read or write the
+            // environment while a GPU context is being opened.
+            unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+            tracing::debug!("no Wayland session: Mesa's device-select layer disabled");
+        }
+    });
+    if std::env::var_os("WGPU_BACKEND").is_none() {
+        desc.backends = wgpu::Backends::PRIMARY;
+    }
+    desc
 }
 
 /// True when [`REQUIRE_GPU_ENV`] is set to `1`.

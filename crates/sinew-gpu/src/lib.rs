@@ -24,7 +24,7 @@ pub mod ecs;
 mod error;
 mod render;
 
-pub use context::{GpuContext, REQUIRE_GPU_ENV, require_gpu};
+pub use context::{GpuContext, REQUIRE_GPU_ENV, quiet_backends, require_gpu};
 pub use deform::{
     DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeBindMode, LatticeDesc,
     MAX_GPU_BERNSTEIN, MeshDesc, MorphDesc, SkinDesc, read_buffer, vertex_bytes,

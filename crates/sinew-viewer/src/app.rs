@@ -502,8 +502,10 @@ impl ApplicationHandler for App {
         let result = (|| -> anyhow::Result<Gpu> {
             let window = Arc::new(el.create_window(attrs).context("creating the window")?);
             let instance =
-                wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(
-                    Box::new(el.owned_display_handle()),
+                wgpu::Instance::new(sinew_gpu::quiet_backends(
+                    wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
+                        el.owned_display_handle(),
+                    )),
                 ));
             let surface = instance
                 .create_surface(window.clone())
