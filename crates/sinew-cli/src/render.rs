@@ -20,13 +20,17 @@ pub enum Skin {
     Lbs,
     /// Dual quaternion skinning.
     Dqs,
+    /// LBS (left) and DQS (right) side by side in one image twice as wide.
+    Both,
 }
 
-impl From<Skin> for SkinMethod {
-    fn from(s: Skin) -> Self {
-        match s {
-            Skin::Lbs => SkinMethod::Lbs,
-            Skin::Dqs => SkinMethod::Dqs,
+impl Skin {
+    /// The skinning methods to render, left to right.
+    fn methods(self) -> &'static [SkinMethod] {
+        match self {
+            Skin::Lbs => &[SkinMethod::Lbs],
+            Skin::Dqs => &[SkinMethod::Dqs],
+            Skin::Both => &[SkinMethod::Lbs, SkinMethod::Dqs],
         }
     }
 }
@@ -164,49 +168,67 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let deformers = Deformers::new(&ctx);
     let mut m = GpuModel::load(&ctx, &deformers, &args.model)?;
     let clip = m.clip_index(args.clip.as_deref())?;
-    m.set_method(args.skin.into());
-    m.set_pose(&ctx, clip, args.time)?;
     let (w, h) = args.size;
     let target = OffscreenTarget::new(&ctx, w, h)?;
     let mut renderer = Renderer::new(&ctx, sinew_gpu::OFFSCREEN_FORMAT);
-    // Frame the pose as deformed (a walk cycle can leave the rest bounds).
-    let (lo, hi) = m.deformed_bounds(&ctx)?;
     anyhow::ensure!(args.yaw.is_finite(), "--yaw {} is not a number", args.yaw);
-    let mut orbit = OrbitCamera::framing(lo, hi);
-    orbit.yaw = args.yaw.to_radians();
-    let camera = orbit.camera(w as f32 / h as f32);
-    let mut lines = Vec::new();
-    if args.skeleton {
-        m.skeleton_lines([1.0, 0.8, 0.2, 1.0], &mut lines);
-    }
     m.textured = !args.untextured;
     m.grid = args.grid;
-    let meshes = m.draw_meshes([0.8, 0.55, 0.35, 1.0]);
-    let mut scene = Scene::new(camera);
-    m.dress(&mut scene);
-    scene.ground = args.grid.then(|| Ground::under(lo, hi));
-    scene.clear = Some(args.background.clear);
-    scene.background = args.background.gradient;
-    scene.shading = match args.shading {
-        ShadingArg::Lit => Shading::Lit,
-        ShadingArg::Unlit => Shading::Unlit,
-        ShadingArg::Texcoords => Shading::TexCoords,
-    };
-    scene.meshes = &meshes;
-    scene.lines = &lines;
-    target.render(&ctx, &mut renderer, &scene, |_| {});
-    let rgba = target.read_rgba(&ctx)?;
-    image::save_buffer(&args.output, &rgba, w, h, image::ExtendedColorType::Rgba8)
+    let methods = args.skin.methods();
+    let mut shots = Vec::with_capacity(methods.len());
+    let mut framed = None;
+    for &method in methods {
+        m.set_method(method);
+        m.set_pose(&ctx, clip, args.time)?;
+        // Frame the pose as deformed (a walk cycle can leave the rest bounds); side-by-side
+        // shots share the first one's framing.
+        let (lo, hi) = match framed {
+            Some(b) => b,
+            None => *framed.insert(m.deformed_bounds(&ctx)?),
+        };
+        let mut orbit = OrbitCamera::framing(lo, hi);
+        orbit.yaw = args.yaw.to_radians();
+        let camera = orbit.camera(w as f32 / h as f32);
+        let mut lines = Vec::new();
+        if args.skeleton {
+            m.skeleton_lines([1.0, 0.8, 0.2, 1.0], &mut lines);
+        }
+        let meshes = m.draw_meshes([0.8, 0.55, 0.35, 1.0]);
+        let mut scene = Scene::new(camera);
+        m.dress(&mut scene);
+        scene.ground = args.grid.then(|| Ground::under(lo, hi));
+        scene.clear = Some(args.background.clear);
+        scene.background = args.background.gradient;
+        scene.shading = match args.shading {
+            ShadingArg::Lit => Shading::Lit,
+            ShadingArg::Unlit => Shading::Unlit,
+            ShadingArg::Texcoords => Shading::TexCoords,
+        };
+        scene.meshes = &meshes;
+        scene.lines = &lines;
+        target.render(&ctx, &mut renderer, &scene, |_| {});
+        shots.push(target.read_rgba(&ctx)?);
+    }
+    // Side by side: row y of the output is row y of every shot, left to right.
+    let out_w = w * shots.len() as u32;
+    let rgba: Vec<u8> = (0..h as usize)
+        .flat_map(|y| {
+            shots
+                .iter()
+                .flat_map(move |s| s[y * w as usize * 4..(y + 1) * w as usize * 4].iter().copied())
+        })
+        .collect();
+    image::save_buffer(&args.output, &rgba, out_w, h, image::ExtendedColorType::Rgba8)
         .with_context(|| format!("writing {}", args.output.display()))?;
     eprintln!(
-        "rendered {} ({}, t = {} s, {:?}) at {w}x{h} on {} -> {}",
+        "rendered {} ({}, t = {} s, {:?}) at {out_w}x{h} on {} -> {}",
         m.model.name,
         clip.map_or_else(
             || "rest pose".to_string(),
             |c| format!("clip {:?}", m.model.clips[c].name())
         ),
         args.time,
-        m.method(),
+        methods,
         ctx.describe(),
         args.output.display()
     );
