@@ -72,6 +72,10 @@ pub struct Args {
     /// Draw every part in one flat colour instead of its material.
     #[arg(long)]
     pub untextured: bool,
+    /// After the image, draw the last frame this many times more and print the median frame
+    /// time (record + submit + wait for the GPU; no readback).
+    #[arg(long, default_value_t = 0)]
+    pub bench_frames: usize,
     /// Output PNG.
     #[arg(short, long, default_value = "frame.png")]
     pub output: PathBuf,
@@ -208,6 +212,24 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scene.lines = &lines;
         target.render(&ctx, &mut renderer, &scene, |_| {});
         shots.push(target.read_rgba(&ctx)?);
+        if args.bench_frames > 0 && shots.len() == methods.len() {
+            let _span = tracing::info_span!("render_bench", frames = args.bench_frames).entered();
+            let mut ms = Vec::with_capacity(args.bench_frames);
+            for _ in 0..args.bench_frames {
+                let t = std::time::Instant::now();
+                target.render(&ctx, &mut renderer, &scene, |_| {});
+                ctx.wait()?;
+                ms.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            ms.sort_by(f64::total_cmp);
+            eprintln!(
+                "frame time: median {:.3} ms (min {:.3}, max {:.3}) over {} frames of {w}x{h}",
+                ms[ms.len() / 2],
+                ms[0],
+                ms[ms.len() - 1],
+                ms.len()
+            );
+        }
     }
     // Side by side: row y of the output is row y of every shot, left to right.
     let out_w = w * shots.len() as u32;
