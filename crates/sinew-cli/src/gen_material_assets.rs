@@ -64,7 +64,7 @@ fn scene(
                     ty: &str,
                     ct: u32,
                     minmax: Option<(Vec3, Vec3)>| {
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": data.len()}));

@@ -235,13 +235,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let out_w = w * shots.len() as u32;
     let rgba: Vec<u8> = (0..h as usize)
         .flat_map(|y| {
-            shots
-                .iter()
-                .flat_map(move |s| s[y * w as usize * 4..(y + 1) * w as usize * 4].iter().copied())
+            shots.iter().flat_map(move |s| {
+                s[y * w as usize * 4..(y + 1) * w as usize * 4]
+                    .iter()
+                    .copied()
+            })
         })
         .collect();
-    image::save_buffer(&args.output, &rgba, out_w, h, image::ExtendedColorType::Rgba8)
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    image::save_buffer(
+        &args.output,
+        &rgba,
+        out_w,
+        h,
+        image::ExtendedColorType::Rgba8,
+    )
+    .with_context(|| format!("writing {}", args.output.display()))?;
     eprintln!(
         "rendered {} ({}, t = {} s, {:?}) at {out_w}x{h} on {} -> {}",
         m.model.name,

@@ -461,7 +461,7 @@ pub fn generate_tangents(
     let n = positions.len();
     if normals.len() != n
         || uvs.len() != n
-        || indices.len() % 3 != 0
+        || !indices.len().is_multiple_of(3)
         || indices.iter().any(|&i| i as usize >= n)
     {
         return None;

@@ -501,12 +501,11 @@ impl ApplicationHandler for App {
             .with_inner_size(PhysicalSize::new(self.opts.size.0, self.opts.size.1));
         let result = (|| -> anyhow::Result<Gpu> {
             let window = Arc::new(el.create_window(attrs).context("creating the window")?);
-            let instance =
-                wgpu::Instance::new(sinew_gpu::quiet_backends(
-                    wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
-                        el.owned_display_handle(),
-                    )),
-                ));
+            let instance = wgpu::Instance::new(sinew_gpu::quiet_backends(
+                wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
+                    el.owned_display_handle(),
+                )),
+            ));
             let surface = instance
                 .create_surface(window.clone())
                 .context("creating the window surface")?;
