@@ -209,6 +209,9 @@ pub fn render_sequence(
         }
         let meshes = m.draw_meshes([0.8, 0.55, 0.35, 1.0]);
         let mut scene = Scene::new(camera);
+        m.dress(&mut scene);
+        scene.clear = Some(args.background.clear);
+        scene.background = args.background.gradient;
         scene.meshes = &meshes;
         scene.lines = &lines;
         target.render(ctx, &mut renderer, &scene, |_| {});

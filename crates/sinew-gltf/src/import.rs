@@ -102,7 +102,9 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
     for w in container.warnings.iter().chain(&repairs.warnings) {
         builder.warn(w.clone());
     }
-    builder.build(name)
+    let mut model = builder.build(name)?;
+    model.materials = crate::material::read(&root, &buffers, base, options, &builder.budget())?;
+    Ok(model)
 }
 
 /// The buffers of a model, each read (file, data URI or GLB BIN chunk) only when an accessor
@@ -259,7 +261,7 @@ impl Builder<'_> {
         )
     }
 
-    fn budget(&self) -> Budget<'_> {
+    pub(crate) fn budget(&self) -> Budget<'_> {
         Budget {
             used: &self.decoded,
             limit: self.options.max_decoded_bytes,
@@ -304,6 +306,7 @@ impl Builder<'_> {
             skins,
             animations: Vec::new(),
             warnings: Vec::new(),
+            materials: Default::default(),
         };
         self.check_instances(&mut model)?;
         self.check_skins(&mut model)?;

@@ -25,8 +25,10 @@ pub mod export;
 pub mod fuzz;
 mod import;
 mod json;
+pub mod material;
 pub mod model;
 mod source;
+pub mod texture;
 
 /// The `gltf` crate this one builds on, re-exported so tools and benchmarks can compare against
 /// it without a dependency of their own.
@@ -34,5 +36,6 @@ pub use gltf;
 
 pub use error::{ErrorKind, GltfError};
 pub use import::{from_slice, load, load_with};
+pub use material::Materials;
 pub use model::*;
 pub use source::LoadOptions;

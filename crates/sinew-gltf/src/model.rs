@@ -27,6 +27,8 @@ pub struct Model {
     /// `tracing` as a warning): skipped channels, normalised rotations, ignored skeletons...
     /// See `docs/bad-input.md`.
     pub warnings: Vec<String>,
+    /// Materials, textures (decoded images) and each primitive's material and extra streams.
+    pub materials: crate::material::Materials,
 }
 
 /// A node: a local transform, an optional mesh (+ skin) and its children.

@@ -24,12 +24,17 @@ pub mod ecs;
 mod error;
 mod render;
 
-pub use context::{GpuContext, REQUIRE_GPU_ENV, require_gpu};
+pub use context::{GpuContext, REQUIRE_GPU_ENV, quiet_backends, require_gpu};
 pub use deform::{
     DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeBindMode, LatticeDesc,
     MAX_GPU_BERNSTEIN, MeshDesc, MorphDesc, SkinDesc, read_buffer, vertex_bytes,
 };
 pub use error::GpuError;
+pub use render::gltf::{GltfMaterials, vertex_attributes};
+pub use render::{
+    AlphaMode, BACKGROUND_GRADIENT, GpuMaterial, GpuTexture, Ground, MaterialDesc, MeshLook,
+    SamplerDesc, Shading, TextureSlot, VertexAttributes, attribute_buffer,
+};
 pub use render::{
     Camera, DEPTH_FORMAT, DrawMesh, GridVertex, LineVertex, OFFSCREEN_FORMAT, OffscreenTarget,
     OrbitCamera, PointSprite, Renderer, Scene, TexturedGrid, depth_view, index_buffer,

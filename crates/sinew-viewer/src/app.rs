@@ -395,6 +395,9 @@ impl App {
         scene.grids = &grid_list;
         scene.lines = &lines;
         scene.points = &points;
+        if let (Some(m), None) = (&self.model, &self.image) {
+            m.dress(&mut scene);
+        }
         let mut encoder = gpu.ctx.device.create_command_encoder(&Default::default());
         gpu.renderer
             .render(&gpu.ctx, &mut encoder, &view, &gpu.depth, (w, h), &scene);
@@ -498,10 +501,11 @@ impl ApplicationHandler for App {
             .with_inner_size(PhysicalSize::new(self.opts.size.0, self.opts.size.1));
         let result = (|| -> anyhow::Result<Gpu> {
             let window = Arc::new(el.create_window(attrs).context("creating the window")?);
-            let instance =
-                wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle_from_env(
-                    Box::new(el.owned_display_handle()),
-                ));
+            let instance = wgpu::Instance::new(sinew_gpu::quiet_backends(
+                wgpu::InstanceDescriptor::new_with_display_handle_from_env(Box::new(
+                    el.owned_display_handle(),
+                )),
+            ));
             let surface = instance
                 .create_surface(window.clone())
                 .context("creating the window surface")?;
