@@ -109,6 +109,19 @@ pub enum CharacterError {
         /// What went wrong.
         error: String,
     },
+    /// A clip asked for by name or index that the model does not have.
+    #[error("model `{model}`: no clip {clip:?} (clips: {clips:?})")]
+    UnknownClip {
+        /// Name of the model.
+        model: String,
+        /// The name or index asked for.
+        clip: String,
+        /// The model's clip names.
+        clips: Vec<String>,
+    },
+    /// A bad sample time or rate for a bake.
+    #[error("bake: {0}")]
+    Sample(String),
     /// A bad runtime setting.
     #[error("runtime: {0}")]
     Config(String),

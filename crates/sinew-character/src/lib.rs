@@ -29,6 +29,8 @@
 
 #![forbid(unsafe_code)]
 
+#[cfg(feature = "gltf")]
+pub mod bake;
 mod chain;
 mod error;
 #[cfg(feature = "gltf")]

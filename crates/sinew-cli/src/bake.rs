@@ -6,10 +6,9 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use serde_json::json;
-use sinew_anim::LoopMode;
-use sinew_character::{CharacterInstance, CharacterModel, PlayParams};
+use sinew_character::CharacterModel;
 use sinew_deform::skin::SkinMethod;
 use sinew_gltf::Model;
 use sinew_gltf::export::{BakedFrame, BakedPrimitive, baked_glb};
@@ -57,65 +56,23 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-/// Resolves `--clip` to an animation index.
+/// Resolves `--clip` to an animation index ([`sinew_character::bake::find_clip`]).
 pub fn find_clip(model: &Model, clip: Option<&str>) -> anyhow::Result<Option<usize>> {
-    match clip {
-        None => Ok(if model.animations.is_empty() {
-            None
-        } else {
-            Some(0)
-        }),
-        Some(c) => {
-            if let Some(i) = model.animations.iter().position(|a| a.name == c) {
-                return Ok(Some(i));
-            }
-            match c.parse::<usize>() {
-                Ok(i) if i < model.animations.len() => Ok(Some(i)),
-                _ => {
-                    let names: Vec<&str> =
-                        model.animations.iter().map(|a| a.name.as_str()).collect();
-                    bail!("{}: no clip {c:?} (clips: {names:?})", model.name)
-                }
-            }
-        }
-    }
+    Ok(sinew_character::bake::find_clip(model, clip)?)
 }
 
-/// The sample times: given times clamped to the clip range, an fps grid, or all key times.
+/// The sample times ([`sinew_character::bake::sample_times`]): given times clamped to the clip
+/// range, an fps grid, or all key times.
 pub fn sample_times(
     model: &Model,
     clip: Option<usize>,
     times: Option<&[f32]>,
     fps: Option<f32>,
 ) -> anyhow::Result<Vec<f32>> {
-    let (start, end, keys) = match clip {
-        Some(c) => {
-            let a = &model.animations[c];
-            (a.start, a.end, a.key_times())
-        }
-        None => (0.0, 0.0, vec![0.0]),
-    };
-    if let Some(t) = times {
-        if let Some(bad) = t.iter().find(|t| !t.is_finite()) {
-            bail!("time {bad} is not finite");
-        }
-        return Ok(t.iter().map(|&t| t.clamp(start, end)).collect());
-    }
-    if let Some(f) = fps {
-        if !(f.is_finite() && f > 0.0) {
-            bail!("--fps must be positive, got {f}");
-        }
-        let n = ((end - start) * f).floor() as usize;
-        let mut v: Vec<f32> = (0..=n).map(|i| start + i as f32 / f).collect();
-        if v.last().is_some_and(|&l| l < end - 1e-6) {
-            v.push(end);
-        }
-        return Ok(v);
-    }
-    Ok(if keys.is_empty() { vec![start] } else { keys })
+    Ok(sinew_character::bake::sample_times(model, clip, times, fps)?)
 }
 
-/// Bakes the frames (also used by tests).
+/// Bakes the frames (also used by tests) through [`sinew_character::bake::bake_frames`].
 pub fn bake(
     model: &Model,
     clip: Option<usize>,
@@ -124,18 +81,6 @@ pub fn bake(
 ) -> anyhow::Result<Vec<BakedFrame>> {
     let _span = tracing::info_span!("bake", model = %model.name, frames = times.len()).entered();
     let character = CharacterModel::from_gltf(model, &model.name)?;
-    let mut instance = CharacterInstance::new(
-        &character,
-        0,
-        &PlayParams {
-            clip,
-            time: 0.0,
-            speed: 1.0,
-            meshes: Some(method),
-        },
-    )?;
-    // Times are absolute clip times: clamp instead of wrapping at the clip's end.
-    instance.player_mut().set_loop_mode(LoopMode::Clamp);
     let bar = indicatif::ProgressBar::new(times.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len}")
@@ -143,10 +88,7 @@ pub fn bake(
     );
     bar.set_message("baking");
     let mut frames = Vec::with_capacity(times.len());
-    for &t in times {
-        instance.player_mut().seek(t);
-        instance.evaluate();
-        instance.deform()?;
+    sinew_character::bake::bake_frames(&character, clip, times, method, |i, instance| {
         let mut primitives = Vec::with_capacity(instance.meshes().len());
         for m in instance.meshes() {
             let Some(source) = m.mesh.source else {
@@ -164,11 +106,12 @@ pub fn bake(
             });
         }
         frames.push(BakedFrame {
-            time: t,
+            time: times[i],
             primitives,
         });
         bar.inc(1);
-    }
+        Ok(())
+    })?;
     bar.finish_and_clear();
     Ok(frames)
 }

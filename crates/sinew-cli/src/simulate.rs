@@ -3,15 +3,13 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
 
-use anyhow::Context;
-use glam::{Affine3A, Vec3};
 use sinew_deform::skin::SkinMethod;
-use sinew_ecs::{
-    CharacterModel, MeshMode, PlayerAction, PlayerCommand, Runtime, RuntimeConfig, STAGES,
-    SpawnParams,
-};
+use sinew_ecs::crowd::SimulateConfig;
+/// The crowd (spawning, schedule, statistics) lives in [`sinew_ecs::crowd`], shared with
+/// Python's `sinew.simulate`.
+pub use sinew_ecs::crowd::{Setup, Stat, pick_clips, run_crowd, spawn_crowd};
+use sinew_ecs::{CharacterModel, MeshMode, STAGES};
 
 /// Skinning choice on the command line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -48,39 +46,6 @@ pub struct Args {
     /// Print one JSON object on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Mean, median and 95th percentile of a series, milliseconds.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
-pub struct Stat {
-    /// Mean.
-    pub mean: f64,
-    /// Median.
-    pub p50: f64,
-    /// 95th percentile (nearest rank).
-    pub p95: f64,
-}
-
-impl Stat {
-    /// Statistics of `samples` (sorted in place).
-    pub fn of(samples: &mut [f64]) -> Self {
-        if samples.is_empty() {
-            return Self {
-                mean: 0.0,
-                p50: 0.0,
-                p95: 0.0,
-            };
-        }
-        samples.sort_by(f64::total_cmp);
-        let rank = |q: f64| {
-            samples[((q * samples.len() as f64).ceil() as usize).clamp(1, samples.len()) - 1]
-        };
-        Self {
-            mean: samples.iter().sum::<f64>() / samples.len() as f64,
-            p50: rank(0.5),
-            p95: rank(0.95),
-        }
-    }
 }
 
 /// The result of a simulation (what `--json` prints).
@@ -124,186 +89,25 @@ pub fn load_model(path: Option<&Path>) -> anyhow::Result<Arc<CharacterModel>> {
     }
 }
 
-/// Picks the two clips to cross-fade between: "Walk" and "Run" when the model has them, else
-/// the first two; a model with one clip plays it alone (and one without clips holds its rest
-/// pose).
-pub fn pick_clips(model: &CharacterModel) -> (usize, Option<usize>) {
-    let find = |name: &str| {
-        model
-            .clips
-            .iter()
-            .position(|c| c.name().eq_ignore_ascii_case(name))
-    };
-    match (find("walk"), find("run")) {
-        (Some(w), Some(r)) => (w, Some(r)),
-        _ => (0, (model.clips.len() > 1).then_some(1)),
-    }
-}
-
-/// A deterministic number in [0, 1) from an index (splitmix64).
-pub fn unit_hash(i: u64) -> f32 {
-    let mut z = i.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^= z >> 31;
-    (z >> 40) as f32 / (1u64 << 24) as f32
-}
-
-/// Simulation settings independent of the command line.
-pub struct Setup<'a> {
-    /// Model.
-    pub model: &'a Arc<CharacterModel>,
-    /// Characters.
-    pub count: usize,
-    /// Frames to run.
-    pub frames: u64,
-    /// Meshes.
-    pub meshes: MeshMode,
-    /// Cross-fade period, seconds: each character fades to the other clip over this long,
-    /// then immediately back, so it is always blending two clips.
-    pub fade_period: f32,
-}
-
-/// Spawns `count` characters in a grid with varied clips, phases and speeds.
-pub fn spawn_crowd(rt: &mut Runtime, s: &Setup) -> anyhow::Result<Vec<sinew_ecs::Entity>> {
-    let (a, b) = pick_clips(s.model);
-    let side = (s.count as f64).sqrt().ceil().max(1.0) as usize;
-    let mut out = Vec::with_capacity(s.count);
-    for i in 0..s.count {
-        let clip = if s.model.clips.is_empty() {
-            None
-        } else if b.is_some() && i % 2 == 1 {
-            b
-        } else {
-            Some(a)
-        };
-        let dur = clip.map_or(1.0, |c| s.model.clips[c].duration()).max(1e-3);
-        let p = SpawnParams {
-            clip,
-            time: unit_hash(i as u64 * 3) * dur,
-            speed: 0.8 + 0.4 * unit_hash(i as u64 * 3 + 1),
-            transform: Affine3A::from_translation(Vec3::new(
-                (i % side) as f32 * 2.0,
-                0.0,
-                (i / side) as f32 * 2.0,
-            )),
-            meshes: s.meshes,
-            ..SpawnParams::default()
-        };
-        out.push(
-            rt.spawn(s.model, &p)
-                .with_context(|| format!("spawning character {i}"))?,
-        );
-    }
-    Ok(out)
-}
-
-/// Runs the crowd for `frames` fixed steps, cross-fading each character between its two clips
-/// on a staggered schedule, calling `on_frame` after each. Returns per-frame (total, stages)
-/// times and the joint/vertex totals.
-pub fn run_crowd(
-    rt: &mut Runtime,
-    s: &Setup,
-    characters: &[sinew_ecs::Entity],
-    mut on_frame: impl FnMut(&mut Runtime, u64),
-) -> (Vec<f64>, Vec<[f64; 8]>, u64, u64) {
-    let (a, b) = pick_clips(s.model);
-    let step = rt.step_seconds();
-    let period_frames = ((f64::from(s.fade_period) / step).round() as u64).max(1);
-    let mut frame_ms = Vec::with_capacity(s.frames as usize);
-    let mut stage_ms = Vec::with_capacity(s.frames as usize);
-    let (mut joints, mut vertices) = (0u64, 0u64);
-    let mut playing_b: Vec<bool> = (0..characters.len())
-        .map(|i| b.is_some() && i % 2 == 1)
-        .collect();
-    for f in 0..s.frames {
-        if let Some(b) = b {
-            for (i, &e) in characters.iter().enumerate() {
-                // Stagger: character i switches on frames where (f + i) % period == 0.
-                if (f + i as u64).is_multiple_of(period_frames) {
-                    playing_b[i] = !playing_b[i];
-                    let clip = if playing_b[i] { b } else { a };
-                    rt.command(PlayerCommand {
-                        character: e,
-                        action: PlayerAction::CrossFade {
-                            clip,
-                            duration: s.fade_period,
-                        },
-                    });
-                }
-            }
-        }
-        let t0 = Instant::now();
-        rt.run_frame();
-        let dt = t0.elapsed();
-        frame_ms.push(ms(dt));
-        let st = rt.stage_times();
-        stage_ms.push(st.0.map(ms));
-        let x = rt.extracted();
-        joints += x.joints as u64;
-        vertices += x.vertices as u64;
-        on_frame(rt, f);
-    }
-    (frame_ms, stage_ms, joints, vertices)
-}
-
-fn ms(d: Duration) -> f64 {
-    d.as_secs_f64() * 1e3
-}
-
-/// Peak resident set size from `/proc/self/status` (VmHWM), bytes; 0 where unavailable.
-pub fn peak_rss_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1))
-                .and_then(|kb| kb.parse::<u64>().ok())
-        })
-        .map_or(0, |kb| kb * 1024)
-}
-
-/// Runs `sinew simulate`.
+/// Runs `sinew simulate` ([`sinew_ecs::crowd::simulate`]).
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let _span =
-        tracing::info_span!("simulate", count = args.count, seconds = args.seconds).entered();
-    anyhow::ensure!(args.count > 0, "--count must be at least 1");
-    anyhow::ensure!(
-        args.seconds.is_finite() && args.seconds > 0.0,
-        "--seconds must be positive, got {}",
-        args.seconds
-    );
-    anyhow::ensure!(
-        args.hz.is_finite() && args.hz > 0.0,
-        "--hz must be positive, got {}",
-        args.hz
-    );
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    anyhow::ensure!(threads > 0, "--threads must be at least 1");
     let model = load_model(args.model.as_deref())?;
     let meshes = match args.skin {
         SkinArg::None => MeshMode::None,
         SkinArg::Lbs => MeshMode::Cpu(SkinMethod::Lbs),
         SkinArg::Dqs => MeshMode::Cpu(SkinMethod::Dqs),
     };
-    let frames = (args.seconds * args.hz).round().max(1.0) as u64;
-    let mut rt = Runtime::new(RuntimeConfig {
-        hz: args.hz,
-        threads,
-        ..RuntimeConfig::default()
-    })?;
-    let setup = Setup {
-        model: &model,
+    let config = SimulateConfig {
         count: args.count,
-        frames,
+        seconds: args.seconds,
+        hz: args.hz,
         meshes,
-        fade_period: 1.0,
+        threads,
     };
-    let characters = spawn_crowd(&mut rt, &setup)?;
-
+    let frames = (args.seconds * args.hz).round().max(1.0) as u64;
     let bar = indicatif::ProgressBar::new(frames);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -311,15 +115,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
-    let (mut frame_ms, stage_ms, joints, vertices) =
-        run_crowd(&mut rt, &setup, &characters, |_, _| bar.inc(1));
+    let r = sinew_ecs::crowd::simulate(&model, &config, |_| bar.inc(1))?;
     bar.finish_and_clear();
-
-    let total_s: f64 = frame_ms.iter().sum::<f64>() / 1e3;
     let mut stages = serde_json::Map::new();
-    for (k, name) in STAGES.iter().enumerate() {
-        let mut v: Vec<f64> = stage_ms.iter().map(|s| s[k]).collect();
-        stages.insert((*name).to_string(), serde_json::to_value(Stat::of(&mut v))?);
+    for (name, stat) in r.stages {
+        stages.insert(name.to_string(), serde_json::to_value(stat)?);
     }
     let report = Report {
         model: model.name.clone(),
@@ -330,24 +130,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         } else {
             model.vertex_count()
         },
-        frames,
+        frames: r.frames,
         hz: args.hz,
-        threads: rt.threads(),
+        threads: r.threads,
         skin: format!("{:?}", args.skin).to_lowercase(),
-        frame_ms: Stat::of(&mut frame_ms),
+        frame_ms: r.frame_ms,
         stages,
-        joints_per_s: if total_s > 0.0 {
-            joints as f64 / total_s
-        } else {
-            0.0
-        },
-        vertices_per_s: if total_s > 0.0 {
-            vertices as f64 / total_s
-        } else {
-            0.0
-        },
-        peak_rss_bytes: peak_rss_bytes(),
-        state_hash: format!("{:016x}", rt.state_hash()),
+        joints_per_s: r.joints_per_s,
+        vertices_per_s: r.vertices_per_s,
+        peak_rss_bytes: r.peak_rss_bytes,
+        state_hash: format!("{:016x}", r.state_hash),
     };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);

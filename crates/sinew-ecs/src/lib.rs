@@ -36,6 +36,7 @@
 //! characters with [`spawn_character`], and run your schedule.
 
 mod components;
+pub mod crowd;
 mod playback;
 mod runtime;
 mod sprite;
