@@ -20,8 +20,8 @@ def tasks(gltf_dir):
     sphere = str(gltf_dir / "AnimatedMorphSphere" / "AnimatedMorphSphere.gltf")
     out = []
     for clip in ("Survey", "Walk", "Run"):
-        for skin in ("lbs", "dqs"):
-            out.append({"model": fox, "clip": clip, "fps": 8, "skin": skin})
+        for skin, fps in (("lbs", 8), ("dqs", 8), ("lbs", 3)):
+            out.append({"model": fox, "clip": clip, "fps": fps, "skin": skin})
     for m in (man, fig):
         for skin in ("lbs", "dqs"):
             for fps in (5, 9):
