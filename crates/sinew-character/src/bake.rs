@@ -90,8 +90,8 @@ pub fn bake_frames(
     method: SkinMethod,
     mut frame: impl FnMut(usize, &CharacterInstance) -> Result<(), CharacterError>,
 ) -> Result<(), CharacterError> {
-    let _span = tracing::info_span!("bake_frames", model = %model.name, frames = times.len())
-        .entered();
+    let _span =
+        tracing::info_span!("bake_frames", model = %model.name, frames = times.len()).entered();
     let mut instance = CharacterInstance::new(
         model,
         0,

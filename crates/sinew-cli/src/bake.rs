@@ -69,7 +69,9 @@ pub fn sample_times(
     times: Option<&[f32]>,
     fps: Option<f32>,
 ) -> anyhow::Result<Vec<f32>> {
-    Ok(sinew_character::bake::sample_times(model, clip, times, fps)?)
+    Ok(sinew_character::bake::sample_times(
+        model, clip, times, fps,
+    )?)
 }
 
 /// Bakes the frames (also used by tests) through [`sinew_character::bake::bake_frames`].

@@ -91,9 +91,22 @@ pub fn load_model(path: Option<&Path>) -> anyhow::Result<Arc<CharacterModel>> {
 
 /// Runs `sinew simulate` ([`sinew_ecs::crowd::simulate`]).
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // Checked here too so that messages name the flags.
+    anyhow::ensure!(args.count > 0, "--count must be at least 1");
+    anyhow::ensure!(
+        args.seconds.is_finite() && args.seconds > 0.0,
+        "--seconds must be positive, got {}",
+        args.seconds
+    );
+    anyhow::ensure!(
+        args.hz.is_finite() && args.hz > 0.0,
+        "--hz must be positive, got {}",
+        args.hz
+    );
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    anyhow::ensure!(threads > 0, "--threads must be at least 1");
     let model = load_model(args.model.as_deref())?;
     let meshes = match args.skin {
         SkinArg::None => MeshMode::None,

@@ -237,8 +237,8 @@ pub fn simulate(
     config: &SimulateConfig,
     mut on_frame: impl FnMut(u64),
 ) -> Result<SimulateReport, EcsError> {
-    let _span = tracing::info_span!("simulate", count = config.count, seconds = config.seconds)
-        .entered();
+    let _span =
+        tracing::info_span!("simulate", count = config.count, seconds = config.seconds).entered();
     let bad = |m: String| Err(EcsError::Config(m));
     if config.count == 0 {
         return bad("count must be at least 1".into());
@@ -273,7 +273,13 @@ pub fn simulate(
         let mut v: Vec<f64> = stage_ms.iter().map(|s| s[k]).collect();
         (STAGES[k], Stat::of(&mut v))
     });
-    let per_s = |n: u64| if total_s > 0.0 { n as f64 / total_s } else { 0.0 };
+    let per_s = |n: u64| {
+        if total_s > 0.0 {
+            n as f64 / total_s
+        } else {
+            0.0
+        }
+    };
     Ok(SimulateReport {
         frames,
         threads: rt.threads(),

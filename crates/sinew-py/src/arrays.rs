@@ -9,7 +9,11 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 /// A numpy array of `shape` over `data` (no copy). `data.len()` must be the shape's product.
-pub fn owned<'py>(py: Python<'py>, data: Vec<f32>, shape: &[usize]) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
+pub fn owned<'py>(
+    py: Python<'py>,
+    data: Vec<f32>,
+    shape: &[usize],
+) -> PyResult<Bound<'py, PyArrayDyn<f32>>> {
     let a = ArrayD::from_shape_vec(IxDyn(shape), data)
         .map_err(|e| PyValueError::new_err(format!("internal: array of shape {shape:?}: {e}")))?;
     Ok(a.into_pyarray(py))
@@ -68,9 +72,9 @@ pub fn out_array<'py>(
     what: &str,
     shape: &[usize],
 ) -> PyResult<PyReadwriteArrayDyn<'py, f32>> {
-    let a = obj.cast::<PyUntypedArray>().map_err(|_| {
-        PyTypeError::new_err(format!("{what} must be a numpy array"))
-    })?;
+    let a = obj
+        .cast::<PyUntypedArray>()
+        .map_err(|_| PyTypeError::new_err(format!("{what} must be a numpy array")))?;
     if a.shape() != shape {
         return Err(PyValueError::new_err(format!(
             "{what} must have shape {shape:?}, got {:?}",
@@ -78,7 +82,10 @@ pub fn out_array<'py>(
         )));
     }
     let f = obj.cast::<PyArrayDyn<f32>>().map_err(|_| {
-        PyTypeError::new_err(format!("{what} must be float32, got dtype {}", dtype_name(a)))
+        PyTypeError::new_err(format!(
+            "{what} must be float32, got dtype {}",
+            dtype_name(a)
+        ))
     })?;
     if !a.is_c_contiguous() {
         return Err(PyValueError::new_err(format!(
@@ -86,7 +93,9 @@ pub fn out_array<'py>(
         )));
     }
     f.try_readwrite().map_err(|e| {
-        PyValueError::new_err(format!("{what} must be writeable and not in use elsewhere: {e}"))
+        PyValueError::new_err(format!(
+            "{what} must be writeable and not in use elsewhere: {e}"
+        ))
     })
 }
 
@@ -197,7 +206,9 @@ pub fn index_rows(obj: &Bound<'_, PyAny>, what: &str, cols: usize) -> PyResult<V
             )));
         }
         // Any integer dtype: read through Python's conversion of the flattened array.
-        obj.call_method0("ravel")?.call_method0("tolist")?.extract()?
+        obj.call_method0("ravel")?
+            .call_method0("tolist")?
+            .extract()?
     } else {
         let r: Vec<Vec<i64>> = obj.extract().map_err(|_| {
             PyTypeError::new_err(format!("{what} must be an [N, {cols}] integer array"))

@@ -38,13 +38,9 @@ pub fn bake<'py>(
     let method = crate::skin_method(skin)?;
     let clip = m.clip(clip)?;
     let given = times.map(|t| float_vector(t, "times")).transpose()?;
-    let times = sinew_character::bake::sample_times(
-        &m.gltf,
-        clip,
-        given.as_deref(),
-        fps.map(|f| f as f32),
-    )
-    .map_err(value_error)?;
+    let times =
+        sinew_character::bake::sample_times(&m.gltf, clip, given.as_deref(), fps.map(|f| f as f32))
+            .map_err(value_error)?;
 
     let character = m.character.clone();
     let meshes: Vec<_> = character
@@ -113,10 +109,7 @@ pub fn bake<'py>(
 
     let d = PyDict::new(py);
     d.set_item("model", &character.name)?;
-    d.set_item(
-        "clip",
-        clip.map(|c| m.gltf.animations[c].name.clone()),
-    )?;
+    d.set_item("clip", clip.map(|c| m.gltf.animations[c].name.clone()))?;
     d.set_item("skin", skin.to_ascii_lowercase())?;
     d.set_item("times", crate::arrays::owned(py, times, &[t])?)?;
     d.set_item("positions", positions.finish(py, &vshape)?)?;

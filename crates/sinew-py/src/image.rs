@@ -99,8 +99,8 @@ pub fn warp_image<'py>(
             Ok(o.clone())
         }
         None => {
-            let arr = numpy::ndarray::Array3::from_shape_vec((h, w, 4), raw)
-                .map_err(value_error)?;
+            let arr =
+                numpy::ndarray::Array3::from_shape_vec((h, w, 4), raw).map_err(value_error)?;
             Ok(arr.into_pyarray(py).into_any())
         }
     }
@@ -171,7 +171,7 @@ pub fn bone_heat<'py>(
     let w = py
         .detach(|| sinew_weights::bone_heat(&p, &t, &bones, joints, &options))
         .map_err(value_error)?;
-    let arr = numpy::ndarray::Array2::from_shape_vec((w.rows, w.cols), w.values)
-        .map_err(value_error)?;
+    let arr =
+        numpy::ndarray::Array2::from_shape_vec((w.rows, w.cols), w.values).map_err(value_error)?;
     Ok(arr.into_pyarray(py).into_any())
 }

@@ -25,7 +25,9 @@ fn finite(what: &str, v: f64) -> PyResult<f64> {
     if v.is_finite() {
         Ok(v)
     } else {
-        Err(PyValueError::new_err(format!("{what} must be finite, got {v}")))
+        Err(PyValueError::new_err(format!(
+            "{what} must be finite, got {v}"
+        )))
     }
 }
 
@@ -86,7 +88,12 @@ impl Instance {
     }
 
     /// Fades from the current clip to `clip` (from its time 0) over `duration` seconds.
-    fn cross_fade(&mut self, py: Python<'_>, clip: &Bound<'_, PyAny>, duration: f64) -> PyResult<()> {
+    fn cross_fade(
+        &mut self,
+        py: Python<'_>,
+        clip: &Bound<'_, PyAny>,
+        duration: f64,
+    ) -> PyResult<()> {
         let c = self.model(py).clip_required(clip)?;
         let d = finite("duration", duration)?;
         self.inner.player_mut().cross_fade(c, d as f32);
@@ -165,27 +172,32 @@ impl Instance {
 
     /// Extracts root motion from `joint` (index or name), or stops with `None`.
     #[pyo3(signature = (joint))]
-    fn set_root_motion(&mut self, py: Python<'_>, joint: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    fn set_root_motion(
+        &mut self,
+        py: Python<'_>,
+        joint: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
         let skel = &self.model(py).character.skeleton;
-        let j = match joint {
-            None => None,
-            Some(j) => {
-                if let Ok(i) = j.extract::<usize>() {
-                    if i >= skel.len() {
-                        return Err(PyValueError::new_err(format!(
-                            "joint {i} is past the skeleton's {} joints",
-                            skel.len()
-                        )));
+        let j =
+            match joint {
+                None => None,
+                Some(j) => {
+                    if let Ok(i) = j.extract::<usize>() {
+                        if i >= skel.len() {
+                            return Err(PyValueError::new_err(format!(
+                                "joint {i} is past the skeleton's {} joints",
+                                skel.len()
+                            )));
+                        }
+                        Some(i)
+                    } else {
+                        let name: String = j.extract()?;
+                        Some(skel.find(&name).ok_or_else(|| {
+                            PyValueError::new_err(format!("no joint named {name:?}"))
+                        })?)
                     }
-                    Some(i)
-                } else {
-                    let name: String = j.extract()?;
-                    Some(skel.find(&name).ok_or_else(|| {
-                        PyValueError::new_err(format!("no joint named {name:?}"))
-                    })?)
                 }
-            }
-        };
+            };
         self.inner.player_mut().set_root_motion(j);
         Ok(())
     }
@@ -291,7 +303,12 @@ impl Instance {
     #[pyo3(signature = (mesh = 0))]
     fn positions<'py>(&self, py: Python<'py>, mesh: usize) -> PyResult<Bound<'py, PyAny>> {
         let m = self.mesh(mesh)?;
-        let v: Vec<f32> = m.streams.positions.iter().flat_map(|p| p.to_array()).collect();
+        let v: Vec<f32> = m
+            .streams
+            .positions
+            .iter()
+            .flat_map(|p| p.to_array())
+            .collect();
         Ok(crate::arrays::owned(py, v, &[m.streams.positions.len(), 3])?.into_any())
     }
 
@@ -302,7 +319,12 @@ impl Instance {
         if m.streams.normals.is_empty() {
             return Ok(None);
         }
-        let v: Vec<f32> = m.streams.normals.iter().flat_map(|p| p.to_array()).collect();
+        let v: Vec<f32> = m
+            .streams
+            .normals
+            .iter()
+            .flat_map(|p| p.to_array())
+            .collect();
         Ok(Some(
             crate::arrays::owned(py, v, &[m.streams.normals.len(), 3])?.into_any(),
         ))

@@ -81,11 +81,18 @@ impl Model {
                 "clip must be a name (str) or an index (int), got None",
             ));
         }
-        self.clip(Some(clip))?.ok_or_else(|| {
-            value_error(format!("model `{}` has no clips", self.character.name))
-        })
+        self.clip(Some(clip))?
+            .ok_or_else(|| value_error(format!("model `{}` has no clips", self.character.name)))
     }
 }
+
+/// What `Model.__reduce__` hands to `Model._unpickle`: bytes, name, folder, path.
+type PickleArgs<'py> = (
+    Bound<'py, PyBytes>,
+    String,
+    Option<PathBuf>,
+    Option<PathBuf>,
+);
 
 #[pymethods]
 impl Model {
@@ -109,16 +116,18 @@ impl Model {
     /// relative URIs resolve against (`None`: only embedded data).
     #[staticmethod]
     #[pyo3(signature = (data, name = "model.glb", base = None))]
-    fn from_bytes(py: Python<'_>, data: &[u8], name: &str, base: Option<PathBuf>) -> PyResult<Self> {
+    fn from_bytes(
+        py: Python<'_>,
+        data: &[u8],
+        name: &str,
+        base: Option<PathBuf>,
+    ) -> PyResult<Self> {
         let bytes: Arc<[u8]> = data.into();
         py.detach(|| Self::from_parts(bytes, base, name, None))
     }
 
     /// Pickling: rebuilt from the same bytes, folder, name and path.
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>, String, Option<PathBuf>, Option<PathBuf>))>
-    {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, PickleArgs<'py>)> {
         let py = slf.py();
         let m = slf.get();
         let ctor = slf.get_type().getattr("_unpickle")?;
@@ -168,12 +177,7 @@ impl Model {
     #[getter]
     fn parents(&self) -> Vec<i64> {
         (0..self.character.skeleton.len())
-            .map(|i| {
-                self.character
-                    .skeleton
-                    .parent(i)
-                    .map_or(-1, |p| p as i64)
-            })
+            .map(|i| self.character.skeleton.parent(i).map_or(-1, |p| p as i64))
             .collect()
     }
 
@@ -192,7 +196,11 @@ impl Model {
     /// Clip names, in file order.
     #[getter]
     fn clip_names(&self) -> Vec<String> {
-        self.gltf.animations.iter().map(|a| a.name.clone()).collect()
+        self.gltf
+            .animations
+            .iter()
+            .map(|a| a.name.clone())
+            .collect()
     }
 
     /// The clips: a list of dicts with `name`, `index`, `start`, `end`, `duration` (seconds on
@@ -211,7 +219,12 @@ impl Model {
                 .character
                 .clips
                 .get(i)
-                .map(|c| c.events().iter().map(|e| (e.name.to_string(), e.time)).collect())
+                .map(|c| {
+                    c.events()
+                        .iter()
+                        .map(|e| (e.name.to_string(), e.time))
+                        .collect()
+                })
                 .unwrap_or_default();
             d.set_item("events", events)?;
             out.append(d)?;
@@ -229,10 +242,7 @@ impl Model {
             let d = PyDict::new(py);
             d.set_item("name", &m.name)?;
             d.set_item("vertices", m.vertex_count())?;
-            d.set_item(
-                "indices",
-                numpy::PyArray1::from_slice(py, &m.indices),
-            )?;
+            d.set_item("indices", numpy::PyArray1::from_slice(py, &m.indices))?;
             d.set_item("skinned", m.skin.is_some())?;
             d.set_item("morph_targets", m.morph.as_ref().map_or(0, |t| t.len()))?;
             d.set_item("has_normals", m.normals.is_some())?;
