@@ -37,6 +37,7 @@
 
 mod components;
 mod ik;
+pub mod crowd;
 mod playback;
 mod runtime;
 mod sprite;
