@@ -55,7 +55,7 @@ pub use components::{
 pub use playback::{AnimationEvent, PlayerCommand};
 pub use runtime::{
     CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes,
-    spawn_character,
+    insert_character, spawn_character,
 };
 pub use sinew_anim::{FiredEvent, LoopMode, RootMotion};
 /// Errors of the ECS runtime (those of building characters, plus runtime settings).

@@ -137,6 +137,30 @@ pub fn spawn_character(
     id: u64,
     p: &SpawnParams,
 ) -> Result<Entity, EcsError> {
+    let ch = world.spawn_empty().id();
+    match insert_character(world, ch, model, id, p) {
+        Ok(()) => Ok(ch),
+        Err(e) => {
+            world.despawn(ch);
+            Err(e)
+        }
+    }
+}
+
+/// [`spawn_character`] onto an existing entity (a host's own entity, e.g. a Bevy entity
+/// with its `Transform`): inserts the character's components there (replacing any it had) and
+/// spawns its mesh entities, listed in its [`CharacterMeshes`]. Mesh entities it had before
+/// are not despawned: the caller does that.
+///
+/// # Errors
+/// [`EcsError::ClipIndex`] for a clip the model does not have (nothing is inserted then).
+pub fn insert_character(
+    world: &mut World,
+    ch: Entity,
+    model: &Arc<CharacterModel>,
+    id: u64,
+    p: &SpawnParams,
+) -> Result<(), EcsError> {
     // Dual quaternions and stretches only where a DQS mesh will read them from the first
     // frame (a later switch to DQS allocates them once): a crowd without meshes keeps its
     // palettes to the matrices, contiguous with the rest of its state. The layer poses stay
@@ -149,22 +173,20 @@ pub fn spawn_character(
         model_pose,
         palettes,
     } = CharacterState::new(model, p.clip, p.time, p.speed, whole)?;
-    let ch = world
-        .spawn((
-            Character {
-                model: model.clone(),
-                id,
-            },
-            player,
-            layers,
-            pose,
-            model_pose,
-            palettes,
-            FrameState::default(),
-            p.update_rate,
-            CharacterTransform(p.transform),
-        ))
-        .id();
+    world.entity_mut(ch).insert((
+        Character {
+            model: model.clone(),
+            id,
+        },
+        player,
+        layers,
+        pose,
+        model_pose,
+        palettes,
+        FrameState::default(),
+        p.update_rate,
+        CharacterTransform(p.transform),
+    ));
     let mut meshes = Vec::new();
     if let MeshMode::Cpu(method) = p.meshes {
         for mesh in &model.meshes {
@@ -182,7 +204,7 @@ pub fn spawn_character(
         }
     }
     world.entity_mut(ch).insert(CharacterMeshes(meshes));
-    Ok(ch)
+    Ok(())
 }
 
 /// A headless Sinew world: owns the `World` and the `Schedule`, runs fixed steps.
