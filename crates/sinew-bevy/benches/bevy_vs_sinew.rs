@@ -25,7 +25,7 @@ use bevy_animation::{
     AnimatedBy, AnimationClip, AnimationPlayer, AnimationPlugin, AnimationTargetId,
 };
 use bevy_app::{App, TaskPoolOptions, TaskPoolPlugin, Update};
-use bevy_asset::{AssetPlugin, Assets};
+use bevy_asset::{AssetApp, AssetPlugin, Assets};
 use bevy_curve::sample_curves::UnevenSampleAutoCurve;
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;

@@ -11,7 +11,7 @@
 use std::time::{Duration, Instant};
 
 use bevy_app::{App, TaskPoolOptions, TaskPoolPlugin, Update};
-use bevy_asset::{AssetPlugin, AssetServer, Assets};
+use bevy_asset::{AssetApp, AssetPlugin, AssetServer, Assets};
 use bevy_ecs::prelude::*;
 use bevy_time::{TimePlugin, TimeUpdateStrategy};
 use bevy_transform::TransformPlugin;

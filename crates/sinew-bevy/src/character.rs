@@ -212,6 +212,15 @@ fn build(
             joints.len()
         ));
     }
+    if matches!(c.output, SinewOutput::DeformedMesh(_))
+        && !world.contains_resource::<Assets<Mesh>>()
+    {
+        return Err(
+            "deformed-mesh mode needs Assets<Mesh> (bevy_render's MeshPlugin, or \
+             app.init_asset::<Mesh>() in a headless app)"
+                .into(),
+        );
+    }
     let placement = world
         .get::<Transform>(e)
         .map_or(glam::Affine3A::IDENTITY, Transform::compute_affine);

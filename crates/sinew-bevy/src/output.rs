@@ -118,9 +118,11 @@ pub(crate) fn write_joints(
 /// and normals where both have them), and its bounds into [`SinewBounds`].
 pub(crate) fn write_meshes(
     mut q: Query<(&DeformedMesh, &Mesh3d, &mut SinewBounds)>,
-    mut meshes: ResMut<Assets<Mesh>>,
+    meshes: Option<ResMut<Assets<Mesh>>>,
 ) {
     let _span = tracing::trace_span!("sinew_bevy::write_meshes").entered();
+    // (Without `Assets<Mesh>` no deformed-mesh character is built: see `build_characters`.)
+    let Some(mut meshes) = meshes else { return };
     for (d, handle, mut bounds) in &mut q {
         if !d.updated {
             continue;

@@ -61,8 +61,12 @@ fn compare(file: &str, clip: &str, method: SkinMethod, frames: usize) {
     let mut evaluated_frames = 0;
     // Frames until the character is built are not evaluated; from then on each frame's step
     // is applied to the reference too.
-    for _ in 0..frames + 400 {
-        let (dt, evaluated) = common::step(&mut app, e);
+    for f in 0..frames + 400 {
+        let (dt, evaluated) = if f == 0 {
+            common::last(&app, e)
+        } else {
+            common::step(&mut app, e)
+        };
         if evaluated {
             reference.step(f64::from(dt)).unwrap();
             stepped += f64::from(dt);
@@ -80,6 +84,11 @@ fn compare(file: &str, clip: &str, method: SkinMethod, frames: usize) {
     assert!(
         (stepped - common::DT * frames as f64).abs() <= common::DT + 1e-6,
         "stepped {stepped} s in {frames} frames"
+    );
+    assert_eq!(
+        app.world().get::<sinew_ecs::Character>(e).unwrap().id,
+        0,
+        "the character was built once"
     );
     let mesh_entities = app.world().get::<CharacterMeshes>(e).unwrap().0.clone();
     assert_eq!(mesh_entities.len(), model.meshes.len());

@@ -54,8 +54,12 @@ fn check(file: &str, clip: &str, placement: Transform, threads: usize) {
     )
     .unwrap();
     let mut evaluated = 0;
-    for _ in 0..500 {
-        let (dt, ev) = common::step(&mut app, e);
+    for f in 0..500 {
+        let (dt, ev) = if f == 0 {
+            common::last(&app, e)
+        } else {
+            common::step(&mut app, e)
+        };
         if ev {
             reference.step(f64::from(dt)).unwrap();
             evaluated += 1;

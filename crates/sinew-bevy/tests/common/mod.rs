@@ -7,7 +7,7 @@ use std::path::Path;
 use std::time::Duration;
 
 use bevy_app::{App, TaskPoolOptions, TaskPoolPlugin};
-use bevy_asset::{AssetPlugin, Assets, Handle};
+use bevy_asset::{AssetApp, AssetPlugin, Assets, Handle};
 use bevy_ecs::prelude::*;
 use bevy_time::{TimePlugin, TimeUpdateStrategy};
 use bevy_transform::TransformPlugin;
@@ -67,14 +67,20 @@ pub fn max_dist(a: &[glam::Vec3], b: &[glam::Vec3]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// Runs `app.update()` and returns the Sinew step of that frame and whether `character` was
-/// evaluated in it.
-pub fn step(app: &mut App, character: Entity) -> (f32, bool) {
-    app.update();
+/// The Sinew step of the last update and whether `character` was evaluated in it (a
+/// character can be built and evaluated in the update that finished loading its model).
+pub fn last(app: &App, character: Entity) -> (f32, bool) {
     let dt = app.world().resource::<sinew_ecs::SinewClock>().dt;
     let evaluated = app
         .world()
         .get::<sinew_ecs::FrameState>(character)
         .is_some_and(|f| f.evaluate);
     (dt, evaluated)
+}
+
+/// Runs `app.update()` and returns the Sinew step of that frame and whether `character` was
+/// evaluated in it.
+pub fn step(app: &mut App, character: Entity) -> (f32, bool) {
+    app.update();
+    last(app, character)
 }
