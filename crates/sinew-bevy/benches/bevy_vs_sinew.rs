@@ -155,11 +155,7 @@ fn sinew_app(model: &Arc<CharacterModel>, n: usize, output: SinewOutput) -> App 
 }
 
 /// Bevy's clip of glTF animation `a`, its curves targeting the nodes by name path.
-fn bevy_clip(
-    g: &sinew_gltf::Model,
-    a: &sinew_gltf::Animation,
-    ids: &[AnimationTargetId],
-) -> AnimationClip {
+fn bevy_clip(a: &sinew_gltf::Animation, ids: &[AnimationTargetId]) -> AnimationClip {
     let mut clip = AnimationClip::default();
     for c in &a.channels {
         let id = ids[c.node];
@@ -213,7 +209,6 @@ fn bevy_clip(
             sinew_gltf::Property::Weights => {}
         }
     }
-    let _ = g;
     clip
 }
 
@@ -234,10 +229,7 @@ fn bevy_app(g: &sinew_gltf::Model, n: usize) -> App {
         })
         .collect();
     let find = |name: &str| g.animations.iter().find(|a| a.name == name).unwrap();
-    let (walk, run) = (
-        bevy_clip(g, find("Walk"), &ids),
-        bevy_clip(g, find("Run"), &ids),
-    );
+    let (walk, run) = (bevy_clip(find("Walk"), &ids), bevy_clip(find("Run"), &ids));
     let (walk_len, run_len) = (walk.duration(), run.duration());
     let mut clips = app.world_mut().resource_mut::<Assets<AnimationClip>>();
     let (walk, run) = (clips.add(walk), clips.add(run));
@@ -293,6 +285,9 @@ fn bevy_app(g: &sinew_gltf::Model, n: usize) -> App {
     app
 }
 
+/// Builds one case's app.
+type MakeApp<'a> = Box<dyn Fn() -> App + 'a>;
+
 fn bench(c: &mut Criterion) {
     let t = threads();
     let path = sinew_testdata::gltf("Fox/Fox.glb");
@@ -303,7 +298,7 @@ fn bench(c: &mut Criterion) {
     group.warm_up_time(Duration::from_secs(1));
     group.measurement_time(Duration::from_secs(4));
     for n in counts() {
-        let cases: [(&str, Box<dyn Fn() -> App>); 4] = [
+        let cases: [(&str, MakeApp<'_>); 4] = [
             ("bevy_animation", Box::new(|| bevy_app(&g, n))),
             (
                 "sinew_joints",
