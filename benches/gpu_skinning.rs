@@ -49,6 +49,7 @@ fn bench(c: &mut Criterion) {
         joints: &j,
         weights: &w,
         palette_len: JOINTS,
+        cor_centres: None,
     };
     let desc = MeshDesc {
         positions: &p,

@@ -1,4 +1,5 @@
-//! Skinning throughput: LBS and DQS over 100,000 vertices, 64 joints, 4 influences, positions
+//! Skinning throughput: LBS, DQS and CoR (centre-of-rotation, `docs/cor.md`; its centres are
+//! random points here, which does not change the work) over 100,000 vertices, 64 joints, 4 influences, positions
 //! and normals, on one thread and on all rayon threads, against a memcpy of the same bytes the
 //! kernels touch (72 B per vertex: position, normal, 4 weights and 4 u16 joints in; position and
 //! normal out — the memcpy copies a 72 B/vertex buffer). `lbs_1t`/`dqs_1t` run the automatic
@@ -102,7 +103,15 @@ impl Bench {
                 weights.push(wi / sum);
             }
         }
-        let binding = SkinBinding::new(K, joints, weights, JOINTS).expect("valid benchmark rig");
+        let mut binding =
+            SkinBinding::new(K, joints, weights, JOINTS).expect("valid benchmark rig");
+        binding
+            .set_cor_centres(
+                (0..VERTICES)
+                    .map(|_| Vec3::new(rng.s(), rng.s(), rng.s()))
+                    .collect(),
+            )
+            .expect("finite CoR centres");
         let ozz_weights = binding
             .weights()
             .chunks(K)
@@ -192,23 +201,26 @@ enum Job {
 
 /// Every job, named as criterion reports it.
 fn jobs() -> Vec<(String, Job)> {
-    use SkinMethod::{Dqs, Lbs};
+    use SkinMethod::{Cor, Dqs, Lbs};
     let threads = rayon::current_num_threads();
     let mut v = vec![("memcpy_72B_per_vertex".to_string(), Job::Memcpy)];
     for (name, method, backend) in [
         ("lbs_1t", Lbs, Backend::Auto),
         ("dqs_1t", Dqs, Backend::Auto),
+        ("cor_1t", Cor, Backend::Auto),
         ("lbs_1t_avx2", Lbs, Backend::Avx2),
         ("dqs_1t_avx2", Dqs, Backend::Avx2),
+        ("cor_1t_avx2", Cor, Backend::Avx2),
         ("lbs_1t_scalar", Lbs, Backend::Scalar),
         ("dqs_1t_scalar", Dqs, Backend::Scalar),
+        ("cor_1t_scalar", Cor, Backend::Scalar),
         ("lbs_1t_sse2", Lbs, Backend::Sse2),
         ("dqs_1t_sse2", Dqs, Backend::Sse2),
     ] {
         v.push((name.to_string(), Job::Skin(method, backend, false)));
     }
     v.push(("ozz_loop_lbs_1t".to_string(), Job::Ozz));
-    for (name, method) in [("lbs_par", Lbs), ("dqs_par", Dqs)] {
+    for (name, method) in [("lbs_par", Lbs), ("dqs_par", Dqs), ("cor_par", Cor)] {
         v.push((
             format!("{name}_{threads}t"),
             Job::Skin(method, Backend::Auto, true),
@@ -266,10 +278,12 @@ fn interleaved_mode(rounds: usize) {
         );
     }
     println!(
-        "DQS / LBS: {:.2} (AVX2 build {:.2}); all threads / 1 thread (see the module doc): \
-         LBS {:.2}×, DQS {:.2}×",
+        "DQS / LBS: {:.2} (AVX2 build {:.2}); CoR / DQS: {:.2} (AVX2 build {:.2}); \
+         all threads / 1 thread (see the module doc): LBS {:.2}×, DQS {:.2}×",
         of("dqs_1t") / of("lbs_1t"),
         of("dqs_1t_avx2") / of("lbs_1t_avx2"),
+        of("cor_1t") / of("dqs_1t"),
+        of("cor_1t_avx2") / of("dqs_1t_avx2"),
         of("lbs_1t") / of("lbs_par"),
         of("dqs_1t") / of("dqs_par"),
     );

@@ -12,7 +12,7 @@ struct Instance {
     joint_count: u32,
     influence_offset: u32,  // first (joint, weight) pair of this instance
     influences: u32,        // K, influences per vertex (0 = not skinned)
-    method: u32,            // 0 = LBS, 1 = DQS
+    method: u32,            // 0 = LBS, 1 = DQS, 2 = CoR
     stretch: u32,           // 1 = DQS two-phase (palette has scale/shear)
     morph_offset: u32,      // first delta of this instance (target-major)
     morph_count: u32,       // number of morph targets (0 = none)

@@ -3,6 +3,10 @@
 // M_j = [R_j S_j | t_j] is blended linearly on the rest vertex, then DQS with (R_j, t_j).
 // Normals: LBS and the stretch use the cofactor (inverse transpose) of the blended 3x3;
 // DQS rotates by the blended rotation.
+// CoR (Le & Hodgins 2016, docs/cor.md eqs. 4-6): the DQS rotation R (sign-aligned blend of the
+// joints' rotation quaternions, normalised), the translation from the LBS transform of the
+// vertex's precomputed centre of rotation c: v' = R S (v - c) + (Σ w_j M_j) c, S the blended
+// stretch (identity for rigid palettes); normals by S's cofactor, then R.
 
 /// One palette entry: the affine matrix (rows), its rigid part as a dual quaternion (x, y, z, w),
 /// and the stretch S_j (rows).
@@ -24,7 +28,9 @@ struct Joint {
 // (joint index, bitcast weight) pairs, K per vertex.
 @group(0) @binding(4) var<storage, read> influences: array<vec2<u32>>;
 @group(0) @binding(5) var<storage, read> palette: array<Joint>;
-@group(0) @binding(6) var<uniform> params: Params;
+// CoR centres of rotation, one per batch vertex (xyz; w unused).
+@group(0) @binding(6) var<storage, read> centres: array<vec4<f32>>;
+@group(0) @binding(7) var<uniform> params: Params;
 
 fn lbs(inst: Instance, base: u32, p: vec3<f32>, n: vec3<f32>) -> Vertex {
     var r0 = vec4<f32>(0.0);
@@ -102,6 +108,55 @@ fn dqs(inst: Instance, base: u32, p_in: vec3<f32>, n_in: vec3<f32>) -> Vertex {
     return Vertex(vec4<f32>(q, 1.0), vec4<f32>(safe_normalize(m, n), 0.0));
 }
 
+fn cor(inst: Instance, base: u32, v: u32, p_in: vec3<f32>, n_in: vec3<f32>) -> Vertex {
+    var pivot = 0u;
+    var best = -1.0;
+    for (var k = 0u; k < inst.influences; k = k + 1u) {
+        let w = bitcast<f32>(influences[base + k].y);
+        if (w > best) {
+            best = w;
+            pivot = k;
+        }
+    }
+    let pivot_real = palette[inst.joint_offset + influences[base + pivot].x].real;
+    var b0 = vec4<f32>(0.0);
+    var r0 = vec4<f32>(0.0);
+    var r1 = vec4<f32>(0.0);
+    var r2 = vec4<f32>(0.0);
+    var s0 = vec3<f32>(0.0);
+    var s1 = vec3<f32>(0.0);
+    var s2 = vec3<f32>(0.0);
+    for (var k = 0u; k < inst.influences; k = k + 1u) {
+        let inf = influences[base + k];
+        let w = bitcast<f32>(inf.y);
+        if (w != 0.0) {
+            let j = palette[inst.joint_offset + inf.x];
+            b0 = b0 + select(w, -w, dot(j.real, pivot_real) < 0.0) * j.real;
+            r0 = r0 + w * j.m0;
+            r1 = r1 + w * j.m1;
+            r2 = r2 + w * j.m2;
+            if (inst.stretch != 0u) {
+                s0 = s0 + w * j.s0.xyz;
+                s1 = s1 + w * j.s1.xyz;
+                s2 = s2 + w * j.s2.xyz;
+            }
+        }
+    }
+    let c = centres[v].xyz;
+    let ch = vec4<f32>(c, 1.0);
+    let lc = vec3<f32>(dot(r0, ch), dot(r1, ch), dot(r2, ch));
+    var d = p_in - c;
+    var n = n_in;
+    if (inst.stretch != 0u) {
+        d = vec3<f32>(dot(s0, d), dot(s1, d), dot(s2, d));
+        n = safe_normalize(cofactor_apply(s0, s1, s2, n_in), n_in);
+    }
+    let q = b0 / length(b0);
+    let pos = quat_rotate(q.xyz, q.w, d) + lc;
+    let m = quat_rotate(q.xyz, q.w, n);
+    return Vertex(vec4<f32>(pos, 1.0), vec4<f32>(safe_normalize(m, n), 0.0));
+}
+
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let v = vertex_index(gid, params);
@@ -117,6 +172,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let base = inst.influence_offset + (v - inst.vertex_offset) * inst.influences;
     if (inst.method == 1u) {
         dst[v] = dqs(inst, base, vin.position.xyz, vin.normal.xyz);
+    } else if (inst.method == 2u) {
+        dst[v] = cor(inst, base, v, vin.position.xyz, vin.normal.xyz);
     } else {
         dst[v] = lbs(inst, base, vin.position.xyz, vin.normal.xyz);
     }

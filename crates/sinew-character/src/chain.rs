@@ -134,6 +134,7 @@ impl Deformer {
             Self::Morph => "morph",
             Self::Skin(SkinMethod::Lbs) => "skin (LBS)",
             Self::Skin(SkinMethod::Dqs) => "skin (DQS)",
+            Self::Skin(SkinMethod::Cor) => "skin (CoR)",
             Self::Rigid => "rigid",
             Self::Lattice(_) => "lattice",
             Self::Warp(_) => "warp",
@@ -182,6 +183,9 @@ impl Deformer {
                 let (Some((_, binding)), Some(palette)) = (&ctx.mesh.skin, ctx.palette) else {
                     return Err(err(format!("mesh `{}` has no skin", ctx.mesh.name)));
                 };
+                if *method == SkinMethod::Cor && binding.cor_centres().is_none() {
+                    bind_cor(ctx.mesh, binding).map_err(|e| err(e.to_string()))?;
+                }
                 let mut output = output;
                 skin::skin(*method, binding, palette, &input, &mut output)
                     .map_err(|e| err(e.to_string()))
@@ -189,6 +193,27 @@ impl Deformer {
             Self::Custom(d) => d.deform(ctx, input, output),
         }
     }
+}
+
+/// Computes `binding`'s CoR centres from `mesh`'s rest triangles (once: the binding caches
+/// them). A non-indexed triangle list uses its vertices in threes; a mesh of another topology
+/// has no triangles, so its vertices keep their rest positions as centres (CoR then equals LBS
+/// there), with a warning.
+pub fn bind_cor(mesh: &MeshAsset, binding: &skin::SkinBinding) -> Result<(), skin::SkinError> {
+    let _span = tracing::info_span!("bind_cor", mesh = %mesh.name).entered();
+    let sequential: Vec<u32>;
+    let indices: &[u32] = match mesh.topology {
+        crate::model::Topology::Triangles if mesh.indices.is_empty() => {
+            sequential = (0..(mesh.positions.len() / 3 * 3) as u32).collect();
+            &sequential
+        }
+        crate::model::Topology::Triangles => &mesh.indices,
+        _ => {
+            tracing::warn!(mesh = %mesh.name, "CoR on a mesh without triangles: centres = rest positions (LBS)");
+            &[]
+        }
+    };
+    binding.bind_cor(&mesh.positions, indices).map(|_| ())
 }
 
 /// Who runs a mesh's stack.
@@ -248,13 +273,15 @@ impl DeformerStack {
     }
 
     /// Whether running this stack may read the palette's dual quaternions or stretches (a DQS
-    /// skin, a custom deformer, or an external backend), so the Palette set must compute them.
+    /// or CoR skin, a custom deformer, or an external backend), so the Palette set must compute them.
     pub fn needs_full_palette(&self) -> bool {
         self.backend == DeformBackend::External
-            || self
-                .stages
-                .iter()
-                .any(|s| matches!(s, Deformer::Skin(SkinMethod::Dqs) | Deformer::Custom(_)))
+            || self.stages.iter().any(|s| {
+                matches!(
+                    s,
+                    Deformer::Skin(SkinMethod::Dqs | SkinMethod::Cor) | Deformer::Custom(_)
+                )
+            })
     }
 
     /// The skinning method of the first skinning stage, if any.

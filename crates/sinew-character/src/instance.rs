@@ -85,7 +85,7 @@ impl CharacterInstance {
         id: u64,
         params: &PlayParams,
     ) -> Result<Self, CharacterError> {
-        let whole = params.meshes == Some(SkinMethod::Dqs);
+        let whole = params.meshes.is_some_and(SkinMethod::needs_dual_quats);
         let state = CharacterState::new(model, params.clip, params.time, params.speed, whole)?;
         let meshes = match params.meshes {
             None => Vec::new(),

@@ -42,7 +42,7 @@ mod warp_stage;
 
 pub use chain::{
     DeformBackend, DeformContext, Deformer, DeformerError, DeformerStack, MeshDeformer, Streams,
-    StreamsMut, StreamsRef,
+    StreamsMut, StreamsRef, bind_cor,
 };
 pub use error::CharacterError;
 pub use instance::{CharacterInstance, MeshInstance, PlayParams};

@@ -21,6 +21,8 @@ pub enum Skin {
     Lbs,
     /// Dual quaternion skinning.
     Dqs,
+    /// Centre-of-rotation skinning (Le & Hodgins 2016).
+    Cor,
 }
 
 /// Output format.
@@ -184,7 +186,7 @@ pub fn frames_json(
     json!({
         "model": model.name,
         "clip": clip.map_or(String::new(), |c| model.animations[c].name.clone()),
-        "skin": if method == SkinMethod::Dqs { "dqs" } else { "lbs" },
+        "skin": method.name(),
         "frames": frames.iter().map(|f| json!({
             "time": f.time,
             "primitives": f.primitives.iter().map(|p| json!({
@@ -206,6 +208,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let method = match args.skin {
         Skin::Lbs => SkinMethod::Lbs,
         Skin::Dqs => SkinMethod::Dqs,
+        Skin::Cor => SkinMethod::Cor,
     };
     let frames = bake(&model, clip, &times, method)?;
     let bytes = match args.format {

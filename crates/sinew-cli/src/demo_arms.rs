@@ -1,9 +1,11 @@
-//! Demo section "arms": the candy-wrapper comparison of LBS and DQS on the procedural arms.
+//! Demo section "arms": the candy-wrapper comparison of LBS, DQS and centre-of-rotation
+//! skinning (CoR, Le & Hodgins 2016) on the procedural arms.
 //!
 //! Twists the twist arm from 0° to 180° and bends the bent arm from 0° to 120° over 30 frames
-//! each, skins both with LBS and DQS, prints per frame the minimum cross-section radius / r
-//! and the enclosed volume / rest volume for each method, and writes the last frame's meshes as
-//! `twist_lbs.obj`, `twist_dqs.obj`, `bend_lbs.obj`, `bend_dqs.obj`.
+//! each, skins both with LBS, DQS and CoR, prints per frame the minimum cross-section radius /
+//! r, the enclosed volume / rest volume and the bulge (largest distance outside the posed rest
+//! envelope, the union of the two bones' capsules of radius r, in units of r) for each method,
+//! and writes the last frame's meshes as `twist_{lbs,dqs,cor}.obj` and `bend_{lbs,dqs,cor}.obj`.
 
 use std::io::Write;
 use std::path::Path;
@@ -35,6 +37,9 @@ impl ArmSkinner {
     fn new(rig: ArmRig) -> anyhow::Result<Self> {
         let binding = SkinBinding::new(rig.influences, rig.joints.clone(), rig.weights.clone(), 2)
             .context("binding the procedural arm")?;
+        binding
+            .bind_cor(&rig.positions, &rig.indices)
+            .context("CoR centres of the procedural arm")?;
         let rest_volume = rig.enclosed_volume(&rig.positions);
         Ok(Self {
             rig,
@@ -70,11 +75,13 @@ impl ArmSkinner {
         Ok(())
     }
 
-    /// (min cross-section radius / r, volume / rest volume).
-    fn measure(&self, s: &Skinned) -> (f32, f32) {
+    /// (min cross-section radius / r, volume / rest volume, bulge / r) at a pose whose forearm
+    /// points along `dir`.
+    fn measure(&self, s: &Skinned, dir: Vec3) -> (f32, f32, f32) {
         (
             self.rig.min_cross_section_radius(&s.positions) / self.rig.radius,
             self.rig.enclosed_volume(&s.positions) / self.rest_volume,
+            bulge(&self.rig, dir, &s.positions) / self.rig.radius,
         )
     }
 }
@@ -91,39 +98,64 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
     for (name, rig, max_deg, pose_fn) in cases {
         let mut sk = ArmSkinner::new(rig)?;
         let n = sk.rig.positions.len();
-        let mut lbs = Skinned {
+        let blank = || Skinned {
             positions: vec![Vec3::ZERO; n],
             normals: vec![Vec3::ZERO; n],
         };
-        let mut dqs = Skinned {
-            positions: vec![Vec3::ZERO; n],
-            normals: vec![Vec3::ZERO; n],
-        };
+        let mut skinned = [blank(), blank(), blank()];
         println!(
-            "\n{name} arm (r = {} m, {} vertices), 0° to {max_deg}°",
+            "\n{name} arm (r = {} m, {} vertices), 0° to {max_deg}°; bulge = max distance outside the rest envelope / r",
             sk.rig.radius, n
         );
-        println!(
-            "{:>5} {:>8} | {:>12} {:>12} | {:>12} {:>12}",
-            "frame", "angle", "LBS r_min/r", "LBS V/V0", "DQS r_min/r", "DQS V/V0"
-        );
+        let mut head = format!("{:>5} {:>8}", "frame", "angle");
+        for m in SkinMethod::ALL {
+            let m = m.name().to_uppercase();
+            head += &format!(
+                " | {:>10} {:>9} {:>9}",
+                format!("{m} r_min/r"),
+                format!("{m} V/V0"),
+                format!("{m} bulge")
+            );
+        }
+        println!("{head}");
         for frame in 0..FRAMES {
             let deg = max_deg * frame as f32 / (FRAMES - 1) as f32;
             let pose = pose_fn(deg.to_radians());
-            sk.skin(&pose, SkinMethod::Lbs, &mut lbs)?;
-            sk.skin(&pose, SkinMethod::Dqs, &mut dqs)?;
-            let (lr, lv) = sk.measure(&lbs);
-            let (dr, dv) = sk.measure(&dqs);
-            println!("{frame:>5} {deg:>7.1}° | {lr:>12.4} {lv:>12.4} | {dr:>12.4} {dv:>12.4}");
+            // The forearm's direction: +x rotated by the bend (the twist keeps it on +x).
+            let dir = pose[1].transform_vector3(Vec3::X);
+            let mut row = format!("{frame:>5} {deg:>7.1}°");
+            for (m, out) in SkinMethod::ALL.into_iter().zip(skinned.iter_mut()) {
+                sk.skin(&pose, m, out)?;
+                let (r, v, b) = sk.measure(out, dir);
+                row += &format!(" | {r:>10.4} {v:>9.4} {b:>9.4}");
+            }
+            println!("{row}");
         }
-        for (method, s) in [("lbs", &lbs), ("dqs", &dqs)] {
-            let path = out.join(format!("{name}_{method}.obj"));
+        for (method, s) in SkinMethod::ALL.into_iter().zip(&skinned) {
+            let path = out.join(format!("{name}_{}.obj", method.name()));
             write_obj(&path, &s.positions, &s.normals, &sk.rig.indices)
                 .with_context(|| format!("writing {}", path.display()))?;
             println!("wrote {}", path.display());
         }
     }
     Ok(())
+}
+
+/// Largest distance of a vertex outside the posed rest envelope of the arm: the union of the
+/// capsules of radius r around the upper arm (origin to elbow) and the forearm (from the elbow
+/// along `dir`, half the arm's length).
+pub fn bulge(rig: &ArmRig, dir: Vec3, positions: &[Vec3]) -> f32 {
+    let elbow = Vec3::new(rig.length / 2.0, 0.0, 0.0);
+    let hand = elbow + dir.normalize_or_zero() * rig.length / 2.0;
+    let seg = |p: Vec3, a: Vec3, b: Vec3| {
+        let ab = b - a;
+        let t = ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0);
+        (p - (a + ab * t)).length()
+    };
+    positions
+        .iter()
+        .map(|&p| (seg(p, Vec3::ZERO, elbow).min(seg(p, elbow, hand)) - rig.radius).max(0.0))
+        .fold(0.0, f32::max)
 }
 
 /// Writes a triangle mesh with per-vertex normals as Wavefront OBJ.

@@ -47,6 +47,7 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
         joints: &rig.joints,
         weights: &rig.weights,
         palette_len: 2,
+        cor_centres: None,
     };
     let mesh = MeshDesc {
         positions: &rig.positions,

@@ -22,6 +22,8 @@ pub enum SkinArg {
     Lbs,
     /// Dual quaternion skinning on the CPU.
     Dqs,
+    /// Centre-of-rotation skinning on the CPU.
+    Cor,
 }
 
 /// Arguments of `sinew simulate`.
@@ -288,6 +290,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         SkinArg::None => MeshMode::None,
         SkinArg::Lbs => MeshMode::Cpu(SkinMethod::Lbs),
         SkinArg::Dqs => MeshMode::Cpu(SkinMethod::Dqs),
+        SkinArg::Cor => MeshMode::Cpu(SkinMethod::Cor),
     };
     let frames = (args.seconds * args.hz).round().max(1.0) as u64;
     let mut rt = Runtime::new(RuntimeConfig {

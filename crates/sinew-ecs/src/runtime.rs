@@ -141,7 +141,7 @@ pub fn spawn_character(
     // frame (a later switch to DQS allocates them once): a crowd without meshes keeps its
     // palettes to the matrices, contiguous with the rest of its state. The layer poses stay
     // empty until the unfused path first samples into them (the fused path never does).
-    let whole = matches!(p.meshes, MeshMode::Cpu(SkinMethod::Dqs));
+    let whole = matches!(p.meshes, MeshMode::Cpu(m) if m.needs_dual_quats());
     let CharacterState {
         player,
         layers,

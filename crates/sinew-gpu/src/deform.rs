@@ -1,4 +1,4 @@
-//! Batched compute deformers: morph → skin (LBS | DQS, two-phase for stretch) → lattice.
+//! Batched compute deformers: morph → skin (LBS | DQS | CoR, two-phase for stretch) → lattice.
 //!
 //! A [`DeformBatch`] holds many mesh instances in a few big buffers that are created once:
 //! rest vertices, influences, morph deltas, lattice box coordinates, and the per-frame inputs
@@ -70,6 +70,9 @@ pub struct SkinDesc<'a> {
     pub weights: &'a [f32],
     /// Number of palette entries the mesh's palettes have.
     pub palette_len: usize,
+    /// CoR centres of rotation, one per vertex (`SkinBinding::cor_centres`), when the mesh
+    /// may be skinned with `SkinMethod::Cor`.
+    pub cor_centres: Option<&'a [Vec3]>,
 }
 
 /// Morph targets of a mesh: per target, one delta per vertex.
@@ -144,6 +147,8 @@ pub struct InstanceInfo {
     pub morph_targets: usize,
     /// Lattice control points of the instance.
     pub control_points: usize,
+    /// Whether the instance has CoR centres (so `SkinMethod::Cor` may be chosen).
+    pub cor: bool,
 }
 
 /// Many mesh instances deformed together on the GPU (see the module docs).
@@ -214,6 +219,8 @@ impl DeformBatch {
         let mut rest = Vec::new();
         let mut vertex_instance = Vec::new();
         let mut influences: Vec<[u32; 2]> = Vec::new();
+        // CoR centres per batch vertex; filled only when some mesh has them.
+        let mut centres: Vec<[f32; 4]> = Vec::new();
         let mut deltas: Vec<GpuVertex> = Vec::new();
         let mut coords: Vec<[f32; 4]> = Vec::new();
         let mut lattices: Vec<GpuLattice> = Vec::with_capacity(meshes.len());
@@ -241,6 +248,7 @@ impl DeformBatch {
                 palette_len: 0,
                 morph_targets: 0,
                 control_points: 0,
+                cor: false,
             };
             rest.extend(
                 m.positions
@@ -330,6 +338,18 @@ impl DeformBatch {
                         .zip(sd.weights)
                         .map(|(&j, &w)| [j as u32, w.to_bits()]),
                 );
+                if let Some(c) = sd.cor_centres {
+                    if c.len() != n {
+                        return Err(invalid(
+                            mi,
+                            format!("{} CoR centres for {n} vertices", c.len()),
+                        ));
+                    }
+                    check_finite(mi, "CoR centres", c)?;
+                    centres.resize(rest.len() - n, [0.0; 4]);
+                    centres.extend(c.iter().map(|p| [p.x, p.y, p.z, 0.0]));
+                    info.cor = true;
+                }
                 joints += sd.palette_len;
                 info.palette_len = sd.palette_len;
                 any_skin = true;
@@ -399,6 +419,12 @@ impl DeformBatch {
             ctx,
             "influences",
             bytemuck::cast_slice(&influences),
+            U::empty(),
+        );
+        let centre_buf = storage(
+            ctx,
+            "cor_centres",
+            bytemuck::cast_slice(&centres),
             U::empty(),
         );
         let delta_buf = storage(
@@ -471,7 +497,10 @@ impl DeformBatch {
             };
             let (pipeline, extra): (&wgpu::ComputePipeline, Vec<&wgpu::Buffer>) = match *name {
                 "morph" => (&deformers.morph, vec![&delta_buf, &morph_weight_buf]),
-                "skin" => (&deformers.skin, vec![&influence_buf, &palette_buf]),
+                "skin" => (
+                    &deformers.skin,
+                    vec![&influence_buf, &palette_buf, &centre_buf],
+                ),
                 _ => (
                     &deformers.lattice,
                     vec![&lattice_buf, &coord_buf, &displacement_buf],

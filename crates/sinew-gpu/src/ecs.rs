@@ -4,7 +4,7 @@
 //!
 //! Per frame: run the schedule, then [`GpuBackend::run`]; draw from [`GpuBackend::batch`]'s
 //! output buffer with each mesh's [`GpuBackend::vertices`] range. The stack's morph, skin
-//! (and its LBS/DQS choice, switchable at run time) and lattice stages are honoured, in that
+//! (and its LBS/DQS/CoR choice, switchable at run time; CoR centres are computed at adoption) and lattice stages are honoured, in that
 //! order, with one dispatch per stage for every adopted mesh:
 //!
 //! - a [`Deformer::Rigid`] stage (an unskinned mesh placed by its joint, `ModelPose[joint]`)
@@ -62,6 +62,8 @@ struct Prepared {
     influences: usize,
     palette_len: usize,
     skinned: bool,
+    /// CoR centres of rotation (skinned meshes with triangles; computed once per binding).
+    cor_centres: Option<Vec<Vec3>>,
     rigid: Option<u16>,
     position_deltas: Vec<Vec<Vec3>>,
     normal_deltas: Option<Vec<Vec<Vec3>>>,
@@ -112,6 +114,7 @@ impl GpuBackend {
                     joints: &p.joints,
                     weights: &p.weights,
                     palette_len: p.palette_len,
+                    cor_centres: p.cor_centres.as_deref(),
                 }),
                 lattice: p.lattice.as_ref().map(|(lattice, bind)| LatticeDesc {
                     lattice,
@@ -303,6 +306,15 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
         ),
         _ => (Vec::new(), Vec::new(), 0, 0, false),
     };
+    // CoR centres for every skinned mesh, so the method can be switched to CoR at run time.
+    let cor_centres = match &mesh.skin {
+        Some((_, b)) if skinned && rigid.is_none() => {
+            sinew_ecs::character::bind_cor(mesh, b)
+                .map_err(|err| bad(format!("mesh `{}`: {err}", mesh.name)))?;
+            b.cor_centres().map(<[Vec3]>::to_vec)
+        }
+        _ => None,
+    };
     let uses_morph = stack.stages.iter().any(|s| matches!(s, Deformer::Morph));
     let (mut position_deltas, mut normal_deltas) = (Vec::new(), Vec::new());
     if let (true, Some(t)) = (uses_morph, &mesh.morph) {
@@ -323,6 +335,7 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
         influences,
         palette_len,
         skinned,
+        cor_centres,
         rigid,
         position_deltas,
         normal_deltas: (uses_morph && any_normal_deltas).then_some(normal_deltas),

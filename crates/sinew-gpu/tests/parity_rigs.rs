@@ -204,6 +204,8 @@ fn ref_skin(
             match method {
                 SkinMethod::Lbs => ref_lbs(joints, js, ws, p[v], n[v]),
                 SkinMethod::Dqs => ref_dqs(joints, js, ws, p[v], n[v]),
+                // CoR's GPU parity is `cor_parity.rs` (against the CPU kernel).
+                SkinMethod::Cor => unreachable!("no CoR reference here"),
             }
         })
         .unzip()
@@ -223,6 +225,7 @@ fn gpu_matches_f64_reference_on_procedural_rigs() {
         joints: &rig.joints,
         weights: &rig.weights,
         palette_len: 3,
+        cor_centres: None,
     };
     let deltas = morph_targets(&rig);
     let lattice = Lattice::new([-0.3, -0.1, -0.3], [0.3, 2.1, 0.3]);
@@ -391,6 +394,7 @@ fn bad_input_is_an_error_naming_mesh_and_index() {
         joints: &joints,
         weights: &rig.weights,
         palette_len: 2,
+        cor_centres: None,
     };
     let good = MeshDesc {
         positions: &rig.positions,

@@ -235,7 +235,8 @@ impl App {
                     if let Some(m) = &mut self.model {
                         let next = match m.method() {
                             SkinMethod::Lbs => SkinMethod::Dqs,
-                            SkinMethod::Dqs => SkinMethod::Lbs,
+                            SkinMethod::Dqs => SkinMethod::Cor,
+                            SkinMethod::Cor => SkinMethod::Lbs,
                         };
                         m.set_method(next);
                     }
@@ -404,6 +405,7 @@ impl App {
         let method = self.model.as_ref().map_or("-", |m| match m.method() {
             SkinMethod::Lbs => "LBS",
             SkinMethod::Dqs => "DQS",
+            SkinMethod::Cor => "COR",
         });
         let clip = self
             .model

@@ -25,7 +25,7 @@ const _: () = assert!(size_of::<Vec4>() == 16);
 /// Largest K this kernel takes (the shared block loop's tail buffers).
 pub(crate) use super::blocks::MAX_K;
 
-super::blocks::kernel_entry!("avx2,fma", 8, Avx2Fma);
+super::blocks::kernel_entry!("avx2,fma", 8, Avx2Fma, cor);
 
 /// Eight lanes of a 3-vector.
 #[derive(Clone, Copy)]
@@ -55,6 +55,15 @@ fn add(a: V3, b: V3) -> V3 {
         x: _mm256_add_ps(a.x, b.x),
         y: _mm256_add_ps(a.y, b.y),
         z: _mm256_add_ps(a.z, b.z),
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+fn sub(a: V3, b: V3) -> V3 {
+    V3 {
+        x: _mm256_sub_ps(a.x, b.x),
+        y: _mm256_sub_ps(a.y, b.y),
+        z: _mm256_sub_ps(a.z, b.z),
     }
 }
 
@@ -348,6 +357,125 @@ macro_rules! block_kernels {
             }
             crate::skin::blocks::dqs_transform!(blk, has_n, has_t, acc);
         }
+
+        /// CoR of one block (rigid palette): `v' = R (v − c) + (Σ w_j M_j) c`, `R` the
+        /// sign-aligned blend of the rotation quaternions; normals and tangents rotated by `R`
+        /// (as DQS: divided by their rest length).
+        ///
+        /// # Safety
+        /// AVX2+FMA; `blk` valid for 8 vertices, with its CoR centres; its joints are joint
+        /// rows (`joint × 8`) of joints below the palette length (`mats` at the palette's
+        /// `Affine3A`s, `dqs` at its `DualQuat`s).
+        #[target_feature(enable = $feature)]
+        unsafe fn cor_block<const K: usize>(
+            k: usize,
+            mats: *const f32,
+            dqs: *const f32,
+            has_n: bool,
+            has_t: bool,
+            blk: Block,
+        ) {
+            let k = if K == 0 { k } else { K };
+            let zero = _mm256_setzero_ps();
+            let mut a = [zero; 8];
+            let mut b = [zero; 8];
+            // SAFETY: as `lbs_block` (joints/weights hold 8*k entries; twice a joint row is
+            // the float offset of a 64-byte palette entry).
+            unsafe {
+                for v in 0..8 {
+                    let js = blk.joints.add(v * k);
+                    let ws = blk.weights.add(v * k);
+                    let mut acc_a = zero;
+                    let mut acc_b = zero;
+                    for i in 0..k {
+                        let m = mats.add(usize::from(js.add(i).read_volatile()) * 2);
+                        let w = _mm256_broadcast_ss(&*ws.add(i));
+                        acc_a = _mm256_fmadd_ps(w, _mm256_loadu_ps(m), acc_a);
+                        acc_b = _mm256_fmadd_ps(w, _mm256_loadu_ps(m.add(8)), acc_b);
+                    }
+                    a[v] = acc_a;
+                    b[v] = acc_b;
+                }
+            }
+            let ta = transpose8(a);
+            let tb = transpose8(b);
+            let (c0, c1, c2, c3) = (v3_at(&ta, 0), v3_at(&ta, 4), v3_at(&tb, 0), v3_at(&tb, 4));
+            // SAFETY: weights hold 8*k floats.
+            let w = unsafe { load_weights::<K>(k, blk.weights) };
+            let sign = _mm256_set1_ps(-0.0);
+            let mut q = [zero; 4];
+            let mut pivot = [zero; 4];
+            for (i, &wi) in w.iter().enumerate().take(k) {
+                // SAFETY: joints hold 8*k entries; each joint row is the float offset of a
+                // 32-byte palette entry whose first 16 bytes are the rotation quaternion.
+                let t = unsafe {
+                    let ld =
+                        |v: usize| _mm_loadu_ps(dqs.add(usize::from(*blk.joints.add(v * k + i))));
+                    let r0 = _mm256_set_m128(ld(4), ld(0));
+                    let r1 = _mm256_set_m128(ld(5), ld(1));
+                    let r2 = _mm256_set_m128(ld(6), ld(2));
+                    let r3 = _mm256_set_m128(ld(7), ld(3));
+                    let t0 = _mm256_unpacklo_ps(r0, r1);
+                    let t1 = _mm256_unpackhi_ps(r0, r1);
+                    let t2 = _mm256_unpacklo_ps(r2, r3);
+                    let t3 = _mm256_unpackhi_ps(r2, r3);
+                    [
+                        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t0, t2),
+                        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t0, t2),
+                        _mm256_shuffle_ps::<{ sh(1, 0, 1, 0) }>(t1, t3),
+                        _mm256_shuffle_ps::<{ sh(3, 2, 3, 2) }>(t1, t3),
+                    ]
+                };
+                if i == 0 {
+                    pivot = t;
+                    for e in 0..4 {
+                        q[e] = _mm256_mul_ps(wi, t[e]);
+                    }
+                } else {
+                    let d = _mm256_fmadd_ps(
+                        t[3],
+                        pivot[3],
+                        _mm256_fmadd_ps(
+                            t[2],
+                            pivot[2],
+                            _mm256_fmadd_ps(t[1], pivot[1], _mm256_mul_ps(t[0], pivot[0])),
+                        ),
+                    );
+                    let neg = _mm256_cmp_ps::<_CMP_LT_OQ>(d, zero);
+                    let ws = _mm256_xor_ps(wi, _mm256_and_ps(neg, sign));
+                    for e in 0..4 {
+                        q[e] = _mm256_fmadd_ps(ws, t[e], q[e]);
+                    }
+                }
+            }
+            let (b0, a0) = (v3_at(&q, 0), q[3]);
+            let s = dq_scale(b0, a0);
+            // SAFETY: the stream pointers (and the centres) are valid for one block when
+            // present (the caller's contract).
+            unsafe {
+                let c = load3(blk.cor);
+                let lc = madd(c2, c.z, madd(c1, c.y, madd(c0, c.x, c3)));
+                let d = sub(load3(blk.pos_in), c);
+                let rot = cross(b0, madd(d, a0, cross(b0, d)));
+                store3(blk.pos_out, add(madd(rot, s, d), lc));
+                if has_n {
+                    let n = load3(blk.nrm_in);
+                    let r = cross(b0, madd(n, a0, cross(b0, n)));
+                    store3(blk.nrm_out, scale(madd(r, s, n), inv_len(n)));
+                }
+                if has_t {
+                    let t = load4(blk.tan_in);
+                    let tv = V3 {
+                        x: t[0],
+                        y: t[1],
+                        z: t[2],
+                    };
+                    let r = cross(b0, madd(tv, a0, cross(b0, tv)));
+                    let d = scale(madd(r, s, tv), inv_len(tv));
+                    store4(blk.tan_out, [d.x, d.y, d.z, t[3]]);
+                }
+            }
+        }
     };
 }
 
@@ -360,7 +488,7 @@ block_kernels!("avx2,fma");
 pub(crate) mod vl {
     use super::*;
 
-    crate::skin::blocks::kernel_entry!("avx2,fma,avx512f,avx512vl", 8, Avx512Vl);
+    crate::skin::blocks::kernel_entry!("avx2,fma,avx512f,avx512vl", 8, Avx512Vl, cor);
     block_kernels!("avx2,fma,avx512f,avx512vl");
 
     /// Proof that the CPU has what this build needs: AVX2 and FMA (the [`Avx2Fma`] token it

@@ -22,6 +22,8 @@ pub(crate) struct Block {
     pub pos_in: *const f32,
     pub nrm_in: *const f32,
     pub tan_in: *const f32,
+    /// CoR centres (xyz per vertex); null unless the method is CoR.
+    pub cor: *const f32,
     pub pos_out: *mut f32,
     pub nrm_out: *mut f32,
     pub tan_out: *mut f32,
@@ -47,6 +49,7 @@ impl Block {
                 pos_in: self.pos_in.add(w * 3),
                 nrm_in: opt(self.nrm_in, has_n, 3),
                 tan_in: opt(self.tan_in, has_t, 4),
+                cor: opt(self.cor, !self.cor.is_null(), 3),
                 pos_out: self.pos_out.add(w * 3),
                 nrm_out: opt_mut(self.nrm_out, has_n, 3),
                 tan_out: opt_mut(self.tan_out, has_t, 4),
@@ -90,6 +93,12 @@ pub(crate) unsafe fn drive<const W: usize>(
     let tan_out_p = tan_out
         .as_deref_mut()
         .map_or(core::ptr::null_mut(), |s| s.as_mut_ptr().cast::<f32>());
+    let has_c = !r.centres.is_empty();
+    let cor = if has_c {
+        r.centres.as_ptr().cast::<f32>()
+    } else {
+        core::ptr::null()
+    };
     let pos_in = r.pos_in.as_ptr().cast::<f32>();
     let pos_out = r.pos_out.as_mut_ptr().cast::<f32>();
     let full = n / W;
@@ -103,6 +112,7 @@ pub(crate) unsafe fn drive<const W: usize>(
                 pos_in,
                 nrm_in,
                 tan_in,
+                cor,
                 pos_out,
                 nrm_out: nrm_out_p,
                 tan_out: tan_out_p,
@@ -121,6 +131,7 @@ pub(crate) unsafe fn drive<const W: usize>(
     let mut joints = [0u16; MAX_W * MAX_K];
     let mut weights = [0f32; MAX_W * MAX_K];
     let mut p_in = [Vec3::ZERO; MAX_W];
+    let mut c_in = [Vec3::ZERO; MAX_W];
     let mut n_in = [Vec3::Z; MAX_W];
     let mut t_in = [Vec4::X; MAX_W];
     let mut p_out = [Vec3::ZERO; MAX_W];
@@ -131,6 +142,9 @@ pub(crate) unsafe fn drive<const W: usize>(
         joints[lane * k..(lane + 1) * k].copy_from_slice(&r.joints[v * k..(v + 1) * k]);
         weights[lane * k..(lane + 1) * k].copy_from_slice(&r.weights[v * k..(v + 1) * k]);
         p_in[lane] = r.pos_in[v];
+        if has_c {
+            c_in[lane] = r.centres[v];
+        }
         if let Some(s) = r.nrm_in {
             n_in[lane] = s[v];
         }
@@ -145,6 +159,11 @@ pub(crate) unsafe fn drive<const W: usize>(
             pos_in: p_in.as_ptr().cast::<f32>(),
             nrm_in: n_in.as_ptr().cast::<f32>(),
             tan_in: t_in.as_ptr().cast::<f32>(),
+            cor: if has_c {
+                c_in.as_ptr().cast::<f32>()
+            } else {
+                core::ptr::null()
+            },
             pos_out: p_out.as_mut_ptr().cast::<f32>(),
             nrm_out: n_out.as_mut_ptr().cast::<f32>(),
             tan_out: t_out.as_mut_ptr().cast::<f32>(),
@@ -168,7 +187,7 @@ pub(crate) unsafe fn drive<const W: usize>(
 /// proves the CPU has `$feature` (`()` for the SSE2 baseline). The invoking module supplies
 /// `lbs_block::<K>(k, matrices, has_n, has_t, block)` and `dqs_block::<K>(k, dual_quats, ...)`.
 macro_rules! kernel_entry {
-    ($feature:literal, $w:literal, $token:ty) => {
+    ($feature:literal, $w:literal, $token:ty $(, $cor:ident)?) => {
         /// Runs the range's method over it (rigid palettes for DQS). `cpu` proves the CPU has
         /// the kernel's features and `r` is validated (`Range::new`), so this is safe.
         ///
@@ -183,25 +202,34 @@ macro_rules! kernel_entry {
             // (joints below its palette length), the palette against that length, and
             // `r.k <= MAX_K` for this SIMD path.
             unsafe {
+                #[allow(unreachable_patterns)]
                 match (r.method, r.k) {
-                    (SkinMethod::Lbs, 4) => drive::<4, false>(cpu, r),
-                    (SkinMethod::Lbs, 8) => drive::<8, false>(cpu, r),
-                    (SkinMethod::Lbs, _) => drive::<0, false>(cpu, r),
-                    (SkinMethod::Dqs, 4) => drive::<4, true>(cpu, r),
-                    (SkinMethod::Dqs, 8) => drive::<8, true>(cpu, r),
-                    (SkinMethod::Dqs, _) => drive::<0, true>(cpu, r),
+                    (SkinMethod::Lbs, 4) => drive::<4, 0>(cpu, r),
+                    (SkinMethod::Lbs, 8) => drive::<8, 0>(cpu, r),
+                    (SkinMethod::Lbs, _) => drive::<0, 0>(cpu, r),
+                    (SkinMethod::Dqs, 4) => drive::<4, 1>(cpu, r),
+                    (SkinMethod::Dqs, 8) => drive::<8, 1>(cpu, r),
+                    (SkinMethod::Dqs, _) => drive::<0, 1>(cpu, r),
+                    $(
+                    (SkinMethod::Cor, 4) => { let _ = stringify!($cor); drive::<4, 2>(cpu, r) }
+                    (SkinMethod::Cor, 8) => drive::<8, 2>(cpu, r),
+                    (SkinMethod::Cor, _) => drive::<0, 2>(cpu, r),
+                    )?
+                    // `choose_path` sends CoR to the scalar path where a kernel has no CoR.
+                    (SkinMethod::Cor, _) => unreachable!("skin: no CoR kernel for {}", $feature),
                 }
             }
         }
 
         /// Runs the block kernel over the range through the shared block loop
-        /// (`blocks::drive`). `K = 0` means "read K at run time".
+        /// (`blocks::drive`). `K = 0` means "read K at run time"; `M` is the method (0 LBS,
+        /// 1 DQS, 2 CoR).
         ///
         /// # Safety
         /// `r` is an opened `Range` of joint rows with `r.k <= MAX_K` (the token proves the
         /// CPU's features).
         #[target_feature(enable = $feature)]
-        unsafe fn drive<const K: usize, const DQS: bool>(
+        unsafe fn drive<const K: usize, const M: u8>(
             _cpu: $token,
             r: crate::skin::range::Parts,
         ) {
@@ -214,7 +242,7 @@ macro_rules! kernel_entry {
             // joint indices are below the palette length (`run`'s contract).
             unsafe {
                 crate::skin::blocks::drive::<$w>(r, |first, count, has_n, has_t| {
-                    run_blocks::<K, DQS>(k, mats, dqs, has_n, has_t, first, count)
+                    run_blocks::<K, M>(k, mats, dqs, has_n, has_t, first, count)
                 });
             }
         }
@@ -227,7 +255,7 @@ macro_rules! kernel_entry {
         /// (normals and tangents when their flags are set); joint rows of joints below the palette
         /// length.
         #[target_feature(enable = $feature)]
-        unsafe fn run_blocks<const K: usize, const DQS: bool>(
+        unsafe fn run_blocks<const K: usize, const M: u8>(
             k: usize,
             mats: *const f32,
             dqs: *const f32,
@@ -241,10 +269,15 @@ macro_rules! kernel_entry {
                 // SAFETY: block b lies inside the streams (the caller's contract); the pointer
                 // step after the last block is not taken.
                 unsafe {
-                    if DQS {
-                        dqs_block::<K>(k, dqs, has_n, has_t, blk);
-                    } else {
-                        lbs_block::<K>(k, mats, has_n, has_t, blk);
+                    match M {
+                        0 => lbs_block::<K>(k, mats, has_n, has_t, blk),
+                        1 => dqs_block::<K>(k, dqs, has_n, has_t, blk),
+                        _ => {
+                            $(
+                            let _ = stringify!($cor);
+                            cor_block::<K>(k, mats, dqs, has_n, has_t, blk);
+                            )?
+                        }
                     }
                     if b + 1 < count {
                         blk = blk.advance($w, k, has_n, has_t);

@@ -1,5 +1,6 @@
-//! Skinning kernels: linear blend skinning (LBS) and dual quaternion skinning (DQS, Kavan et
-//! al. 2008) over structure-of-arrays vertex streams.
+//! Skinning kernels: linear blend skinning (LBS), dual quaternion skinning (DQS, Kavan et
+//! al. 2008) and centre-of-rotation skinning (CoR, Le & Hodgins 2016) over structure-of-arrays
+//! vertex streams.
 //!
 //! Streams: `positions: &[Vec3]`, optional `normals: &[Vec3]`, optional `tangents: &[Vec4]`
 //! (xyz + handedness w, kept as is), and a [`SkinBinding`] holding joint indices (`u16`) and
@@ -21,6 +22,13 @@
 //!   or shear (`has_stretch`), the two-phase method is used: the stretches `S_j` are blended
 //!   linearly on the rest vertex (normals by the blended stretch's inverse-transpose), then
 //!   DQS with the rigid parts `(R_j, t_j)`.
+//! - **CoR**: each vertex has a centre of rotation `c` precomputed at bind time from weight
+//!   similarity over the mesh's triangles ([`SkinBinding::bind_cor`], module [`cor`]); at run
+//!   time the rotation `R` is the DQS one (the sign-aligned blend of the joints' rotation
+//!   quaternions, normalised), the translation comes from the LBS transform of the centre:
+//!   `v' = R (v − c) + Σ w_j M_j c`; normals and tangents are rotated by `R`. With stretch in
+//!   the palette the blended stretch `S = Σ w_j S_j` is applied first: `v' = R S (v − c) +
+//!   Σ w_j M_j c` (normals by `S`'s inverse-transpose, then `R`).
 //! - **Backends**: on x86-64 with AVX2 and FMA (detected at run time) eight vertices are
 //!   processed at a time with 256-bit vectors (on CPUs that also have AVX-512F/VL, the same
 //!   kernels built with those features: 32 vector registers, no spills, the same bits;
@@ -36,6 +44,7 @@
 mod avx2;
 #[cfg(target_arch = "x86_64")]
 mod blocks;
+pub mod cor;
 mod range;
 mod repair;
 mod scalar;
@@ -102,6 +111,35 @@ pub enum SkinError {
         /// Joints in the palette.
         found: usize,
     },
+    /// CoR skinning was asked of a binding whose centres of rotation were never computed.
+    #[error(
+        "skin: CoR needs centres of rotation; call SkinBinding::bind_cor (or set_cor_centres) first"
+    )]
+    CorNotBound,
+    /// The CoR precompute's triangle list is not a multiple of 3 long.
+    #[error("skin CoR: the index list has length {len}, not a multiple of 3")]
+    CorIndices {
+        /// Its length.
+        len: usize,
+    },
+    /// A CoR triangle names a vertex that does not exist.
+    #[error("skin CoR: triangle {triangle} uses vertex {index}, but the mesh has {vertex_count}")]
+    CorIndexOutOfRange {
+        /// Triangle index.
+        triangle: usize,
+        /// The offending vertex index.
+        index: u32,
+        /// Vertices in the mesh.
+        vertex_count: usize,
+    },
+    /// A given centre of rotation is not finite.
+    #[error("skin CoR: centre of vertex {vertex} is not finite ({centre})")]
+    CorBadCentre {
+        /// Vertex index.
+        vertex: usize,
+        /// The centre.
+        centre: glam::Vec3,
+    },
     /// One of input/output has a stream (normals or tangents) the other lacks.
     #[error("skin: {stream} present in only one of input and output")]
     StreamMismatch {
@@ -123,6 +161,8 @@ pub struct SkinBinding {
     /// a palette of more than [`MAX_SIMD_JOINTS`] joints would overflow `u16` (such bindings
     /// run scalar).
     joint_rows: Vec<u16>,
+    /// CoR centres of rotation, one per vertex, once computed ([`SkinBinding::bind_cor`]).
+    cor: std::sync::OnceLock<Vec<glam::Vec3>>,
 }
 
 /// Largest palette the SIMD paths take (their joint offsets, `joint × 8`, are `u16`).
@@ -188,7 +228,45 @@ impl SkinBinding {
             joints,
             weights,
             joint_rows,
+            cor: std::sync::OnceLock::new(),
         })
+    }
+
+    /// Computes (once; later calls return the cached result) the CoR centres of rotation of
+    /// every vertex from the rest mesh `positions` + triangle `indices`
+    /// ([`cor::compute_centres`]), which [`SkinMethod::Cor`] needs. Errors name the bad
+    /// length or triangle.
+    pub fn bind_cor(
+        &self,
+        positions: &[glam::Vec3],
+        indices: &[u32],
+    ) -> Result<&[glam::Vec3], SkinError> {
+        if let Some(c) = self.cor.get() {
+            return Ok(c);
+        }
+        let (centres, _) = cor::compute_centres(self, positions, indices)?;
+        Ok(self.cor.get_or_init(|| centres))
+    }
+
+    /// Sets the CoR centres directly (one per vertex, finite), replacing computed ones.
+    pub fn set_cor_centres(&mut self, centres: Vec<glam::Vec3>) -> Result<(), SkinError> {
+        if centres.len() != self.vertex_count {
+            return Err(SkinError::LengthMismatch {
+                what: "CoR centres",
+                expected: self.vertex_count,
+                found: centres.len(),
+            });
+        }
+        if let Some((vertex, &centre)) = centres.iter().enumerate().find(|(_, c)| !c.is_finite()) {
+            return Err(SkinError::CorBadCentre { vertex, centre });
+        }
+        self.cor = std::sync::OnceLock::from(centres);
+        Ok(())
+    }
+
+    /// The CoR centres of rotation, when computed or set.
+    pub fn cor_centres(&self) -> Option<&[glam::Vec3]> {
+        self.cor.get().map(Vec::as_slice)
     }
 
     /// Number of vertices.
@@ -233,6 +311,29 @@ pub enum SkinMethod {
     Lbs,
     /// Dual quaternion skinning (two-phase when the palette has stretch).
     Dqs,
+    /// Centre-of-rotation skinning (Le & Hodgins 2016); the binding needs its centres
+    /// ([`SkinBinding::bind_cor`]).
+    Cor,
+}
+
+impl SkinMethod {
+    /// Every method, in menu order.
+    pub const ALL: [SkinMethod; 3] = [SkinMethod::Lbs, SkinMethod::Dqs, SkinMethod::Cor];
+
+    /// Whether the method reads the palette's dual quaternions (and, with stretch, its
+    /// stretch matrices): DQS and CoR.
+    pub fn needs_dual_quats(self) -> bool {
+        matches!(self, SkinMethod::Dqs | SkinMethod::Cor)
+    }
+
+    /// Short lower-case name (`lbs`, `dqs`, `cor`), as the CLI spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            SkinMethod::Lbs => "lbs",
+            SkinMethod::Dqs => "dqs",
+            SkinMethod::Cor => "cor",
+        }
+    }
 }
 
 pub use crate::{Backend, simd_available};
@@ -296,6 +397,9 @@ fn check(
         (None, None) => {}
         _ => return Err(SkinError::StreamMismatch { stream: "tangents" }),
     }
+    if method == SkinMethod::Cor && binding.cor.get().is_none() {
+        return Err(SkinError::CorNotBound);
+    }
     let p = palette.matrices.len();
     if p < binding.palette_len {
         return Err(SkinError::PaletteTooShort {
@@ -308,7 +412,7 @@ fn check(
         ("palette dual quaternions", palette.dual_quats.len()),
         ("palette stretch matrices", palette.stretch.len()),
     ] {
-        if method == SkinMethod::Dqs && found != p {
+        if method.needs_dual_quats() && found != p {
             return Err(SkinError::LengthMismatch {
                 what,
                 expected: p,
@@ -326,7 +430,7 @@ fn choose_path(
     binding: &SkinBinding,
 ) -> Path {
     if backend == Backend::Scalar
-        || (method == SkinMethod::Dqs && palette.has_stretch)
+        || (method.needs_dual_quats() && palette.has_stretch)
         || binding.palette_len > MAX_SIMD_JOINTS
     {
         return Path::Scalar;
@@ -348,7 +452,9 @@ fn choose_path(
         {
             return Path::Avx2(cpu);
         }
-        if (want_avx2 || backend == Backend::Sse2) && k <= sse2::MAX_K {
+        // CoR has no SSE2 kernel: it runs scalar there.
+        if (want_avx2 || backend == Backend::Sse2) && k <= sse2::MAX_K && method != SkinMethod::Cor
+        {
             return Path::Sse2;
         }
     }
@@ -470,6 +576,16 @@ pub fn lbs(
     output: &mut SkinOutput,
 ) -> Result<(), SkinError> {
     skin(SkinMethod::Lbs, binding, palette, input, output)
+}
+
+/// Centre-of-rotation skinning on one thread: shorthand for `skin(SkinMethod::Cor, ..)`.
+pub fn cor(
+    binding: &SkinBinding,
+    palette: &SkinPalette,
+    input: &SkinInput,
+    output: &mut SkinOutput,
+) -> Result<(), SkinError> {
+    skin(SkinMethod::Cor, binding, palette, input, output)
 }
 
 /// Dual quaternion skinning on one thread: shorthand for `skin(SkinMethod::Dqs, ..)`.

@@ -27,6 +27,8 @@ pub(crate) struct Parts<'a> {
     /// [`SkinBinding::joint_rows`]) for the SIMD paths.
     pub joints: &'a [u16],
     pub weights: &'a [f32],
+    /// CoR centres of rotation (one per vertex) for [`SkinMethod::Cor`], empty otherwise.
+    pub centres: &'a [Vec3],
     pub pos_in: &'a [Vec3],
     pub nrm_in: Option<&'a [Vec3]>,
     pub tan_in: Option<&'a [Vec4]>,
@@ -69,6 +71,15 @@ impl<'a> Range<'a> {
                 && (method == SkinMethod::Lbs || palette.dual_quats.len() >= p),
             "skin range: palette shorter than the binding"
         );
+        let centres: &[Vec3] = if method == SkinMethod::Cor {
+            &binding.cor.get().expect("skin range: CoR without centres")[first..end]
+        } else {
+            &[]
+        };
+        assert!(
+            !(palette.has_stretch && method != SkinMethod::Lbs) || palette.stretch.len() >= p,
+            "skin range: palette shorter than the binding"
+        );
         let n = pos_out.len();
         assert!(nrm_out.as_ref().is_none_or(|s| s.len() == n));
         assert!(tan_out.as_ref().is_none_or(|s| s.len() == n));
@@ -80,6 +91,7 @@ impl<'a> Range<'a> {
             k,
             joints: &binding.path_joints(path)[first * k..end * k],
             weights: &binding.weights[first * k..end * k],
+            centres,
             pos_in: &input.positions[first..end],
             nrm_in: input.normals.map(|s| &s[first..end]),
             tan_in: input.tangents.map(|s| &s[first..end]),

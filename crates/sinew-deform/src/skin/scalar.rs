@@ -43,6 +43,7 @@ pub(crate) fn run(r: Range) {
         SkinMethod::Lbs => lbs(palette, r),
         SkinMethod::Dqs if palette.has_stretch => dqs_stretch(palette, r),
         SkinMethod::Dqs => dqs(palette, r),
+        SkinMethod::Cor => cor(palette, r),
     }
 }
 
@@ -72,6 +73,90 @@ fn lbs(palette: &SkinPalette, r: Parts) {
             let t = ti[v];
             let d = normalize_or_zero(c0 * t.x + c1 * t.y + c2 * t.z);
             to[v] = d.extend(t.w);
+        }
+    }
+}
+
+/// Blends the joints' rotation quaternions (the real parts of their dual quaternions),
+/// sign-aligned to slot 0 like [`blend_dq`]; unnormalised.
+#[inline]
+fn blend_rotation(palette: &SkinPalette, js: &[u16], ws: &[f32]) -> Vec4 {
+    let dqs = &palette.dual_quats;
+    let pivot = Vec4::from(dqs[usize::from(js[0])].real);
+    let mut br = Vec4::ZERO;
+    for (&j, &w) in js.iter().zip(ws) {
+        let real = Vec4::from(dqs[usize::from(j)].real);
+        let d = real.x * pivot.x + real.y * pivot.y + real.z * pivot.z + real.w * pivot.w;
+        br += real * if d < 0.0 { -w } else { w };
+    }
+    br
+}
+
+/// The blended matrix's columns `(c0, c1, c2, c3)`: `Σ w_j M_j`.
+#[inline]
+fn blend_matrix(palette: &SkinPalette, js: &[u16], ws: &[f32]) -> [Vec3; 4] {
+    let mut c = [Vec3::ZERO; 4];
+    for (&j, &w) in js.iter().zip(ws) {
+        let m = &palette.matrices[usize::from(j)];
+        c[0] += Vec3::from(m.matrix3.x_axis) * w;
+        c[1] += Vec3::from(m.matrix3.y_axis) * w;
+        c[2] += Vec3::from(m.matrix3.z_axis) * w;
+        c[3] += Vec3::from(m.translation) * w;
+    }
+    c
+}
+
+/// Centre-of-rotation skinning: `v' = R S (v − c) + Σ w_j M_j c` with `R` the blended
+/// rotation and `S` the blended stretch (identity for rigid palettes); normals and tangents
+/// by `S` (normals by its inverse-transpose) then `R`.
+fn cor(palette: &SkinPalette, r: Parts) {
+    let k = r.k;
+    let n = r.pos_in.len();
+    let stretch = palette.has_stretch;
+    let mut nrm_out = r.nrm_out;
+    let mut tan_out = r.tan_out;
+    for v in 0..n {
+        let js = &r.joints[v * k..(v + 1) * k];
+        let ws = &r.weights[v * k..(v + 1) * k];
+        let [c0, c1, c2, c3] = blend_matrix(palette, js, ws);
+        let br = blend_rotation(palette, js, ws);
+        let (b0, a0, _, _, s) = dq_parts(br, Vec4::ZERO);
+        let c = r.centres[v];
+        let lc = c3 + c0 * c.x + c1 * c.y + c2 * c.z;
+        let mut sb = Mat3::IDENTITY;
+        if stretch {
+            sb = Mat3::ZERO;
+            for (&j, &w) in js.iter().zip(ws) {
+                let m = &palette.stretch[usize::from(j)];
+                sb.x_axis += m.x_axis * w;
+                sb.y_axis += m.y_axis * w;
+                sb.z_axis += m.z_axis * w;
+            }
+        }
+        let d = r.pos_in[v] - c;
+        let d = if stretch {
+            sb.x_axis * d.x + sb.y_axis * d.y + sb.z_axis * d.z
+        } else {
+            d
+        };
+        r.pos_out[v] = dq_vector(b0, a0, s, d) + lc;
+        if let (Some(ni), Some(no)) = (r.nrm_in, nrm_out.as_deref_mut()) {
+            let ns = if stretch {
+                cofactor_apply(sb.x_axis, sb.y_axis, sb.z_axis, ni[v])
+            } else {
+                ni[v]
+            };
+            no[v] = dq_vector(b0, a0, s, ns) * inv_len(ns);
+        }
+        if let (Some(ti), Some(to)) = (r.tan_in, tan_out.as_deref_mut()) {
+            let t = ti[v];
+            let d = t.truncate();
+            let d = if stretch {
+                sb.x_axis * d.x + sb.y_axis * d.y + sb.z_axis * d.z
+            } else {
+                d
+            };
+            to[v] = (dq_vector(b0, a0, s, d) * inv_len(d)).extend(t.w);
         }
     }
 }

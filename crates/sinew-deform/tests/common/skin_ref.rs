@@ -305,6 +305,8 @@ pub fn check_against_reference(
         .map(|v| match method {
             SkinMethod::Lbs => ref_lbs(rig, v),
             SkinMethod::Dqs => ref_dqs(rig, v),
+            // CoR's reference (the paper's formulas) is in `skin_cor.rs`.
+            SkinMethod::Cor => unreachable!("no CoR reference in this module"),
         })
         .collect();
     let diag = diag(reference.iter().map(|r| r.0));

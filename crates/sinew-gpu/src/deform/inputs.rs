@@ -45,15 +45,22 @@ fn rows_of_mat3(m: &Mat3) -> [[f32; 4]; 3] {
 }
 
 impl DeformBatch {
-    /// Chooses LBS or DQS for a skinned instance (takes effect at the next dispatch).
+    /// Chooses LBS, DQS or CoR for a skinned instance (takes effect at the next dispatch).
     ///
     /// # Errors
-    /// [`GpuError::Invalid`] for an instance outside the batch.
+    /// [`GpuError::Invalid`] for an instance outside the batch, or CoR for an instance built
+    /// without CoR centres ([`crate::SkinDesc::cor_centres`]).
     pub fn set_method(&mut self, instance: usize, method: SkinMethod) -> Result<(), GpuError> {
-        self.info(instance)?;
+        let info = self.info(instance)?;
+        if method == SkinMethod::Cor && !info.cor {
+            return Err(GpuError::Invalid(format!(
+                "instance {instance}: CoR skinning needs CoR centres in its SkinDesc"
+            )));
+        }
         let m = match method {
             SkinMethod::Lbs => 0,
             SkinMethod::Dqs => 1,
+            SkinMethod::Cor => 2,
         };
         if self.instances[instance].method != m {
             self.instances[instance].method = m;
@@ -62,7 +69,8 @@ impl DeformBatch {
         Ok(())
     }
 
-    /// Chooses the skinning method of every instance.
+    /// Chooses the skinning method of every instance (instances without CoR centres keep
+    /// their method when it is CoR).
     pub fn set_method_all(&mut self, method: SkinMethod) {
         for i in 0..self.infos.len() {
             // Cannot fail: every index is inside the batch.

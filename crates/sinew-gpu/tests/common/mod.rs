@@ -236,6 +236,7 @@ impl Rig {
                 joints: &self.joints,
                 weights: &self.weights,
                 palette_len,
+                cor_centres: None,
             }),
             lattice: None,
         }
