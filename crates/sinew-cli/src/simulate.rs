@@ -20,6 +20,8 @@ pub enum SkinArg {
     Lbs,
     /// Dual quaternion skinning on the CPU.
     Dqs,
+    /// Centre-of-rotation skinning on the CPU.
+    Cor,
 }
 
 /// Arguments of `sinew simulate`.
@@ -112,6 +114,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         SkinArg::None => MeshMode::None,
         SkinArg::Lbs => MeshMode::Cpu(SkinMethod::Lbs),
         SkinArg::Dqs => MeshMode::Cpu(SkinMethod::Dqs),
+        SkinArg::Cor => MeshMode::Cpu(SkinMethod::Cor),
     };
     let config = SimulateConfig {
         count: args.count,
