@@ -23,7 +23,7 @@ namespace Sinew
     }
 
     /// <summary>SinewSkinMethod (uint32).</summary>
-    public enum SkinMethod : uint { Lbs = 0, Dqs = 1 }
+    public enum SkinMethod : uint { Lbs = 0, Dqs = 1, Cor = 2 }
 
     [StructLayout(LayoutKind.Sequential)]
     public struct InstanceDesc

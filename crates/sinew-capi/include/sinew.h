@@ -88,6 +88,9 @@ enum SinewSkinMethod
   SINEW_SKIN_LBS = 0,
   // Dual quaternion skinning.
   SINEW_SKIN_DQS = 1,
+  // Centre-of-rotation skinning (Le & Hodgins 2016): the centres are computed from the
+  // weights on the first deformation with this method (allocated then, not per frame).
+  SINEW_SKIN_COR = 2,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L

@@ -60,6 +60,9 @@ pub enum SinewSkinMethod {
     SinewSkinLbs = 0,
     /// Dual quaternion skinning.
     SinewSkinDqs = 1,
+    /// Centre-of-rotation skinning (Le & Hodgins 2016): the centres are computed from the
+    /// weights on the first deformation with this method (allocated then, not per frame).
+    SinewSkinCor = 2,
 }
 
 /// The one place a C skin method becomes a `SkinMethod`: a new method is one line here (and
@@ -68,9 +71,10 @@ pub(crate) fn skin_method(value: u32) -> Result<SkinMethod, Error> {
     Ok(match value {
         0 => SkinMethod::Lbs,
         1 => SkinMethod::Dqs,
+        2 => SkinMethod::Cor,
         _ => {
             return Err(Error::invalid(format!(
-                "unknown skin method {value} (SINEW_SKIN_LBS = 0, SINEW_SKIN_DQS = 1)"
+                "unknown skin method {value} (SINEW_SKIN_LBS = 0, SINEW_SKIN_DQS = 1, SINEW_SKIN_COR = 2)"
             )));
         }
     })

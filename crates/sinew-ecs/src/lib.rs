@@ -36,8 +36,8 @@
 //! characters with [`spawn_character`], and run your schedule.
 
 mod components;
-mod ik;
 pub mod crowd;
+mod ik;
 mod playback;
 mod runtime;
 mod sprite;

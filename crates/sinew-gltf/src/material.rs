@@ -18,8 +18,8 @@ use gltf::json::mesh::Semantic;
 use gltf::json::validation::Checked;
 
 use crate::accessor::{Budget, F32, U8N, U16N, Want, read_f32};
-use crate::import::Buffers;
 use crate::error::{Result, invalid};
+use crate::import::Buffers;
 use crate::source::LoadOptions;
 pub use crate::texture::Sampler;
 pub use crate::texture::{Filter, Image, SharedImage, Texture, Wrap};
@@ -399,7 +399,10 @@ pub(crate) fn read(
         // is valid glTF: the JSON layer gives it the placeholder index u32::MAX.
         let image = t.source.value();
         let image = if image == u32::MAX as usize {
-            tracing::warn!(texture = ti, "texture has no source image: drawn without it");
+            tracing::warn!(
+                texture = ti,
+                "texture has no source image: drawn without it"
+            );
             None
         } else {
             Some(image)

@@ -28,9 +28,10 @@ mod model;
 const SKIN_METHODS: &[(&str, sinew_deform::skin::SkinMethod)] = &[
     ("lbs", sinew_deform::skin::SkinMethod::Lbs),
     ("dqs", sinew_deform::skin::SkinMethod::Dqs),
+    ("cor", sinew_deform::skin::SkinMethod::Cor),
 ];
 
-/// Parses a skinning method name ("lbs", "dqs"; case-insensitive).
+/// Parses a skinning method name ("lbs", "dqs", "cor"; case-insensitive).
 fn skin_method(name: &str) -> PyResult<sinew_deform::skin::SkinMethod> {
     SKIN_METHODS
         .iter()
