@@ -24,21 +24,14 @@ mod image;
 mod instance;
 mod model;
 
-/// The skinning methods by their Python names (one line per method).
-const SKIN_METHODS: &[(&str, sinew_deform::skin::SkinMethod)] = &[
-    ("lbs", sinew_deform::skin::SkinMethod::Lbs),
-    ("dqs", sinew_deform::skin::SkinMethod::Dqs),
-    ("cor", sinew_deform::skin::SkinMethod::Cor),
-];
-
-/// Parses a skinning method name ("lbs", "dqs", "cor"; case-insensitive).
+/// Parses a skinning method name (`SkinMethod::name`: "lbs", "dqs", "cor"; case-insensitive).
 fn skin_method(name: &str) -> PyResult<sinew_deform::skin::SkinMethod> {
-    SKIN_METHODS
-        .iter()
-        .find(|(n, _)| n.eq_ignore_ascii_case(name))
-        .map(|&(_, m)| m)
+    use sinew_deform::skin::SkinMethod;
+    SkinMethod::ALL
+        .into_iter()
+        .find(|m| m.name().eq_ignore_ascii_case(name))
         .ok_or_else(|| {
-            let names: Vec<&str> = SKIN_METHODS.iter().map(|(n, _)| *n).collect();
+            let names = SkinMethod::ALL.map(SkinMethod::name);
             pyo3::exceptions::PyValueError::new_err(format!(
                 "skin must be one of {names:?}, got {name:?}"
             ))
@@ -54,8 +47,8 @@ fn _sinew(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(batch::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(image::warp_image, m)?)?;
     m.add_function(wrap_pyfunction!(image::bone_heat, m)?)?;
-    let names: Vec<&str> = SKIN_METHODS.iter().map(|(n, _)| *n).collect();
-    m.add("SKIN_METHODS", names)?;
+    let names = sinew_deform::skin::SkinMethod::ALL.map(sinew_deform::skin::SkinMethod::name);
+    m.add("SKIN_METHODS", names.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -65,6 +65,26 @@ impl ClipBuilder {
         (o, times.len())
     }
 
+    /// Records a track whose values were just appended at `values` (offset, count).
+    fn push_track(
+        &mut self,
+        channel: Channel,
+        joint: usize,
+        interpolation: Interpolation,
+        times: &[f32],
+        values: (usize, usize),
+    ) {
+        let times = self.push_times(times);
+        self.pending.push(Pending {
+            channel,
+            target: joint,
+            width: 1,
+            interpolation,
+            times,
+            values,
+        });
+    }
+
     /// Adds a translation track for `joint`. For [`Interpolation::CubicSpline`], `values` holds
     /// three entries per key: in-tangent, value, out-tangent (glTF layout).
     pub fn translation(
@@ -74,17 +94,15 @@ impl ClipBuilder {
         times: &[f32],
         values: &[Vec3],
     ) -> Self {
-        let t = self.push_times(times);
         let o = self.vec3s.len();
         self.vec3s.extend_from_slice(values);
-        self.pending.push(Pending {
-            channel: Channel::Translation,
-            target: joint,
-            width: 1,
+        self.push_track(
+            Channel::Translation,
+            joint,
             interpolation,
-            times: t,
-            values: (o, values.len()),
-        });
+            times,
+            (o, values.len()),
+        );
         self
     }
 
@@ -97,17 +115,15 @@ impl ClipBuilder {
         times: &[f32],
         values: &[Quat],
     ) -> Self {
-        let t = self.push_times(times);
         let o = self.quats.len();
         self.quats.extend_from_slice(values);
-        self.pending.push(Pending {
-            channel: Channel::Rotation,
-            target: joint,
-            width: 1,
+        self.push_track(
+            Channel::Rotation,
+            joint,
             interpolation,
-            times: t,
-            values: (o, values.len()),
-        });
+            times,
+            (o, values.len()),
+        );
         self
     }
 
@@ -119,17 +135,15 @@ impl ClipBuilder {
         times: &[f32],
         values: &[Vec3],
     ) -> Self {
-        let t = self.push_times(times);
         let o = self.vec3s.len();
         self.vec3s.extend_from_slice(values);
-        self.pending.push(Pending {
-            channel: Channel::Scale,
-            target: joint,
-            width: 1,
+        self.push_track(
+            Channel::Scale,
+            joint,
             interpolation,
-            times: t,
-            values: (o, values.len()),
-        });
+            times,
+            (o, values.len()),
+        );
         self
     }
 
