@@ -289,7 +289,7 @@ typedef struct {
 typedef struct {
   // Size of this struct in bytes (`sizeof(SinewWorldDesc)`).
   uint32_t struct_size;
-  // Worker threads of Sinew's compute pool (process-wide: the first world decides), >= 1.
+  // Threads of this world's own compute pool (the calling thread included), >= 1.
   uint32_t threads;
   // Fixed step rate, steps per second (> 0).
   double hz;

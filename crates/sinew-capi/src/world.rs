@@ -25,7 +25,7 @@ pub struct SinewWorld {
 pub struct SinewWorldDesc {
     /// Size of this struct in bytes (`sizeof(SinewWorldDesc)`).
     pub struct_size: u32,
-    /// Worker threads of Sinew's compute pool (process-wide: the first world decides), >= 1.
+    /// Threads of this world's own compute pool (the calling thread included), >= 1.
     pub threads: u32,
     /// Fixed step rate, steps per second (> 0).
     pub hz: f64,

@@ -6,9 +6,10 @@
 //! [`SampledLayers`], [`CharacterPose`], [`ModelPose`], [`SkinPalettes`], [`DeformerStack`]),
 //! and the systems call its stages (`sinew_character::state`, [`DeformerStack::run`]) character
 //! by character, exactly as a [`CharacterInstance`] does, so both give bit-identical results.
-//! This crate decides the order (the [`SinewSet`]s, chained) and the parallelism
-//! (`par_iter_mut` over characters or meshes, one item per task, so results are bit-identical
-//! for any thread count). It knows nothing of files or the GPU: importers build a
+//! This crate decides the order (the [`SinewSet`]s, chained) and the parallelism (each
+//! table's characters or meshes cut into chunks on Sinew's own [`SinewPool`], one item at a
+//! time within a chunk, so results are bit-identical for any thread count, and a steady frame
+//! allocates nothing at any thread count). It knows nothing of files or the GPU: importers build a
 //! [`CharacterModel`] (with the `gltf` feature, [`CharacterModel::from_gltf`] converts a
 //! `sinew-gltf` model); a GPU backend marks meshes [`DeformBackend::External`] and reads
 //! [`ExtractedFrame`].
@@ -38,6 +39,7 @@
 mod components;
 pub mod crowd;
 mod ik;
+mod parallel;
 mod playback;
 mod runtime;
 mod sprite;
@@ -54,6 +56,7 @@ pub use components::{
     ExtractedFrame, FrameState, FullPalettes, JointAttachment, RootMotionDelta, SinewClock,
     SkipAnimation, UpdateRate,
 };
+pub use parallel::{ForkJoinPool, SinewPool};
 pub use playback::{AnimationEvent, PlayerCommand};
 pub use runtime::{
     CharacterMeshes, MeshMode, Runtime, RuntimeConfig, STAGES, SpawnParams, StageTimes,
@@ -131,10 +134,16 @@ impl SinewSet {
 /// Installs Sinew into an application's `World` and `Schedule`: resources ([`SinewClock`],
 /// [`SinewSettings`], [`ExtractedFrame`], the message queues of [`AnimationEvent`] and
 /// [`PlayerCommand`], which Advance updates once per run), the chained [`SinewSet`]s and their
-/// systems. It also makes sure a bevy `ComputeTaskPool` exists (a default one, sized to the
-/// machine, when the application has not created one) because the systems use `par_iter_mut`.
+/// systems. The systems run their loops on the world's [`SinewPool`]; when it has none, one is
+/// made with as many threads as bevy's `ComputeTaskPool` (created, sized to the machine, if the
+/// application has not made it).
 pub fn install(world: &mut World, schedule: &mut Schedule) {
-    bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
+    if !world.contains_resource::<SinewPool>() {
+        let threads = bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default)
+            .thread_num()
+            .max(1);
+        world.insert_resource(SinewPool::new(threads));
+    }
     world.init_resource::<SinewClock>();
     world.init_resource::<SinewSettings>();
     world.init_resource::<ExtractedFrame>();

@@ -56,8 +56,8 @@ fn stamp<const I: usize>(mut clock: ResMut<StageClock>, mut times: ResMut<StageT
 pub struct RuntimeConfig {
     /// Fixed step rate, steps per second.
     pub hz: f64,
-    /// Worker threads of bevy's `ComputeTaskPool` (process-wide: the first runtime or
-    /// application to create the pool decides; 1 runs every system on the calling thread).
+    /// Threads of the runtime's own [`SinewPool`](crate::SinewPool), the calling thread
+    /// included (1 runs every system on the calling thread). Each runtime has its own.
     pub threads: usize,
     /// At most this many fixed steps per [`Runtime::step`] call (the rest of the time is
     /// dropped, so a stall does not snowball).
@@ -235,21 +235,9 @@ impl Runtime {
         if config.threads == 0 {
             return Err(EcsError::Config("thread count must be at least 1".into()));
         }
-        let pool = bevy_tasks::ComputeTaskPool::get_or_init(|| {
-            bevy_tasks::TaskPoolBuilder::new()
-                .num_threads(config.threads)
-                .thread_name("sinew-compute".into())
-                .build()
-        });
-        let threads = pool.thread_num().max(1);
-        if threads != config.threads {
-            tracing::warn!(
-                requested = config.threads,
-                actual = threads,
-                "bevy's ComputeTaskPool already exists in this process with another thread count; using it"
-            );
-        }
         let mut world = World::new();
+        let threads = config.threads;
+        world.insert_resource(crate::SinewPool::new(threads));
         let mut schedule = Schedule::default();
         schedule.set_executor(SingleThreadedExecutor::default());
         install(&mut world, &mut schedule);
@@ -283,7 +271,7 @@ impl Runtime {
         })
     }
 
-    /// Worker threads of the compute pool actually in use.
+    /// Threads of the runtime's pool (the calling thread included).
     pub fn threads(&self) -> usize {
         self.threads
     }

@@ -16,6 +16,7 @@ use sinew_character::{DeformContext, Deformer, DeformerStack, MeshAsset};
 use sinew_deform::warp::{ImageWarp, MlsMethod, WarpError};
 
 use crate::components::{DeformedMesh, SinewClock};
+use crate::parallel::{SinewPool, SplitMut};
 
 /// A sprite entity's flat mesh (shared), deformed by its [`DeformerStack`] without a character.
 #[derive(Component, Clone, Debug)]
@@ -199,13 +200,27 @@ pub fn spawn_sprite(
 /// Deform: animated handles write their targets.
 pub(crate) fn animate_handles(
     clock: Res<SinewClock>,
+    pool: Res<SinewPool>,
     mut q: Query<(&HandleAnimation, &mut HandleTargets)>,
 ) {
     let _span = tracing::trace_span!("sinew::animate_handles").entered();
     let time = clock.time;
-    q.par_iter_mut().for_each(|(anim, mut targets)| {
-        anim.sample(time, &mut targets.0);
-    });
+    let Ok(tables) = q.contiguous_iter_mut() else {
+        for (anim, mut targets) in &mut q {
+            anim.sample(time, &mut targets.0);
+        }
+        return;
+    };
+    for (anims, mut targets) in tables {
+        let targets = SplitMut::new(&mut targets);
+        pool.for_each_chunk(anims.len(), pool.chunk_size(anims.len(), 16), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let targets = unsafe { targets.part(r.clone()) };
+            for (anim, t) in anims[r].iter().zip(targets) {
+                anim.sample(time, &mut t.0);
+            }
+        });
+    }
 }
 
 /// Deform: each sprite's stack (warp stages fed from its targets) and, for sprites with an
@@ -213,6 +228,7 @@ pub(crate) fn animate_handles(
 #[allow(clippy::type_complexity)]
 pub(crate) fn deform_sprites(
     clock: Res<SinewClock>,
+    pool: Res<SinewPool>,
     mut q: Query<(
         Entity,
         &Sprite,
@@ -224,7 +240,12 @@ pub(crate) fn deform_sprites(
 ) {
     let _span = tracing::trace_span!("sinew::deform_sprites").entered();
     let time = clock.time;
-    q.par_iter_mut().for_each(|(e, sprite, targets, mut stack, mut out, image)| {
+    let one = |e: Entity,
+               sprite: &Sprite,
+               targets: &HandleTargets,
+               stack: &mut DeformerStack,
+               out: &mut DeformedMesh,
+               image: Option<&mut SpriteImage>| {
         out.updated = false;
         for s in &mut stack.stages {
             if let Deformer::Warp(w) = s {
@@ -242,26 +263,66 @@ pub(crate) fn deform_sprites(
             morph_weights: &[],
             time,
         };
-        let out = &mut *out;
         match stack.run(&ctx, &mut out.streams) {
             Ok(()) => {
                 out.updated = true;
                 out.generation += 1;
             }
-            Err(err) => tracing::warn!(sprite = ?e, mesh = sprite.mesh.name, error = %err, "sprite deformer failed; output not updated"),
+            Err(err) => {
+                tracing::warn!(sprite = ?e, mesh = sprite.mesh.name, error = %err, "sprite deformer failed; output not updated")
+            }
         }
-        if let Some(mut img) = image {
-            let img = &mut *img;
-            if img.last != targets.0 {
-                let SpriteImage { warp, source, output, .. } = img;
-                match warp.warp(&targets.0, source, output) {
-                    Ok(()) => {
-                        img.last.clone_from(&targets.0);
-                        img.generation += 1;
-                    }
-                    Err(err) => tracing::warn!(sprite = ?e, error = %err, "image warp failed; image not updated"),
+        if let Some(img) = image
+            && img.last != targets.0
+        {
+            let SpriteImage {
+                warp,
+                source,
+                output,
+                ..
+            } = img;
+            match warp.warp(&targets.0, source, output) {
+                Ok(()) => {
+                    img.last.clone_from(&targets.0);
+                    img.generation += 1;
+                }
+                Err(err) => {
+                    tracing::warn!(sprite = ?e, error = %err, "image warp failed; image not updated")
                 }
             }
         }
-    });
+    };
+    let Ok(tables) = q.contiguous_iter_mut() else {
+        for (e, sprite, targets, mut stack, mut out, image) in &mut q {
+            one(
+                e,
+                sprite,
+                targets,
+                &mut stack,
+                &mut out,
+                image.map(Mut::into_inner),
+            );
+        }
+        return;
+    };
+    for (es, sprites, targets, mut stacks, mut outs, mut images) in tables {
+        let stacks = SplitMut::new(&mut stacks);
+        let outs = SplitMut::new(&mut outs);
+        let images = images.as_mut().map(|c| SplitMut::new(c));
+        pool.for_each_chunk(es.len(), pool.chunk_size(es.len(), 1).min(4), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let (stacks, outs, mut images) = unsafe {
+                (
+                    stacks.part(r.clone()),
+                    outs.part(r.clone()),
+                    images.as_ref().map(|s| s.part(r.clone())),
+                )
+            };
+            for (k, (stack, out)) in stacks.iter_mut().zip(outs).enumerate() {
+                let i = r.start + k;
+                let image = images.as_mut().map(|s| &mut s[k]);
+                one(es[i], &sprites[i], &targets[i], stack, out, image);
+            }
+        });
+    }
 }

@@ -1,7 +1,9 @@
 //! The systems of each set. They only orchestrate: every computation is a `sinew-anim` or
 //! `sinew-deform` job called on a component's arrays. Systems over many characters or meshes
-//! iterate with `par_iter_mut` (one character or mesh per item, so results never depend on the
-//! thread count).
+//! walk each table's component slices, cut into chunks run on the [`SinewPool`] (one
+//! character or mesh at a time within a chunk, so results never depend on the thread count or
+//! the cut, and no heap allocation per frame at any thread count). A table's mutated
+//! components are marked changed as a whole.
 
 use bevy_ecs::prelude::*;
 use sinew_character::state::{self, EvalSettings};
@@ -11,6 +13,7 @@ use sinew_character::{
 };
 
 use crate::components::*;
+use crate::parallel::{SinewPool, SplitMut};
 use crate::playback::{AnimationEvent, PlayerCommand};
 
 /// Settings every set reads.
@@ -70,6 +73,7 @@ pub(crate) fn apply_commands(
 #[allow(clippy::type_complexity)]
 pub(crate) fn advance_players(
     clock: Res<SinewClock>,
+    pool: Res<SinewPool>,
     mut q: Query<
         (
             &mut AnimationPlayer,
@@ -83,35 +87,67 @@ pub(crate) fn advance_players(
 ) {
     let _span = tracing::trace_span!("sinew::advance_players").entered();
     let (frame, dt) = (clock.frame, clock.dt);
-    q.par_iter_mut()
-        .for_each(|(mut player, mut fs, rate, full, root)| {
-            fs.pending_dt += dt;
-            fs.full_palette = full;
-            let rate = rate.copied().unwrap_or_default();
-            let interval = u64::from(rate.interval.max(1));
-            // (The common interval 1 skips the 64-bit division.)
-            fs.evaluate = interval == 1
-                || !fs.evaluated_once
-                || (frame + u64::from(rate.offset)) % interval == 0;
-            if fs.evaluate {
-                player.advance(f64::from(fs.pending_dt));
-                fs.pending_dt = 0.0;
-                fs.evaluated_once = true;
+    let step = |player: &mut AnimationPlayer,
+                fs: &mut FrameState,
+                rate: Option<&UpdateRate>,
+                full: bool,
+                root: Option<(&mut RootMotionDelta, &mut CharacterTransform)>| {
+        fs.pending_dt += dt;
+        fs.full_palette = full;
+        let rate = rate.copied().unwrap_or_default();
+        let interval = u64::from(rate.interval.max(1));
+        // (The common interval 1 skips the 64-bit division.)
+        fs.evaluate =
+            interval == 1 || !fs.evaluated_once || (frame + u64::from(rate.offset)) % interval == 0;
+        if fs.evaluate {
+            player.advance(f64::from(fs.pending_dt));
+            fs.pending_dt = 0.0;
+            fs.evaluated_once = true;
+        } else {
+            player.clear_fired();
+        }
+        if let Some((rm, placement)) = root {
+            let delta = if fs.evaluate {
+                player.take_root_motion()
             } else {
-                player.clear_fired();
+                sinew_anim::RootMotion::default()
+            };
+            rm.delta = delta;
+            if rm.apply && fs.evaluate {
+                placement.0 = RootMotionDelta::moved(placement.0, delta);
             }
-            if let Some((mut rm, mut placement)) = root {
-                let delta = if fs.evaluate {
-                    player.take_root_motion()
-                } else {
-                    sinew_anim::RootMotion::default()
-                };
-                rm.delta = delta;
-                if rm.apply && fs.evaluate {
-                    placement.0 = RootMotionDelta::moved(placement.0, delta);
-                }
+        }
+    };
+    let Ok(tables) = q.contiguous_iter_mut() else {
+        for (mut player, mut fs, rate, full, root) in &mut q {
+            let root = root.map(|(rm, placement)| (rm.into_inner(), placement.into_inner()));
+            step(&mut player, &mut fs, rate, full, root);
+        }
+        return;
+    };
+    for (mut players, mut fss, rates, full, root) in tables {
+        let n = players.len();
+        let players = SplitMut::new(&mut players);
+        let fss = SplitMut::new(&mut fss);
+        let (mut rms, mut placements) = root.unzip();
+        let rms = rms.as_mut().map(|c| SplitMut::new(c));
+        let placements = placements.as_mut().map(|c| SplitMut::new(c));
+        pool.for_each_chunk(n, pool.chunk_size(n, 256), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let (players, fss) = unsafe { (players.part(r.clone()), fss.part(r.clone())) };
+            // SAFETY: as above.
+            let mut root = unsafe {
+                rms.as_ref()
+                    .zip(placements.as_ref())
+                    .map(|(a, b)| (a.part(r.clone()), b.part(r.clone())))
+            };
+            for (i, (player, fs)) in players.iter_mut().zip(fss).enumerate() {
+                let rate = rates.map(|rates| &rates[r.start + i]);
+                let root = root.as_mut().map(|(a, b)| (&mut a[i], &mut b[i]));
+                step(player, fs, rate, full, root);
             }
         });
+    }
 }
 
 /// Advance: characters with a mesh that reads dual quaternions or stretches get whole
@@ -174,14 +210,14 @@ thread_local! {
 /// character, sampling into a per-thread scratch instead of [`SampledLayers`] (which then
 /// stays empty).
 ///
-/// The fused path walks each table as slices, cut into batches run on bevy's
-/// `ComputeTaskPool`, so it can prefetch the next character's arrays while the current one is
+/// The fused path walks each table as slices, cut into batches run on the [`SinewPool`], so it can prefetch the next character's arrays while the current one is
 /// computed: a crowd's state does not fit in cache, and the loads would otherwise wait on
 /// memory one pointer at a time. It marks a table's components changed as a whole (when any
 /// of its characters is evaluated).
 #[allow(clippy::type_complexity)]
 pub(crate) fn sample_layers(
     settings: Res<SinewSettings>,
+    pool: Res<SinewPool>,
     mut q: Query<(
         &Character,
         &mut AnimationPlayer,
@@ -195,63 +231,101 @@ pub(crate) fn sample_layers(
     let _span =
         tracing::trace_span!("sinew::sample_layers", fused = settings.fuse_pose_stages).entered();
     let (eval, fused) = (settings.eval, settings.fuse_pose_stages);
-    if fused && let Ok(tables) = q.contiguous_iter_mut() {
-        let pool = bevy_tasks::ComputeTaskPool::get();
-        let threads = pool.thread_num().max(1);
-        for (chs, mut players, _, mut poses, mut models, mut palettes, fss) in tables {
+    let pool = &pool.0;
+    if let Ok(tables) = q.contiguous_iter_mut() {
+        for (chs, mut players, mut layers, mut poses, mut models, mut palettes, fss) in tables {
             if !fss.iter().any(|fs| fs.evaluate) {
                 continue;
             }
-            // Whole-table slices (marking the table's components changed), cut into about
-            // four batches per thread. Results do not depend on the cut: each character is
-            // computed on its own.
-            let b = FusedBatch {
-                chs,
-                players: &mut players,
-                poses: &mut poses,
-                models: &mut models,
-                palettes: &mut palettes,
-                fss,
-            };
-            let size = b.chs.len().div_ceil(threads * 4).max(16);
-            if threads == 1 || b.chs.len() <= size {
-                fused_batch(b, eval);
-                continue;
+            let n = chs.len();
+            if fused {
+                // Whole-table slices (marking the table's components changed), cut into about
+                // four batches per thread. Results do not depend on the cut: each character
+                // is computed on its own.
+                let split = FusedSplit {
+                    chs,
+                    players: SplitMut::new(&mut players),
+                    poses: SplitMut::new(&mut poses),
+                    models: SplitMut::new(&mut models),
+                    palettes: SplitMut::new(&mut palettes),
+                    fss,
+                };
+                pool.for_each_chunk(n, pool.chunk_size(n, 16), |r| {
+                    // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+                    fused_batch(unsafe { split.part(r) }, eval);
+                });
+            } else {
+                let players = SplitMut::new(&mut players);
+                let layers = SplitMut::new(&mut layers);
+                pool.for_each_chunk(n, pool.chunk_size(n, 16), |r| {
+                    // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+                    let (players, layers) =
+                        unsafe { (players.part(r.clone()), layers.part(r.clone())) };
+                    for (i, (player, layers)) in players.iter_mut().zip(layers).enumerate() {
+                        let (ch, fs) = (&chs[r.start + i], &fss[r.start + i]);
+                        if fs.evaluate {
+                            state::sample(&ch.model, ch.id, player, layers, eval.rotation_mode);
+                        }
+                    }
+                });
             }
-            pool.scope(|s| {
-                for part in b.chunks(size) {
-                    s.spawn(async move { fused_batch(part, eval) });
-                }
-            });
         }
         return;
     }
-    q.par_iter_mut().for_each(
-        |(ch, mut player, mut layers, mut pose, mut model, mut palettes, fs)| {
-            if !fs.evaluate {
-                return;
+    // Not dense (cannot happen with Sinew's table components): one character after another.
+    for (ch, mut player, mut layers, mut pose, mut model, mut palettes, fs) in &mut q {
+        if !fs.evaluate {
+            continue;
+        }
+        if fused {
+            fused_character(
+                ch,
+                &mut player,
+                &mut pose,
+                &mut model,
+                (fs.full_palette, &mut palettes),
+                eval,
+            );
+        } else {
+            state::sample(
+                &ch.model,
+                ch.id,
+                &mut player,
+                &mut layers,
+                eval.rotation_mode,
+            );
+        }
+    }
+}
+
+/// A table of the fused path, split between the chunks of one `for_each_chunk`.
+struct FusedSplit<'a> {
+    chs: &'a [Character],
+    players: SplitMut<'a, AnimationPlayer>,
+    poses: SplitMut<'a, CharacterPose>,
+    models: SplitMut<'a, ModelPose>,
+    palettes: SplitMut<'a, SkinPalettes>,
+    fss: &'a [FrameState],
+}
+
+impl<'a> FusedSplit<'a> {
+    /// The characters `r` as one batch.
+    ///
+    /// # Safety
+    /// As [`SplitMut::part`]: no two live batches may overlap.
+    unsafe fn part(&self, r: std::ops::Range<usize>) -> FusedBatch<'a> {
+        // SAFETY: the caller's contract.
+        unsafe {
+            FusedBatch {
+                chs: &self.chs[r.clone()],
+                players: self.players.part(r.clone()),
+                poses: self.poses.part(r.clone()),
+                models: self.models.part(r.clone()),
+                palettes: self.palettes.part(r.clone()),
+                fss: &self.fss[r],
             }
-            if fused {
-                prefetch_outputs(&pose, &model, &palettes);
-                fused_character(
-                    ch,
-                    &mut player,
-                    &mut pose,
-                    &mut model,
-                    (fs.full_palette, &mut palettes),
-                    eval,
-                );
-            } else {
-                state::sample(
-                    &ch.model,
-                    ch.id,
-                    &mut player,
-                    &mut layers,
-                    eval.rotation_mode,
-                );
-            }
-        },
-    );
+        }
+    }
 }
 
 /// One table batch of the fused path, as parallel slices (one entry per character).
@@ -275,27 +349,6 @@ impl<'a> FusedBatch<'a> {
             prefetch_inputs(&self.players[j]);
             prefetch_outputs(&self.poses[j], &self.models[j], &self.palettes[j]);
         }
-    }
-
-    /// Cuts the batch into consecutive batches of `size` characters (the last may be shorter).
-    fn chunks(self, size: usize) -> impl Iterator<Item = FusedBatch<'a>> {
-        self.chs
-            .chunks(size)
-            .zip(self.players.chunks_mut(size))
-            .zip(self.poses.chunks_mut(size))
-            .zip(self.models.chunks_mut(size))
-            .zip(self.palettes.chunks_mut(size))
-            .zip(self.fss.chunks(size))
-            .map(
-                |(((((chs, players), poses), models), palettes), fss)| FusedBatch {
-                    chs,
-                    players,
-                    poses,
-                    models,
-                    palettes,
-                    fss,
-                },
-            )
     }
 }
 
@@ -376,6 +429,7 @@ fn prefetch<T>(data: &[T]) {
 /// Blend: weighted layers into the character's pose (`sinew_anim::blend`).
 pub(crate) fn blend_layers(
     settings: Res<SinewSettings>,
+    pool: Res<SinewPool>,
     mut q: Query<(&Character, &SampledLayers, &mut CharacterPose, &FrameState)>,
 ) {
     let _span = tracing::trace_span!("sinew::blend_layers").entered();
@@ -383,36 +437,71 @@ pub(crate) fn blend_layers(
         return;
     }
     let threshold = settings.eval.blend_threshold;
-    q.par_iter_mut().for_each(|(ch, layers, mut pose, fs)| {
-        if fs.evaluate {
-            state::blend(&ch.model, ch.id, layers, threshold, &mut pose);
+    let one =
+        |ch: &Character, layers: &SampledLayers, pose: &mut CharacterPose, fs: &FrameState| {
+            if fs.evaluate {
+                state::blend(&ch.model, ch.id, layers, threshold, pose);
+            }
+        };
+    let Ok(tables) = q.contiguous_iter_mut() else {
+        for (ch, layers, mut pose, fs) in &mut q {
+            one(ch, layers, &mut pose, fs);
         }
-    });
+        return;
+    };
+    for (chs, layers, mut poses, fss) in tables {
+        let poses = SplitMut::new(&mut poses);
+        pool.for_each_chunk(chs.len(), pool.chunk_size(chs.len(), 16), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let poses = unsafe { poses.part(r.clone()) };
+            for (i, pose) in (r.start..).zip(poses) {
+                one(&chs[i], &layers[i], pose, &fss[i]);
+            }
+        });
+    }
 }
 
 /// Pose: local → model matrices (`sinew_anim::local_to_model`).
 pub(crate) fn compute_model_pose(
     settings: Res<SinewSettings>,
+    pool: Res<SinewPool>,
     mut q: Query<(&Character, &CharacterPose, &mut ModelPose, &FrameState)>,
 ) {
     let _span = tracing::trace_span!("sinew::compute_model_pose").entered();
     if settings.fuse_pose_stages {
         return;
     }
-    q.par_iter_mut().for_each(|(ch, pose, mut model, fs)| {
+    let one = |ch: &Character, pose: &CharacterPose, model: &mut ModelPose, fs: &FrameState| {
         if fs.evaluate {
-            state::model_pose(&ch.model, ch.id, pose, &mut model);
+            state::model_pose(&ch.model, ch.id, pose, model);
         }
-    });
+    };
+    let Ok(tables) = q.contiguous_iter_mut() else {
+        for (ch, pose, mut model, fs) in &mut q {
+            one(ch, pose, &mut model, fs);
+        }
+        return;
+    };
+    for (chs, poses, mut models, fss) in tables {
+        let models = SplitMut::new(&mut models);
+        pool.for_each_chunk(chs.len(), pool.chunk_size(chs.len(), 16), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let models = unsafe { models.part(r.clone()) };
+            for (i, model) in (r.start..).zip(models) {
+                one(&chs[i], &poses[i], model, &fss[i]);
+            }
+        });
+    }
 }
 
 /// Pose: attachments follow their joint.
 pub(crate) fn follow_joints(
+    pool: Res<SinewPool>,
     mut attachments: Query<(&JointAttachment, &mut AttachmentTransform)>,
     characters: Query<(&ModelPose, Option<&CharacterTransform>)>,
 ) {
     let _span = tracing::trace_span!("sinew::follow_joints").entered();
-    attachments.par_iter_mut().for_each(|(a, mut out)| {
+    let one = |a: &JointAttachment, out: &mut AttachmentTransform| {
         let Ok((model, placement)) = characters.get(a.character) else {
             return;
         };
@@ -420,7 +509,23 @@ pub(crate) fn follow_joints(
             let root = placement.map_or(glam::Affine3A::IDENTITY, |p| p.0);
             out.0 = root * *m * a.offset;
         }
-    });
+    };
+    let Ok(tables) = attachments.contiguous_iter_mut() else {
+        for (a, mut out) in &mut attachments {
+            one(a, &mut out);
+        }
+        return;
+    };
+    for (att, mut outs) in tables {
+        let outs = SplitMut::new(&mut outs);
+        pool.for_each_chunk(att.len(), pool.chunk_size(att.len(), 64), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let outs = unsafe { outs.part(r.clone()) };
+            for (a, out) in att[r].iter().zip(outs) {
+                one(a, out);
+            }
+        });
+    }
 }
 
 /// Palette: model matrices × inverse bind → matrices and dual quaternions
@@ -428,23 +533,41 @@ pub(crate) fn follow_joints(
 /// [`FrameState::full_palette`] asks, else matrices only.
 pub(crate) fn compute_palettes(
     settings: Res<SinewSettings>,
+    pool: Res<SinewPool>,
     mut q: Query<(&Character, &ModelPose, &mut SkinPalettes, &FrameState)>,
 ) {
     let _span = tracing::trace_span!("sinew::compute_palettes").entered();
     if settings.fuse_pose_stages {
         return;
     }
-    q.par_iter_mut().for_each(|(ch, model, mut palettes, fs)| {
+    let one = |ch: &Character, model: &ModelPose, palettes: &mut SkinPalettes, fs: &FrameState| {
         if fs.evaluate {
-            state::palettes(&ch.model, ch.id, model, fs.full_palette, &mut palettes);
+            state::palettes(&ch.model, ch.id, model, fs.full_palette, palettes);
         }
-    });
+    };
+    let Ok(tables) = q.contiguous_iter_mut() else {
+        for (ch, model, mut palettes, fs) in &mut q {
+            one(ch, model, &mut palettes, fs);
+        }
+        return;
+    };
+    for (chs, models, mut palettes, fss) in tables {
+        let palettes = SplitMut::new(&mut palettes);
+        pool.for_each_chunk(chs.len(), pool.chunk_size(chs.len(), 16), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let palettes = unsafe { palettes.part(r.clone()) };
+            for (i, p) in (r.start..).zip(palettes) {
+                one(&chs[i], &models[i], p, &fss[i]);
+            }
+        });
+    }
 }
 
 /// Deform: each mesh's stack over its character's palette. A mesh whose character is gone is
 /// skipped with a warning (logged once per mesh).
 pub(crate) fn deform_meshes(
     clock: Res<SinewClock>,
+    pool: Res<SinewPool>,
     mut meshes: Query<(&CharacterMesh, &mut DeformerStack, &mut DeformedMesh)>,
     characters: Query<(
         &Character,
@@ -456,7 +579,7 @@ pub(crate) fn deform_meshes(
 ) {
     let _span = tracing::trace_span!("sinew::deform_meshes").entered();
     let time = clock.time;
-    meshes.par_iter_mut().for_each(|(cm, mut stack, mut out)| {
+    let one = |cm: &CharacterMesh, stack: &mut DeformerStack, out: &mut DeformedMesh| {
         out.updated = false;
         let Ok((ch, pose, model, palettes, fs)) = characters.get(cm.character) else {
             if !out.warned_orphan {
@@ -469,26 +592,68 @@ pub(crate) fn deform_meshes(
             return;
         }
         let palette = cm.mesh.skin.as_ref().and_then(|(s, _)| palettes.0.get(*s));
-        let ctx = DeformContext { mesh: &cm.mesh, model_pose: &model.0, palette, morph_weights: &pose.0.morph_weights, time };
-        let out = &mut *out;
+        let ctx = DeformContext {
+            mesh: &cm.mesh,
+            model_pose: &model.0,
+            palette,
+            morph_weights: &pose.0.morph_weights,
+            time,
+        };
         match stack.run(&ctx, &mut out.streams) {
             Ok(()) => {
                 out.updated = true;
                 out.generation += 1;
             }
-            Err(e) => tracing::warn!(character = ch.id, mesh = cm.mesh.name, error = %e, "deformer failed; mesh output not updated"),
+            Err(e) => {
+                tracing::warn!(character = ch.id, mesh = cm.mesh.name, error = %e, "deformer failed; mesh output not updated")
+            }
         }
-    });
+    };
+    let Ok(tables) = meshes.contiguous_iter_mut() else {
+        for (cm, mut stack, mut out) in &mut meshes {
+            one(cm, &mut stack, &mut out);
+        }
+        return;
+    };
+    for (cms, mut stacks, mut outs) in tables {
+        let stacks = SplitMut::new(&mut stacks);
+        let outs = SplitMut::new(&mut outs);
+        // Meshes differ in size: small chunks balance the threads.
+        pool.for_each_chunk(cms.len(), pool.chunk_size(cms.len(), 1).min(8), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let (stacks, outs) = unsafe { (stacks.part(r.clone()), outs.part(r.clone())) };
+            for ((cm, stack), out) in cms[r].iter().zip(stacks).zip(outs) {
+                one(cm, stack, out);
+            }
+        });
+    }
 }
 
 /// Bounds: deformed bounds of every mesh rewritten this frame.
-pub(crate) fn compute_bounds(mut meshes: Query<&mut DeformedMesh>) {
+pub(crate) fn compute_bounds(pool: Res<SinewPool>, mut meshes: Query<&mut DeformedMesh>) {
     let _span = tracing::trace_span!("sinew::compute_bounds").entered();
-    meshes.par_iter_mut().for_each(|mut m| {
-        if m.updated {
-            m.bounds = Some(Aabb::from_points(&m.streams.positions));
+    let Ok(tables) = meshes.contiguous_iter_mut() else {
+        for mut m in &mut meshes {
+            if m.updated {
+                m.bounds = Some(Aabb::from_points(&m.streams.positions));
+            }
         }
-    });
+        return;
+    };
+    for mut ms in tables {
+        if !ms.iter().any(|m| m.updated) {
+            continue;
+        }
+        let ms = SplitMut::new(&mut ms);
+        pool.for_each_chunk(ms.len(), pool.chunk_size(ms.len(), 1).min(16), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            for m in unsafe { ms.part(r) } {
+                if m.updated {
+                    m.bounds = Some(Aabb::from_points(&m.streams.positions));
+                }
+            }
+        });
+    }
 }
 
 /// Extract: lists what changed this frame for a renderer or exporter.

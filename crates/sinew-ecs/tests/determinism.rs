@@ -1,5 +1,5 @@
 //! Determinism: the final state hash is equal across two runs and for 1 and 2 compute threads.
-//! bevy's compute pool is process-wide, so each thread count runs in a child process (this
+//! Each thread count runs in a child process (a fresh process each time, as a user runs it; this
 //! test binary re-run on the `child` test with `SINEW_TEST_THREADS` set).
 
 mod common;

@@ -1,5 +1,5 @@
-//! ECS Runtime vs `CharacterInstance` with two compute threads (bevy's pool is process-wide,
-//! so this thread count has its own test binary): bit-identical over 300 frames.
+//! ECS Runtime vs `CharacterInstance` with two threads (its own test binary, as when the
+//! compute pool was process-wide): bit-identical over 300 frames.
 
 mod common;
 

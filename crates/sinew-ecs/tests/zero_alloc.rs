@@ -1,7 +1,7 @@
-//! Zero heap allocations per frame in steady state, counted by a global allocator. Its own
-//! test binary (the allocator is process-wide). One compute thread: with more, bevy's task
-//! pool allocates its task handles for every `par_iter_mut` (the Sinew systems themselves do
-//! not allocate either way).
+//! Zero heap allocations per frame in steady state, counted by a global allocator, on one
+//! thread and on two (the systems run on Sinew's own pool, which allocates nothing per job;
+//! bevy's `par_iter_mut` allocated a task per batch). Its own test binary (the allocator is
+//! process-wide), one test running both thread counts in turn.
 
 mod common;
 
@@ -43,13 +43,20 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 #[test]
-fn steady_state_frames_allocate_nothing() {
+fn steady_state_frames_allocate_nothing_on_one_and_two_threads() {
+    for threads in [1, 2] {
+        steady_state(threads);
+    }
+}
+
+fn steady_state(threads: usize) {
     let model = common::chain_model();
     let mut rt = Runtime::new(RuntimeConfig {
-        threads: 1,
+        threads,
         ..RuntimeConfig::default()
     })
     .unwrap();
+    assert_eq!(rt.threads(), threads);
     let mut chars = Vec::new();
     for i in 0..64 {
         let method = if i % 2 == 0 {
@@ -95,7 +102,10 @@ fn steady_state_frames_allocate_nothing() {
     }
     COUNTING.store(false, Ordering::SeqCst);
     let n = ALLOCS.load(Ordering::SeqCst);
-    assert_eq!(n, 0, "{n} heap allocations in 300 steady-state frames");
+    assert_eq!(
+        n, 0,
+        "{n} heap allocations in 300 steady-state frames on {threads} threads"
+    );
     // The frames did work.
     assert!(rt.extracted().characters > 0 && rt.extracted().vertices > 0);
 }
