@@ -86,12 +86,12 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
     }
     let bar = indicatif::ProgressBar::new(frames);
     let mut event_count = 0usize;
-    let (mut frame_ms, _, joints, vertices) = run_crowd(&mut rt, &setup, &crowd, |rt, _| {
+    let (mut times, joints, vertices) = run_crowd(&mut rt, &setup, &crowd, |rt, _| {
         event_count += rt.events().len();
         bar.inc(1);
     });
     bar.finish_and_clear();
-    let total_s: f64 = frame_ms.iter().sum::<f64>() / 1e3;
+    let total_s = times.total_ms / 1e3;
     let mut bounds = sinew_ecs::Aabb::EMPTY;
     for &c in &crowd {
         let place = rt
@@ -114,7 +114,7 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
         .flatten()
         .map(|c| model.clips[c].name())
         .collect();
-    let frame = Stat::of(&mut frame_ms);
+    let frame = Stat::of(&mut times.frame_ms);
     let summary = serde_json::json!({
         "characters": count,
         "joints_per_character": model.joint_count(),

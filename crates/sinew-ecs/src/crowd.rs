@@ -123,20 +123,72 @@ pub fn spawn_crowd(rt: &mut Runtime, s: &Setup) -> Result<Vec<Entity>, EcsError>
     Ok(out)
 }
 
+/// Frame times of a crowd run: the sum over every frame, and a uniform sample of at most
+/// [`FrameTimes::CAPACITY`] frames (all of them in shorter runs) for the percentiles, so a run
+/// of any length holds bounded memory (a soak run's RSS stays flat).
+#[derive(Clone, Debug, Default)]
+pub struct FrameTimes {
+    /// Frames run.
+    pub frames: u64,
+    /// Sum of every frame's time, ms.
+    pub total_ms: f64,
+    /// Sampled whole-frame times, ms.
+    pub frame_ms: Vec<f64>,
+    /// Per-stage times of the same sampled frames, ms ([`STAGES`] order).
+    pub stage_ms: Vec<[f64; 8]>,
+    rng: u64,
+}
+
+impl FrameTimes {
+    /// Frames kept for the percentiles (reservoir sampling beyond it).
+    pub const CAPACITY: usize = 4096;
+
+    /// Room for `frames` frames (at most [`FrameTimes::CAPACITY`]).
+    pub fn with_frames(frames: u64) -> Self {
+        let cap = (frames as usize).min(Self::CAPACITY);
+        Self {
+            frame_ms: Vec::with_capacity(cap),
+            stage_ms: Vec::with_capacity(cap),
+            rng: 0x9E37_79B9_7F4A_7C15,
+            ..Self::default()
+        }
+    }
+
+    /// Records one frame: kept while there is room, then in place of a random kept frame
+    /// with probability `CAPACITY / frames` (Vitter's algorithm R, a fixed-seed xorshift, so
+    /// the sample is the same for the same times).
+    pub fn push(&mut self, frame_ms: f64, stages: [f64; 8]) {
+        self.frames += 1;
+        self.total_ms += frame_ms;
+        if self.frame_ms.len() < Self::CAPACITY {
+            self.frame_ms.push(frame_ms);
+            self.stage_ms.push(stages);
+            return;
+        }
+        self.rng ^= self.rng << 13;
+        self.rng ^= self.rng >> 7;
+        self.rng ^= self.rng << 17;
+        let j = self.rng % self.frames;
+        if let Some(k) = usize::try_from(j).ok().filter(|&k| k < Self::CAPACITY) {
+            self.frame_ms[k] = frame_ms;
+            self.stage_ms[k] = stages;
+        }
+    }
+}
+
 /// Runs the crowd for `frames` fixed steps, cross-fading each character between its two clips
-/// on a staggered schedule, calling `on_frame` after each. Returns per-frame (total, stages)
-/// times and the joint/vertex totals.
+/// on a staggered schedule, calling `on_frame` after each. Returns the frame times and the
+/// joint/vertex totals.
 pub fn run_crowd(
     rt: &mut Runtime,
     s: &Setup,
     characters: &[Entity],
     mut on_frame: impl FnMut(&mut Runtime, u64),
-) -> (Vec<f64>, Vec<[f64; 8]>, u64, u64) {
+) -> (FrameTimes, u64, u64) {
     let (a, b) = pick_clips(s.model);
     let step = rt.step_seconds();
     let period_frames = ((f64::from(s.fade_period) / step).round() as u64).max(1);
-    let mut frame_ms = Vec::with_capacity(s.frames as usize);
-    let mut stage_ms = Vec::with_capacity(s.frames as usize);
+    let mut times = FrameTimes::with_frames(s.frames);
     let (mut joints, mut vertices) = (0u64, 0u64);
     let mut playing_b: Vec<bool> = (0..characters.len())
         .map(|i| b.is_some() && i % 2 == 1)
@@ -161,15 +213,13 @@ pub fn run_crowd(
         let t0 = Instant::now();
         rt.run_frame();
         let dt = t0.elapsed();
-        frame_ms.push(ms(dt));
-        let st = rt.stage_times();
-        stage_ms.push(st.0.map(ms));
+        times.push(ms(dt), rt.stage_times().0.map(ms));
         let x = rt.extracted();
         joints += x.joints as u64;
         vertices += x.vertices as u64;
         on_frame(rt, f);
     }
-    (frame_ms, stage_ms, joints, vertices)
+    (times, joints, vertices)
 }
 
 fn ms(d: Duration) -> f64 {
@@ -266,11 +316,10 @@ pub fn simulate(
         fade_period: 1.0,
     };
     let characters = spawn_crowd(&mut rt, &setup)?;
-    let (mut frame_ms, stage_ms, joints, vertices) =
-        run_crowd(&mut rt, &setup, &characters, |_, f| on_frame(f));
-    let total_s: f64 = frame_ms.iter().sum::<f64>() / 1e3;
+    let (mut times, joints, vertices) = run_crowd(&mut rt, &setup, &characters, |_, f| on_frame(f));
+    let total_s = times.total_ms / 1e3;
     let stages = std::array::from_fn(|k| {
-        let mut v: Vec<f64> = stage_ms.iter().map(|s| s[k]).collect();
+        let mut v: Vec<f64> = times.stage_ms.iter().map(|s| s[k]).collect();
         (STAGES[k], Stat::of(&mut v))
     });
     let per_s = |n: u64| {
@@ -283,11 +332,55 @@ pub fn simulate(
     Ok(SimulateReport {
         frames,
         threads: rt.threads(),
-        frame_ms: Stat::of(&mut frame_ms),
+        frame_ms: Stat::of(&mut times.frame_ms),
         stages,
         joints_per_s: per_s(joints),
         vertices_per_s: per_s(vertices),
         peak_rss_bytes: peak_rss_bytes(),
         state_hash: rt.state_hash(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FrameTimes;
+
+    #[test]
+    fn frame_times_keep_every_frame_of_a_short_run() {
+        let mut t = FrameTimes::with_frames(10);
+        for i in 0..10 {
+            t.push(f64::from(i), [f64::from(i); 8]);
+        }
+        assert_eq!(t.frames, 10);
+        assert_eq!(t.total_ms, 45.0);
+        assert_eq!(t.frame_ms, (0..10).map(f64::from).collect::<Vec<_>>());
+        assert_eq!(t.stage_ms[3], [3.0; 8]);
+    }
+
+    #[test]
+    fn frame_times_of_a_long_run_stay_bounded_and_uniform() {
+        let n = 100 * FrameTimes::CAPACITY as u64;
+        let mut t = FrameTimes::with_frames(n);
+        for i in 0..n {
+            t.push(i as f64, [i as f64; 8]);
+        }
+        assert_eq!(t.frames, n);
+        assert_eq!(t.frame_ms.len(), FrameTimes::CAPACITY);
+        assert_eq!(t.frame_ms.capacity(), FrameTimes::CAPACITY);
+        // Sum of every frame, not of the sample.
+        assert_eq!(t.total_ms, (n * (n - 1) / 2) as f64);
+        // Frame and stage times stay paired.
+        assert!(t.frame_ms.iter().zip(&t.stage_ms).all(|(f, s)| s[0] == *f));
+        // A uniform sample of 0..n: its mean within 3 % of n / 2, and each decile holds
+        // about a tenth of it.
+        let mean = t.frame_ms.iter().sum::<f64>() / t.frame_ms.len() as f64;
+        assert!((mean / (n as f64 / 2.0) - 1.0).abs() < 0.03, "mean {mean}");
+        for d in 0..10 {
+            let lo = d as f64 * n as f64 / 10.0;
+            let hi = lo + n as f64 / 10.0;
+            let k = t.frame_ms.iter().filter(|&&x| x >= lo && x < hi).count();
+            let share = k as f64 / FrameTimes::CAPACITY as f64;
+            assert!((share - 0.1).abs() < 0.025, "decile {d}: {share}");
+        }
+    }
 }

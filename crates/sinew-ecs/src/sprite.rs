@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
 use glam::Vec2;
-use sinew_character::{DeformContext, Deformer, DeformerStack, MeshAsset};
+use sinew_character::{DeformBackend, DeformContext, Deformer, DeformerStack, MeshAsset};
 use sinew_deform::warp::{ImageWarp, MlsMethod, WarpError};
 
 use crate::components::{DeformedMesh, SinewClock};
@@ -247,29 +247,33 @@ pub(crate) fn deform_sprites(
                out: &mut DeformedMesh,
                image: Option<&mut SpriteImage>| {
         out.updated = false;
-        for s in &mut stack.stages {
-            if let Deformer::Warp(w) = s {
-                if w.targets.len() == targets.0.len() {
-                    w.targets.copy_from_slice(&targets.0);
-                } else {
-                    tracing::warn!(sprite = ?e, mesh = sprite.mesh.name, expected = w.targets.len(), found = targets.0.len(), "handle target count does not match the warp; targets kept");
+        // A sprite adopted by a GPU backend (`DeformBackend::External`) is deformed there; its
+        // image, if any, is still warped here.
+        if stack.backend == DeformBackend::Cpu {
+            for s in &mut stack.stages {
+                if let Deformer::Warp(w) = s {
+                    if w.targets.len() == targets.0.len() {
+                        w.targets.copy_from_slice(&targets.0);
+                    } else {
+                        tracing::warn!(sprite = ?e, mesh = sprite.mesh.name, expected = w.targets.len(), found = targets.0.len(), "handle target count does not match the warp; targets kept");
+                    }
                 }
             }
-        }
-        let ctx = DeformContext {
-            mesh: &sprite.mesh,
-            model_pose: &[],
-            palette: None,
-            morph_weights: &[],
-            time,
-        };
-        match stack.run(&ctx, &mut out.streams) {
-            Ok(()) => {
-                out.updated = true;
-                out.generation += 1;
-            }
-            Err(err) => {
-                tracing::warn!(sprite = ?e, mesh = sprite.mesh.name, error = %err, "sprite deformer failed; output not updated")
+            let ctx = DeformContext {
+                mesh: &sprite.mesh,
+                model_pose: &[],
+                palette: None,
+                morph_weights: &[],
+                time,
+            };
+            match stack.run(&ctx, &mut out.streams) {
+                Ok(()) => {
+                    out.updated = true;
+                    out.generation += 1;
+                }
+                Err(err) => {
+                    tracing::warn!(sprite = ?e, mesh = sprite.mesh.name, error = %err, "sprite deformer failed; output not updated")
+                }
             }
         }
         if let Some(img) = image
