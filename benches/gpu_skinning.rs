@@ -57,6 +57,8 @@ fn bench(c: &mut Criterion) {
         morph: None,
         skin: Some(skin),
         lattice: None,
+        tangents: None,
+        warp: None,
     };
     let mut batch = DeformBatch::new(&ctx, &deformers, &vec![desc; INSTANCES]).expect("batch");
     // Two animated palettes (computed up front: the benchmark measures upload + dispatch, not

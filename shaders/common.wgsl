@@ -1,8 +1,14 @@
-// Shared declarations of Sinew's compute deformers (prepended to morph/skin/lattice.wgsl).
+// Shared declarations of Sinew's compute deformers (prepended to morph/skin/lattice/warp.wgsl).
 //
 // Every stage runs over all vertices of a batch in one dispatch: a thread finds its mesh
 // instance through `vertex_instance`, and an instance whose mesh lacks the stage copies its
 // input to its output so the stage chain stays uniform.
+//
+// Vertex buffers (rest, scratch, output) are arrays of vec4: vertex v's position at 2v, its
+// normal at 2v + 1 (the interleaved `GpuVertex` the renderer draws from), and, when the batch
+// has tangents, a tangent region after all vertices: vertex v's tangent (xyz, handedness w) at
+// `params.tangent_base + v` (= 2 · total + v). Only instances whose `tangents` bit 0 is set
+// read or write it.
 
 /// One mesh instance of a batch: offsets into the batch's big buffers.
 struct Instance {
@@ -19,8 +25,8 @@ struct Instance {
     weight_offset: u32,     // first morph weight
     lattice_offset: u32,    // first lattice control point displacement
     lattice: u32,           // 1 = has a lattice binding
-    _pad0: u32,
-    _pad1: u32,
+    warp: u32,              // 1 = has an MLS warp
+    tangents: u32,          // bit 0: has tangents; bit 1: its morph targets have tangent deltas
     _pad2: u32,
 }
 
@@ -32,13 +38,49 @@ struct Vertex {
 
 struct Params {
     total_vertices: u32,
-    row_pitch: u32,   // threads per dispatch row (workgroups_x * 64)
-    _pad0: u32,
+    row_pitch: u32,     // threads per dispatch row (workgroups_x * 64)
+    tangent_base: u32,  // first vec4 of the tangent region (2 * total_vertices)
     _pad1: u32,
 }
 
+// The four bindings every stage shares; each stage declares `params` (its last binding).
+@group(0) @binding(0) var<storage, read> instances: array<Instance>;
+@group(0) @binding(1) var<storage, read> vertex_instance: array<u32>;
+@group(0) @binding(2) var<storage, read> src: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> dst: array<vec4<f32>>;
+
 fn vertex_index(gid: vec3<u32>, params: Params) -> u32 {
     return gid.x + gid.y * params.row_pitch;
+}
+
+fn load_vertex(v: u32) -> Vertex {
+    return Vertex(src[2u * v], src[2u * v + 1u]);
+}
+
+fn store_vertex(v: u32, out: Vertex) {
+    dst[2u * v] = out.position;
+    dst[2u * v + 1u] = out.normal;
+}
+
+fn has_tangents(inst: Instance) -> bool {
+    return (inst.tangents & 1u) != 0u;
+}
+
+fn load_tangent(v: u32) -> vec4<f32> {
+    return src[params.tangent_base + v];
+}
+
+fn store_tangent(v: u32, t: vec4<f32>) {
+    dst[params.tangent_base + v] = t;
+}
+
+// An instance without the stage: its vertex (and tangent) pass through unchanged.
+fn pass_through(inst: Instance, v: u32) {
+    dst[2u * v] = src[2u * v];
+    dst[2u * v + 1u] = src[2u * v + 1u];
+    if (has_tangents(inst)) {
+        dst[params.tangent_base + v] = src[params.tangent_base + v];
+    }
 }
 
 /// Normal transform of a 3x3 matrix given by rows: cofactor matrix (= det · M^-T), with the

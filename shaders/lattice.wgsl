@@ -8,7 +8,8 @@
 // p' = p + Σ_ijk B_i(s) B_j(t) B_k(u) d_ijk with the lattice's basis (Bernstein of degree
 // res − 1, or the uniform cubic B-spline stencil with indices clamped at the borders), and
 // normals n' ∝ J⁻ᵀ n with J = I + [∂d/∂s ∂d/∂t ∂d/∂u] · placement⁻¹ (the analytic basis
-// derivatives), as the CPU kernel does.
+// derivatives), as the CPU kernel does; tangents t' ∝ J t (falling back to t), their handedness
+// w flipped where det J < 0 (the deformation inverts orientation).
 
 // Per instance: rows of the inverse placement (box coordinates = rows · (p, 1)), the
 // resolution (x, y, z) and basis (w: 0 = Bernstein, 1 = B-spline), whether this dispatch binds.
@@ -35,10 +36,6 @@ struct Axis {
     dw: array<f32, 32>,
 }
 
-@group(0) @binding(0) var<storage, read> instances: array<Instance>;
-@group(0) @binding(1) var<storage, read> vertex_instance: array<u32>;
-@group(0) @binding(2) var<storage, read> src: array<Vertex>;
-@group(0) @binding(3) var<storage, read_write> dst: array<Vertex>;
 @group(0) @binding(4) var<storage, read> lattices: array<Lattice>;
 @group(0) @binding(5) var<storage, read_write> coords: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> displacements: array<vec4<f32>>;
@@ -117,11 +114,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let ii = vertex_instance[v];
     let inst = instances[ii];
-    let vin = src[v];
     if (inst.lattice == 0u) {
-        dst[v] = vin;
+        pass_through(inst, v);
         return;
     }
+    let vin = load_vertex(v);
     let lat = lattices[ii];
     var c = coords[v];
     if (lat.bind == 1u) {
@@ -133,7 +130,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         coords[v] = c;
     }
     if (c.w == 0.0) {
-        dst[v] = vin;
+        pass_through(inst, v);
         return;
     }
     let ax = axis(lat, c.x, 0u, 1u);
@@ -175,5 +172,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let r2 = vec3<f32>(0.0, 0.0, 1.0) + gx.z * l0 + gy.z * l1 + gz.z * l2;
     let n = vin.normal.xyz;
     let m = cofactor_apply(r0, r1, r2, n);
-    dst[v] = Vertex(vec4<f32>(vin.position.xyz + dp, 1.0), vec4<f32>(safe_normalize(m, n), 0.0));
+    store_vertex(v, Vertex(vec4<f32>(vin.position.xyz + dp, 1.0), vec4<f32>(safe_normalize(m, n), 0.0)));
+    if (has_tangents(inst)) {
+        let t = load_tangent(v);
+        let det = dot(r0, cross(r1, r2));
+        let tj = vec3<f32>(dot(r0, t.xyz), dot(r1, t.xyz), dot(r2, t.xyz));
+        store_tangent(v, vec4<f32>(safe_normalize(tj, t.xyz), select(t.w, -t.w, det < 0.0)));
+    }
 }

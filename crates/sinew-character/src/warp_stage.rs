@@ -43,6 +43,16 @@ impl WarpStage {
         })
     }
 
+    /// The MLS method (so another backend, e.g. sinew-gpu's, runs the same warp).
+    pub fn method(&self) -> MlsMethod {
+        self.method
+    }
+
+    /// The weight exponent α.
+    pub fn alpha(&self) -> f32 {
+        self.alpha
+    }
+
     pub(crate) fn run(
         &mut self,
         input: StreamsRef<'_>,

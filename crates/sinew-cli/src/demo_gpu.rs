@@ -55,6 +55,8 @@ pub fn run(out: &Path) -> anyhow::Result<()> {
         morph: None,
         skin: Some(skin),
         lattice: None,
+        tangents: None,
+        warp: None,
     };
     // Instances: twist LBS, twist DQS, bend LBS, bend DQS — one batch, one dispatch.
     let mut batch = DeformBatch::new(&ctx, &deformers, &[mesh; 4])?;
@@ -148,6 +150,8 @@ fn lattice_character(
             lattice: &lattice,
             bind: LatticeBindMode::Cpu(&binding),
         }),
+        tangents: None,
+        warp: None,
     };
     let mut batch = DeformBatch::new(ctx, deformers, &[desc])?;
     batch.run(ctx);

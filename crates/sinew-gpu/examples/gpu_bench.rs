@@ -130,6 +130,8 @@ fn main() -> anyhow::Result<()> {
         morph: None,
         skin: Some(skin),
         lattice: None,
+        tangents: None,
+        warp: None,
     };
     let deformers = Deformers::new(&ctx);
     let total = instances * n;

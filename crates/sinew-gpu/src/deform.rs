@@ -1,17 +1,24 @@
-//! Batched compute deformers: morph → skin (LBS | DQS | CoR, two-phase for stretch) → lattice.
+//! Batched compute deformers: morph → skin (LBS | DQS | CoR, two-phase for stretch) → lattice
+//! → MLS warp, the order of the CPU deformer chain.
 //!
 //! A [`DeformBatch`] holds many mesh instances in a few big buffers that are created once:
-//! rest vertices, influences, morph deltas, lattice box coordinates, and the per-frame inputs
-//! (palettes, morph weights, lattice displacements and placements), which are uploaded with
-//! one `write_buffer` each when they changed. Each stage is one dispatch over every vertex of the
-//! batch; an instance finds its data through per-instance offsets. The final stage writes the
-//! output buffer, which is also a vertex buffer (interleaved [`GpuVertex`]) that the renderer
-//! draws from directly. Reading it back ([`DeformBatch::read_back`]) is for tests and baking.
+//! rest vertices (and tangents), influences, morph deltas, lattice box coordinates, warp
+//! handles and bound points, and the per-frame inputs (palettes, morph weights, lattice
+//! displacements and placements, warp targets), which are uploaded with one `write_buffer`
+//! each — for all instances together — when they changed. Each stage is one dispatch over
+//! every vertex of the batch, whatever mix of meshes and skinning methods it holds; an
+//! instance finds its data through per-instance offsets, and an instance without the stage
+//! passes its vertices through. [`DeformBatch::frame_stats`] reports the writes and
+//! dispatches of the last frame. The final stage writes the output buffer, which is also a
+//! vertex buffer (interleaved [`GpuVertex`]) that the renderer draws from directly; when a
+//! mesh has tangents, they follow all vertices in the same buffer
+//! ([`DeformBatch::tangent_offset`]). Reading it back ([`DeformBatch::read_back`],
+//! [`DeformBatch::read_back_tangents`]) is for tests and baking.
 
 use std::ops::Range;
 
 use bytemuck::{Pod, Zeroable};
-use glam::{Affine3A, Vec3};
+use glam::{Affine3A, Vec3, Vec4};
 use wgpu::util::DeviceExt;
 
 use crate::{GpuContext, GpuError};
@@ -20,6 +27,7 @@ mod inputs;
 mod lattice;
 mod pipelines;
 mod readback;
+mod warp;
 
 use inputs::GpuJoint;
 use lattice::{GpuLattice, LatticeState};
@@ -28,6 +36,8 @@ pub use pipelines::Deformers;
 use pipelines::Stage;
 pub(crate) use readback::map_and_read;
 pub use readback::{read_buffer, vertex_bytes};
+use warp::GpuWarp;
+pub use warp::WarpDesc;
 
 const WORKGROUP: u32 = 64;
 
@@ -82,6 +92,9 @@ pub struct MorphDesc<'a> {
     pub position_deltas: &'a [Vec<Vec3>],
     /// Normal deltas (same shape) when the targets have them.
     pub normal_deltas: Option<&'a [Vec<Vec3>]>,
+    /// Tangent (xyz) deltas (same shape) when the targets have them; used only when the mesh
+    /// has tangents.
+    pub tangent_deltas: Option<&'a [Vec<Vec3>]>,
 }
 
 /// One mesh to put in a batch.
@@ -91,12 +104,17 @@ pub struct MeshDesc<'a> {
     pub positions: &'a [Vec3],
     /// Rest normals (same length as `positions`).
     pub normals: &'a [Vec3],
+    /// Rest tangents (xyz, handedness w; same length) when the mesh has them: every stage
+    /// transforms them as the CPU chain does, into the output's tangent region.
+    pub tangents: Option<&'a [Vec4]>,
     /// Morph targets, applied first.
     pub morph: Option<MorphDesc<'a>>,
     /// Skinning, applied after morphing.
     pub skin: Option<SkinDesc<'a>>,
-    /// Lattice, applied last.
+    /// Lattice, applied after skinning.
     pub lattice: Option<LatticeDesc<'a>>,
+    /// 2D MLS warp of the xy, applied last.
+    pub warp: Option<WarpDesc<'a>>,
 }
 
 #[repr(C)]
@@ -115,7 +133,9 @@ struct GpuInstance {
     weight_offset: u32,
     lattice_offset: u32,
     lattice: u32,
-    _pad: [u32; 3],
+    warp: u32,
+    tangents: u32,
+    _pad: u32,
 }
 
 #[repr(C)]
@@ -123,7 +143,8 @@ struct GpuInstance {
 struct Params {
     total_vertices: u32,
     row_pitch: u32,
-    _pad: [u32; 2],
+    tangent_base: u32,
+    _pad: u32,
 }
 
 fn rows_of_affine(a: &Affine3A) -> [[f32; 4]; 3] {
@@ -149,6 +170,24 @@ pub struct InstanceInfo {
     pub control_points: usize,
     /// Whether the instance has CoR centres (so `SkinMethod::Cor` may be chosen).
     pub cor: bool,
+    /// Whether the instance has tangents (deformed into [`DeformBatch::tangent_offset`]).
+    pub tangents: bool,
+    /// Warp handles of the instance (0 without a warp).
+    pub handles: usize,
+}
+
+/// What the last [`DeformBatch::encode`] did: the evidence that a frame costs one upload per
+/// changed input buffer (for every instance together) and one dispatch per stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameStats {
+    /// `write_buffer` calls.
+    pub writes: u32,
+    /// Bytes those calls uploaded.
+    pub bytes: u64,
+    /// Of those, writes of the palette buffer (all instances' palettes): 0 or 1.
+    pub palette_writes: u32,
+    /// Compute dispatches (one per active stage).
+    pub dispatches: u32,
 }
 
 /// Many mesh instances deformed together on the GPU (see the module docs).
@@ -160,6 +199,14 @@ pub struct DeformBatch {
     displacements: Vec<[f32; 4]>,
     lattices: Vec<GpuLattice>,
     lattice_states: Vec<Option<LatticeState>>,
+    warps: Vec<GpuWarp>,
+    targets: Vec<[f32; 2]>,
+    warp_dirty: bool,
+    warp_params_dirty: bool,
+    warp_buf: wgpu::Buffer,
+    target_buf: wgpu::Buffer,
+    stats: FrameStats,
+    tangent_base: Option<u32>,
     instances_dirty: bool,
     palette_dirty: bool,
     morph_dirty: bool,
@@ -206,7 +253,8 @@ impl DeformBatch {
     /// # Errors
     /// [`GpuError::Invalid`] naming the mesh and index for mismatched lengths, joint indices
     /// out of range, a lattice binding made for another mesh or lattice, a Bernstein lattice
-    /// finer than [`MAX_GPU_BERNSTEIN`] per axis, non-finite data, or a batch larger than the
+    /// finer than [`MAX_GPU_BERNSTEIN`] per axis, warp handles `MlsWarp` rejects (too few,
+    /// coincident, collinear for affine, α ≤ 0), non-finite data, or a batch larger than the
     /// device's storage binding limit.
     pub fn new(
         ctx: &GpuContext,
@@ -222,12 +270,19 @@ impl DeformBatch {
         // CoR centres per batch vertex; filled only when some mesh has them.
         let mut centres: Vec<[f32; 4]> = Vec::new();
         let mut deltas: Vec<GpuVertex> = Vec::new();
+        // Tangents and morph tangent deltas per batch vertex / delta; filled only when some
+        // mesh has them.
+        let mut tangents: Vec<[f32; 4]> = Vec::new();
+        let mut tangent_deltas: Vec<[f32; 4]> = Vec::new();
+        let mut warps: Vec<GpuWarp> = Vec::with_capacity(meshes.len());
+        let mut rest_handles: Vec<[f32; 2]> = Vec::new();
         let mut coords: Vec<[f32; 4]> = Vec::new();
         let mut lattices: Vec<GpuLattice> = Vec::with_capacity(meshes.len());
         let mut lattice_states = Vec::with_capacity(meshes.len());
         let mut displacements: Vec<[f32; 4]> = Vec::new();
         let (mut joints, mut weights, mut cps) = (0usize, 0usize, 0usize);
-        let (mut any_morph, mut any_skin, mut any_lattice) = (false, false, false);
+        let (mut any_morph, mut any_skin, mut any_lattice, mut any_warp) =
+            (false, false, false, false);
         for (mi, m) in meshes.iter().enumerate() {
             let n = m.positions.len();
             if m.normals.len() != n {
@@ -238,6 +293,17 @@ impl DeformBatch {
             }
             check_finite(mi, "positions", m.positions)?;
             check_finite(mi, "normals", m.normals)?;
+            if let Some(t) = m.tangents {
+                if t.len() != n {
+                    return Err(invalid(
+                        mi,
+                        format!("{} tangents for {n} positions", t.len()),
+                    ));
+                }
+                if let Some(i) = t.iter().position(|t| !t.is_finite()) {
+                    return Err(invalid(mi, format!("tangents[{i}] is not finite")));
+                }
+            }
             let mut inst = GpuInstance {
                 vertex_offset: to_u32(rest.len())?,
                 vertex_count: to_u32(n)?,
@@ -249,6 +315,8 @@ impl DeformBatch {
                 morph_targets: 0,
                 control_points: 0,
                 cor: false,
+                tangents: m.tangents.is_some(),
+                handles: 0,
             };
             rest.extend(
                 m.positions
@@ -257,6 +325,11 @@ impl DeformBatch {
                     .map(|(p, q)| GpuVertex::new(*p, *q)),
             );
             vertex_instance.extend(std::iter::repeat_n(to_u32(mi)?, n));
+            if let Some(t) = m.tangents {
+                tangents.resize(rest.len() - n, [0.0; 4]);
+                tangents.extend(t.iter().map(|t| t.to_array()));
+                inst.tangents = 1;
+            }
             if let Some(md) = &m.morph {
                 let t = md.position_deltas.len();
                 if let Some(nd) = md.normal_deltas
@@ -266,6 +339,21 @@ impl DeformBatch {
                         mi,
                         format!("{} normal delta targets for {t} position targets", nd.len()),
                     ));
+                }
+                // Tangent deltas matter only where there are tangents to add them to.
+                let td = md.tangent_deltas.filter(|_| m.tangents.is_some());
+                if let Some(td) = td {
+                    if td.len() != t {
+                        return Err(invalid(
+                            mi,
+                            format!(
+                                "{} tangent delta targets for {t} position targets",
+                                td.len()
+                            ),
+                        ));
+                    }
+                    tangent_deltas.resize(deltas.len(), [0.0; 4]);
+                    inst.tangents |= 2;
                 }
                 inst.morph_offset = to_u32(deltas.len())?;
                 inst.morph_count = to_u32(t)?;
@@ -294,6 +382,20 @@ impl DeformBatch {
                     deltas.extend(
                         (0..n).map(|v| GpuVertex::new(pd[v], nd.map_or(Vec3::ZERO, |nd| nd[v]))),
                     );
+                    if let Some(td) = td {
+                        let td = &td[ti];
+                        if td.len() != n {
+                            return Err(invalid(
+                                mi,
+                                format!(
+                                    "morph target {ti} has {} tangent deltas for {n} vertices",
+                                    td.len()
+                                ),
+                            ));
+                        }
+                        check_finite(mi, &format!("morph target {ti} tangent deltas"), td)?;
+                        tangent_deltas.extend(td.iter().map(|d| [d.x, d.y, d.z, 0.0]));
+                    }
                 }
                 weights += t;
                 info.morph_targets = t;
@@ -378,11 +480,31 @@ impl DeformBatch {
                     lattice_states.push(None);
                 }
             }
+            match &m.warp {
+                Some(wd) => {
+                    let gpu = warp::prepare(mi, wd, rest_handles.len())?;
+                    rest_handles.extend(wd.rest_handles.iter().map(|h| h.to_array()));
+                    inst.warp = 1;
+                    info.handles = wd.rest_handles.len();
+                    any_warp = true;
+                    warps.push(gpu);
+                }
+                None => warps.push(GpuWarp::default()),
+            }
             instances.push(inst);
             infos.push(info);
         }
         let total = rest.len();
-        let vbytes = (total.max(1) * std::mem::size_of::<GpuVertex>()) as u64;
+        let any_tangents = !tangents.is_empty();
+        if any_tangents {
+            tangents.resize(total, [0.0; 4]);
+        }
+        if !tangent_deltas.is_empty() {
+            tangent_deltas.resize(deltas.len(), [0.0; 4]);
+        }
+        // Positions and normals of every vertex, then (when some mesh has them) the tangents.
+        let vbytes = (total.max(1) * std::mem::size_of::<GpuVertex>()
+            + tangents.len() * std::mem::size_of::<[f32; 4]>()) as u64;
         let limits = ctx.device.limits();
         if vbytes > limits.max_storage_buffer_binding_size || vbytes > limits.max_buffer_size {
             return Err(GpuError::Invalid(format!(
@@ -403,7 +525,13 @@ impl DeformBatch {
             bytemuck::cast_slice(&vertex_instance),
             U::empty(),
         );
-        let rest_buf = storage(ctx, "rest", bytemuck::cast_slice(&rest), U::COPY_SRC);
+        let mut rest_bytes: Vec<u8> = bytemuck::cast_slice(&rest).to_vec();
+        if any_tangents {
+            rest_bytes.resize(total.max(1) * std::mem::size_of::<GpuVertex>(), 0);
+            rest_bytes.extend_from_slice(bytemuck::cast_slice(&tangents));
+        }
+        let rest_buf = storage(ctx, "rest", &rest_bytes, U::COPY_SRC);
+        drop(rest_bytes);
         let mk_vertices = |label: &str| {
             ctx.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -433,6 +561,32 @@ impl DeformBatch {
             bytemuck::cast_slice(&deltas),
             U::empty(),
         );
+        let tangent_delta_buf = storage(
+            ctx,
+            "morph_tangent_deltas",
+            bytemuck::cast_slice(&tangent_deltas),
+            U::empty(),
+        );
+        let targets = rest_handles.clone();
+        let handle_buf = storage(
+            ctx,
+            "warp_rest_handles",
+            bytemuck::cast_slice(&rest_handles),
+            U::empty(),
+        );
+        let target_buf = storage(
+            ctx,
+            "warp_targets",
+            bytemuck::cast_slice(&targets),
+            U::COPY_DST,
+        );
+        let warp_buf = storage(ctx, "warps", bytemuck::cast_slice(&warps), U::COPY_DST);
+        let bound_buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("warp_bound_points"),
+            size: if any_warp { total as u64 * 8 } else { 32 },
+            usage: U::STORAGE,
+            mapped_at_creation: false,
+        });
         let morph_weights = vec![0.0f32; weights];
         let morph_weight_buf = storage(
             ctx,
@@ -466,7 +620,8 @@ impl DeformBatch {
         let params = Params {
             total_vertices: total as u32,
             row_pitch: gx * WORKGROUP,
-            _pad: [0; 2],
+            tangent_base: 2 * total as u32,
+            _pad: 0,
         };
         let params_buf = ctx
             .device
@@ -481,6 +636,7 @@ impl DeformBatch {
             ("morph", any_morph),
             ("skin", any_skin),
             ("lattice", any_lattice),
+            ("warp", any_warp),
         ]
         .iter()
         .filter(|(_, on)| *on)
@@ -496,14 +652,21 @@ impl DeformBatch {
                 &scratch[i % 2]
             };
             let (pipeline, extra): (&wgpu::ComputePipeline, Vec<&wgpu::Buffer>) = match *name {
-                "morph" => (&deformers.morph, vec![&delta_buf, &morph_weight_buf]),
+                "morph" => (
+                    &deformers.morph,
+                    vec![&delta_buf, &morph_weight_buf, &tangent_delta_buf],
+                ),
                 "skin" => (
                     &deformers.skin,
                     vec![&influence_buf, &palette_buf, &centre_buf],
                 ),
-                _ => (
+                "lattice" => (
                     &deformers.lattice,
                     vec![&lattice_buf, &coord_buf, &displacement_buf],
+                ),
+                _ => (
+                    &deformers.warp,
+                    vec![&warp_buf, &handle_buf, &target_buf, &bound_buf],
                 ),
             };
             let mut bufs = vec![&instance_buf, &vi_buf, src, dst];
@@ -543,6 +706,14 @@ impl DeformBatch {
             displacements,
             lattices,
             lattice_states,
+            warps,
+            targets,
+            warp_dirty: false,
+            warp_params_dirty: false,
+            warp_buf,
+            target_buf,
+            stats: FrameStats::default(),
+            tangent_base: any_tangents.then_some(2 * total as u32),
             instances_dirty: false,
             palette_dirty: true,
             morph_dirty: true,
@@ -595,38 +766,51 @@ impl DeformBatch {
     /// dispatch per active stage into `encoder`.
     pub fn encode(&mut self, ctx: &GpuContext, encoder: &mut wgpu::CommandEncoder) {
         let _span = tracing::trace_span!("gpu_deform", vertices = self.total_vertices).entered();
+        let mut stats = FrameStats::default();
+        let mut write = |buf: &wgpu::Buffer, bytes: &[u8]| {
+            ctx.queue.write_buffer(buf, 0, bytes);
+            stats.writes += 1;
+            stats.bytes += bytes.len() as u64;
+        };
         if self.instances_dirty {
-            ctx.queue
-                .write_buffer(&self.instance_buf, 0, bytemuck::cast_slice(&self.instances));
+            write(&self.instance_buf, bytemuck::cast_slice(&self.instances));
             self.instances_dirty = false;
         }
-        if self.palette_dirty && !self.palette.is_empty() {
-            ctx.queue
-                .write_buffer(&self.palette_buf, 0, bytemuck::cast_slice(&self.palette));
+        // Every instance's palette in one write.
+        let palette_write = self.palette_dirty && !self.palette.is_empty();
+        if palette_write {
+            write(&self.palette_buf, bytemuck::cast_slice(&self.palette));
         }
         self.palette_dirty = false;
         if self.morph_dirty && !self.morph_weights.is_empty() {
-            ctx.queue.write_buffer(
+            write(
                 &self.morph_weight_buf,
-                0,
                 bytemuck::cast_slice(&self.morph_weights),
             );
         }
         self.morph_dirty = false;
         if self.lattice_dirty && !self.displacements.is_empty() {
-            ctx.queue.write_buffer(
+            write(
                 &self.displacement_buf,
-                0,
                 bytemuck::cast_slice(&self.displacements),
             );
         }
         self.lattice_dirty = false;
         if self.lattice_params_dirty {
-            ctx.queue
-                .write_buffer(&self.lattice_buf, 0, bytemuck::cast_slice(&self.lattices));
+            write(&self.lattice_buf, bytemuck::cast_slice(&self.lattices));
             self.lattice_params_dirty = false;
         }
+        if self.warp_dirty && !self.targets.is_empty() {
+            write(&self.target_buf, bytemuck::cast_slice(&self.targets));
+        }
+        self.warp_dirty = false;
+        if self.warp_params_dirty {
+            write(&self.warp_buf, bytemuck::cast_slice(&self.warps));
+            self.warp_params_dirty = false;
+        }
+        stats.palette_writes = u32::from(palette_write);
         if self.total_vertices == 0 {
+            self.stats = stats;
             return;
         }
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -637,9 +821,25 @@ impl DeformBatch {
             pass.set_pipeline(&stage.pipeline);
             pass.set_bind_group(0, &stage.bind_group, &[]);
             pass.dispatch_workgroups(self.workgroups.0, self.workgroups.1, 1);
+            stats.dispatches += 1;
         }
         drop(pass);
+        self.stats = stats;
         self.lattice_bound();
+        self.warp_bound();
+    }
+
+    /// Uploads and dispatches of the last [`DeformBatch::encode`] (or [`DeformBatch::run`]).
+    pub fn frame_stats(&self) -> FrameStats {
+        self.stats
+    }
+
+    /// Byte offset of the tangent region in [`DeformBatch::output`] (and the rest buffer), or
+    /// `None` when no mesh of the batch has tangents: vertex `v`'s tangent (xyz, handedness w,
+    /// four `f32`) is at `offset + 16·v`, so `output.slice(offset..)` is a vertex buffer of
+    /// `Float32x4` tangents indexed like the vertices.
+    pub fn tangent_offset(&self) -> Option<u64> {
+        self.tangent_base.map(|b| b as u64 * 16)
     }
 
     /// Uploads, dispatches and submits (no wait).

@@ -4,8 +4,11 @@
 //!
 //! Per frame: run the schedule, then [`GpuBackend::run`]; draw from [`GpuBackend::batch`]'s
 //! output buffer with each mesh's [`GpuBackend::vertices`] range. The stack's morph, skin
-//! (and its LBS/DQS/CoR choice, switchable at run time; CoR centres are computed at adoption) and lattice stages are honoured, in that
-//! order, with one dispatch per stage for every adopted mesh:
+//! (and its LBS/DQS/CoR choice, switchable at run time; CoR centres are computed at adoption),
+//! lattice and warp stages are honoured, in that order — the CPU chain's — with one dispatch
+//! per stage for every adopted mesh, and each per-frame input (all palettes, all morph
+//! weights, all lattice displacements, all warp targets) uploaded in one `write_buffer` for
+//! the whole batch ([`DeformBatch::frame_stats`]):
 //!
 //! - a [`Deformer::Rigid`] stage (an unskinned mesh placed by its joint, `ModelPose[joint]`)
 //!   runs as a one-influence LBS skin over a one-entry palette holding that joint's model
@@ -16,26 +19,41 @@
 //!   its `lattice` (displacements and placement) is uploaded every frame, so editing it between
 //!   frames works as on the CPU. With [`LatticeShapeKeys`](sinew_ecs::LatticeShapeKeys), the
 //!   displacements uploaded are the keys applied (on the CPU, `LatticeShapeKeys::apply`) to the
-//!   character's morph weights of this frame; the stage's own `lattice` is left as it is.
+//!   character's morph weights of this frame; the stage's own `lattice` is left as it is;
+//! - a [`Deformer::Warp`] stage ([`WarpStage`](sinew_ecs::WarpStage), 2D MLS of the xy) binds
+//!   each vertex to the stage's input xy at the first GPU frame, as the CPU stage binds to its
+//!   first input, and maps it every frame for the handle targets uploaded that frame: a
+//!   character mesh's from the stage's `targets`; a [`Sprite`]'s from its [`HandleTargets`]
+//!   (when their count matches the stage's, otherwise the stage's, as the CPU sprite system
+//!   does). Sprites (no character) may have lattice and warp stages only. The CPU sprite
+//!   system does not look at the backend, so an adopted sprite's [`DeformedMesh`] is still
+//!   written on the CPU as well;
+//! - tangents (xyz, handedness w), when the mesh has them, go through every stage as on the
+//!   CPU and come out in the batch's tangent region ([`DeformBatch::tangent_offset`],
+//!   [`DeformBatch::read_back_tangents`]); morph targets' tangent deltas are added.
 //!
 //! Refused, naming the mesh: stages in another order (e.g. a lattice before skinning), more
-//! than one lattice stage, both skinning and rigid placement, warp and custom stages.
+//! than one lattice or warp stage, both skinning and rigid placement, custom stages, and
+//! morph, skin or rigid stages on a sprite.
+//!
+//! [`DeformedMesh`]: sinew_ecs::DeformedMesh
 
 use std::collections::HashMap;
 use std::ops::Range;
 
-use glam::Vec3;
+use glam::{Vec2, Vec3, Vec4};
 use sinew_deform::lattice::Lattice;
+use sinew_deform::warp::MlsMethod;
 use sinew_ecs::bevy_ecs::prelude::{Entity, World};
 use sinew_ecs::{
     CharacterMesh, CharacterPose, DeformBackend, Deformer, DeformerStack, ExtractedFrame,
-    LatticeBind, ModelPose, SkinPalettes,
+    HandleTargets, LatticeBind, MeshAsset, ModelPose, SkinPalettes, Sprite,
 };
 use sinew_math::SkinPalette;
 
 use crate::{
     DeformBatch, Deformers, GpuContext, GpuError, LatticeBindMode, LatticeDesc, MeshDesc,
-    MorphDesc, SkinDesc,
+    MorphDesc, SkinDesc, WarpDesc,
 };
 
 /// Mesh entities deformed on the GPU (see the module docs).
@@ -46,6 +64,8 @@ pub struct GpuBackend {
     index: HashMap<Entity, usize>,
     /// Per member, the joint that places it when its stack is rigid.
     rigid: Vec<Option<u16>>,
+    /// Per member, whether it is a sprite (no character; run every frame).
+    sprite: Vec<bool>,
     /// One-entry palette a rigid member's joint matrix is staged in (reused).
     rigid_palette: Option<SkinPalette>,
     /// Per member with lattice shape keys: the lattice they are applied to and its
@@ -57,6 +77,8 @@ pub struct GpuBackend {
 struct Prepared {
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
+    tangents: Option<Vec<Vec4>>,
+    sprite: bool,
     joints: Vec<u16>,
     weights: Vec<f32>,
     influences: usize,
@@ -67,7 +89,9 @@ struct Prepared {
     rigid: Option<u16>,
     position_deltas: Vec<Vec<Vec3>>,
     normal_deltas: Option<Vec<Vec<Vec3>>>,
+    tangent_deltas: Option<Vec<Vec<Vec3>>>,
     lattice: Option<(Lattice, LatticeBind)>,
+    warp: Option<(MlsMethod, f32, Vec<Vec2>)>,
 }
 
 impl GpuBackend {
@@ -76,12 +100,14 @@ impl GpuBackend {
         Self::default()
     }
 
-    /// Moves `meshes` (mesh entities of characters) to the GPU, after those already adopted:
-    /// marks their stacks external and rebuilds the batch once.
+    /// Moves `meshes` (mesh entities of characters, or sprite entities) to the GPU, after
+    /// those already adopted: marks their stacks external and rebuilds the batch once (warp
+    /// stages then bind again at the next frame).
     ///
     /// # Errors
-    /// [`GpuError::Invalid`] naming the entity for one that is not a character mesh, a stack
-    /// with stages the GPU path does not run, or what [`DeformBatch::new`] rejects.
+    /// [`GpuError::Invalid`] naming the entity for one that is neither a character mesh nor a
+    /// sprite, a stack with stages the GPU path does not run, or what [`DeformBatch::new`]
+    /// rejects.
     pub fn adopt(
         &mut self,
         ctx: &GpuContext,
@@ -105,9 +131,11 @@ impl GpuBackend {
             .map(|p| MeshDesc {
                 positions: &p.positions,
                 normals: &p.normals,
+                tangents: p.tangents.as_deref(),
                 morph: (!p.position_deltas.is_empty()).then_some(MorphDesc {
                     position_deltas: &p.position_deltas,
                     normal_deltas: p.normal_deltas.as_deref(),
+                    tangent_deltas: p.tangent_deltas.as_deref(),
                 }),
                 skin: p.skinned.then_some(SkinDesc {
                     influences: p.influences,
@@ -123,6 +151,11 @@ impl GpuBackend {
                         LatticeBind::EachFrame => LatticeBindMode::EachFrame,
                     },
                 }),
+                warp: p.warp.as_ref().map(|(method, alpha, rest)| WarpDesc {
+                    method: *method,
+                    alpha: *alpha,
+                    rest_handles: rest,
+                }),
             })
             .collect();
         let batch = DeformBatch::new(ctx, deformers, &descs)?;
@@ -133,29 +166,64 @@ impl GpuBackend {
         }
         self.index = members.iter().enumerate().map(|(i, &e)| (e, i)).collect();
         self.rigid = prepared.iter().map(|p| p.rigid).collect();
+        self.sprite = prepared.iter().map(|p| p.sprite).collect();
         self.keyed.resize_with(members.len(), || None);
         self.members = members;
         self.batch = Some(batch);
         Ok(())
     }
 
-    /// Uploads this frame's palettes, morph weights, skinning methods and lattices of the adopted meshes
-    /// the last schedule run evaluated (`ExtractedFrame::external_meshes`) and dispatches the
-    /// batch. Returns how many meshes were updated. Despawned meshes and characters are
-    /// skipped (their instances keep the last output).
+    /// Uploads this frame's palettes, morph weights, skinning methods, lattices and warp
+    /// targets of the adopted meshes the last schedule run evaluated
+    /// (`ExtractedFrame::external_meshes`) and of every adopted sprite, and dispatches the
+    /// batch. Returns how many meshes and sprites were updated. Despawned meshes, sprites and
+    /// characters are skipped (their instances keep the last output).
     ///
     /// # Errors
-    /// [`GpuError::Invalid`] when a palette or morph weight count does not fit its instance, or
-    /// a lattice's resolution or basis changed since adoption.
+    /// [`GpuError::Invalid`] when a palette, morph weight or warp target count does not fit
+    /// its instance, a warp target is not finite, or a lattice's resolution or basis changed
+    /// since adoption.
     pub fn run(&mut self, ctx: &GpuContext, world: &World) -> Result<usize, GpuError> {
         let _span = tracing::trace_span!("gpu_backend_run").entered();
         let Some(batch) = &mut self.batch else {
             return Ok(0);
         };
-        let Some(frame) = world.get_resource::<ExtractedFrame>() else {
-            return Ok(0);
-        };
         let mut updated = 0;
+        for (i, &e) in self.members.iter().enumerate() {
+            if !self.sprite[i] {
+                continue;
+            }
+            let (Some(sprite), Some(stack)) =
+                (world.get::<Sprite>(e), world.get::<DeformerStack>(e))
+            else {
+                continue;
+            };
+            let handles = world.get::<HandleTargets>(e);
+            for s in &stack.stages {
+                match s {
+                    Deformer::Warp(w) => {
+                        // The CPU sprite system's rule: the entity's targets when they fit.
+                        let targets = match handles {
+                            Some(h) if h.0.len() == w.targets.len() => &h.0,
+                            _ => &w.targets,
+                        };
+                        batch.set_warp_targets(i, targets).map_err(|err| {
+                            GpuError::Invalid(format!(
+                                "sprite entity {e:?} (`{}`): {err}",
+                                sprite.mesh.name
+                            ))
+                        })?;
+                    }
+                    Deformer::Lattice(l) => batch.set_lattice(i, &l.lattice)?,
+                    _ => {}
+                }
+            }
+            updated += 1;
+        }
+        let Some(frame) = world.get_resource::<ExtractedFrame>() else {
+            batch.run(ctx);
+            return Ok(updated);
+        };
         for &e in &frame.external_meshes {
             let Some(&i) = self.index.get(&e) else {
                 continue;
@@ -218,6 +286,14 @@ impl GpuBackend {
                     batch.set_lattice_displacements(i, disp)?;
                 }
             }
+            if let Some(w) = stack.stages.iter().find_map(|s| match s {
+                Deformer::Warp(w) => Some(w),
+                _ => None,
+            }) {
+                batch.set_warp_targets(i, &w.targets).map_err(|err| {
+                    GpuError::Invalid(format!("mesh entity {e:?} (`{}`): {err}", cm.mesh.name))
+                })?;
+            }
             updated += 1;
         }
         batch.run(ctx);
@@ -248,15 +324,20 @@ impl GpuBackend {
 
 fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
     let bad = |what: String| GpuError::Invalid(format!("mesh entity {e:?}: {what}"));
-    let cm = world
-        .get::<CharacterMesh>(e)
-        .ok_or_else(|| bad("not a character mesh".into()))?;
+    let (mesh, sprite): (&MeshAsset, bool) = match world.get::<CharacterMesh>(e) {
+        Some(cm) => (&cm.mesh, false),
+        None => match world.get::<Sprite>(e) {
+            Some(s) => (&s.mesh, true),
+            None => return Err(bad("not a character mesh or sprite".into())),
+        },
+    };
     let stack = world
         .get::<DeformerStack>(e)
         .ok_or_else(|| bad("has no deformer stack".into()))?;
-    // The GPU chain is morph → skin (or rigid) → lattice, each at most once.
+    // The GPU chain is morph → skin (or rigid) → lattice → warp, each at most once.
     let mut last = None;
     let mut lattice = None;
+    let mut warp = None;
     for s in &stack.stages {
         let rank = match s {
             Deformer::Morph => 0,
@@ -265,24 +346,34 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
                 lattice = Some((l.lattice.clone(), l.bind));
                 2
             }
+            Deformer::Warp(w) => {
+                warp = Some((w.method(), w.alpha(), w.rest_handles.clone()));
+                3
+            }
             _ => {
                 return Err(bad(format!(
-                    "stage `{}` of mesh `{}` has no GPU path (morph, skin, rigid and lattice only)",
+                    "stage `{}` of mesh `{}` has no GPU path (morph, skin, rigid, lattice and warp only)",
                     s.name(),
-                    cm.mesh.name
+                    mesh.name
                 )));
             }
         };
+        if sprite && rank < 2 {
+            return Err(bad(format!(
+                "stage `{}` of sprite `{}` needs a character to drive it (a sprite runs lattice and warp stages only)",
+                s.name(),
+                mesh.name
+            )));
+        }
         if last.is_some_and(|l| l >= rank) {
             return Err(bad(format!(
-                "stage `{}` of mesh `{}` comes after a stage the GPU runs after it (its order is morph → skin → lattice, rigid placement in place of skin, each once)",
+                "stage `{}` of mesh `{}` comes after a stage the GPU runs after it (its order is morph → skin → lattice → warp, rigid placement in place of skin, each once)",
                 s.name(),
-                cm.mesh.name
+                mesh.name
             )));
         }
         last = Some(rank);
     }
-    let mesh = &cm.mesh;
     let n = mesh.vertex_count();
     let normals = mesh.normals.clone().unwrap_or_else(|| vec![Vec3::Z; n]);
     let rigid = if stack.stages.iter().any(|s| matches!(s, Deformer::Rigid)) {
@@ -316,20 +407,27 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
         _ => None,
     };
     let uses_morph = stack.stages.iter().any(|s| matches!(s, Deformer::Morph));
-    let (mut position_deltas, mut normal_deltas) = (Vec::new(), Vec::new());
+    let (mut position_deltas, mut normal_deltas, mut tangent_deltas) =
+        (Vec::new(), Vec::new(), Vec::new());
     if let (true, Some(t)) = (uses_morph, &mesh.morph) {
         for d in t.targets() {
             position_deltas.push(d.positions.clone().unwrap_or_else(|| vec![Vec3::ZERO; n]));
             normal_deltas.push(d.normals.clone().unwrap_or_else(|| vec![Vec3::ZERO; n]));
+            tangent_deltas.push(d.tangents.clone().unwrap_or_else(|| vec![Vec3::ZERO; n]));
         }
     }
-    let any_normal_deltas = mesh
-        .morph
-        .as_ref()
-        .is_some_and(|t| t.targets().iter().any(|d| d.normals.is_some()));
+    let any_deltas = |f: fn(&sinew_deform::morph::MorphDeltas) -> bool| {
+        mesh.morph
+            .as_ref()
+            .is_some_and(|t| t.targets().iter().any(f))
+    };
+    let any_normal_deltas = any_deltas(|d| d.normals.is_some());
+    let any_tangent_deltas = any_deltas(|d| d.tangents.is_some());
     Ok(Prepared {
         positions: mesh.positions.clone(),
         normals,
+        tangents: mesh.tangents.clone(),
+        sprite,
         joints,
         weights,
         influences,
@@ -339,6 +437,9 @@ fn prepare(world: &World, e: Entity) -> Result<Prepared, GpuError> {
         rigid,
         position_deltas,
         normal_deltas: (uses_morph && any_normal_deltas).then_some(normal_deltas),
+        tangent_deltas: (uses_morph && any_tangent_deltas && mesh.tangents.is_some())
+            .then_some(tangent_deltas),
         lattice,
+        warp,
     })
 }

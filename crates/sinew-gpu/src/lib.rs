@@ -26,8 +26,8 @@ mod render;
 
 pub use context::{GpuContext, REQUIRE_GPU_ENV, quiet_backends, require_gpu};
 pub use deform::{
-    DeformBatch, Deformers, GpuVertex, InstanceInfo, LatticeBindMode, LatticeDesc,
-    MAX_GPU_BERNSTEIN, MeshDesc, MorphDesc, SkinDesc, read_buffer, vertex_bytes,
+    DeformBatch, Deformers, FrameStats, GpuVertex, InstanceInfo, LatticeBindMode, LatticeDesc,
+    MAX_GPU_BERNSTEIN, MeshDesc, MorphDesc, SkinDesc, WarpDesc, read_buffer, vertex_bytes,
 };
 pub use error::GpuError;
 pub use render::gltf::{GltfMaterials, vertex_attributes};

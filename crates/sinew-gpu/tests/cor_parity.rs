@@ -59,6 +59,8 @@ fn gpu_cor_matches_cpu() {
             cor_centres: Some(centres),
         }),
         lattice: None,
+        tangents: None,
+        warp: None,
     };
     let mut without = with_cor;
     without.skin = Some(SkinDesc {

@@ -222,6 +222,8 @@ fn gpu_lattice_matches_cpu_inside_on_and_outside_the_box() {
                 morph: None,
                 skin: None,
                 lattice: Some(LatticeDesc { lattice: lat, bind }),
+                tangents: None,
+                warp: None,
             });
         }
     }
@@ -275,6 +277,8 @@ fn moving_a_gpu_bound_lattice_rebinds_and_cpu_bindings_refuse_it() {
             lattice: &lat,
             bind,
         }),
+        tangents: None,
+        warp: None,
     };
     let mut batch = DeformBatch::new(
         &ctx,

@@ -242,6 +242,7 @@ fn gpu_matches_f64_reference_on_procedural_rigs() {
     let morph = MorphDesc {
         position_deltas: &deltas.0,
         normal_deltas: Some(&deltas.1),
+        tangent_deltas: None,
     };
     let base = MeshDesc {
         positions: &rig.positions,
@@ -249,6 +250,8 @@ fn gpu_matches_f64_reference_on_procedural_rigs() {
         morph: None,
         skin: None,
         lattice: None,
+        tangents: None,
+        warp: None,
     };
     let meshes = [
         MeshDesc {
@@ -402,6 +405,8 @@ fn bad_input_is_an_error_naming_mesh_and_index() {
         morph: None,
         skin: None,
         lattice: None,
+        tangents: None,
+        warp: None,
     };
     let bad = MeshDesc {
         skin: Some(skin),

@@ -1,14 +1,16 @@
-//! The compute pipelines of the three stages (WGSL from the top-level `shaders/`), compiled once
+//! The compute pipelines of the four stages (WGSL from the top-level `shaders/`), compiled once
 //! per device and shared between batches.
 
 use crate::GpuContext;
 
-/// The compiled compute pipelines of the three stages; build once per device, share between batches.
+/// The compiled compute pipelines of the four stages (morph, skin, lattice, warp); build once
+/// per device, share between batches.
 #[derive(Clone, Debug)]
 pub struct Deformers {
     pub(super) morph: wgpu::ComputePipeline,
     pub(super) skin: wgpu::ComputePipeline,
     pub(super) lattice: wgpu::ComputePipeline,
+    pub(super) warp: wgpu::ComputePipeline,
 }
 
 /// WGSL source of a stage: the shared declarations followed by the stage's own file.
@@ -17,13 +19,14 @@ fn stage_source(stage: &str) -> String {
     let body = match stage {
         "morph" => include_str!("../../../../shaders/morph.wgsl"),
         "skin" => include_str!("../../../../shaders/skin.wgsl"),
-        _ => include_str!("../../../../shaders/lattice.wgsl"),
+        "lattice" => include_str!("../../../../shaders/lattice.wgsl"),
+        _ => include_str!("../../../../shaders/warp.wgsl"),
     };
     format!("{common}\n{body}")
 }
 
 impl Deformers {
-    /// Compiles the morph, skin and lattice pipelines on `ctx`'s device.
+    /// Compiles the morph, skin, lattice and warp pipelines on `ctx`'s device.
     pub fn new(ctx: &GpuContext) -> Self {
         let make = |stage: &str| {
             let module = ctx
@@ -46,6 +49,7 @@ impl Deformers {
             morph: make("morph"),
             skin: make("skin"),
             lattice: make("lattice"),
+            warp: make("warp"),
         }
     }
 }

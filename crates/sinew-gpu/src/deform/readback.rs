@@ -1,7 +1,7 @@
 //! Reading deformed vertices back from the GPU (tests, baking, screenshots).
 
 use bytemuck::Pod;
-use glam::Vec3;
+use glam::{Vec3, Vec4};
 
 use super::{DeformBatch, GpuVertex};
 use crate::{GpuContext, GpuError};
@@ -35,6 +35,36 @@ impl DeformBatch {
                 .map(|v| Vec3::new(v.normal[0], v.normal[1], v.normal[2]))
                 .collect(),
         ))
+    }
+}
+
+impl DeformBatch {
+    /// Reads an instance's deformed tangents back (xyz, handedness w; tests and baking only:
+    /// this waits for the GPU).
+    ///
+    /// # Errors
+    /// [`GpuError::Invalid`] for an instance outside the batch or one without tangents,
+    /// [`GpuError::Readback`] when mapping fails.
+    pub fn read_back_tangents(
+        &self,
+        ctx: &GpuContext,
+        instance: usize,
+    ) -> Result<Vec<Vec4>, GpuError> {
+        let info = self.info(instance)?;
+        let (Some(offset), true) = (self.tangent_offset(), info.tangents) else {
+            return Err(GpuError::Invalid(format!(
+                "instance {instance} has no tangents in this batch"
+            )));
+        };
+        let r = info.vertices.clone();
+        let t: Vec<[f32; 4]> = read_buffer(
+            ctx,
+            &self.output,
+            offset + r.start as u64 * 16,
+            (r.end - r.start) as u64 * 16,
+            "deformed tangents",
+        )?;
+        Ok(t.into_iter().map(Vec4::from).collect())
     }
 }
 

@@ -239,6 +239,8 @@ impl Rig {
                 cor_centres: None,
             }),
             lattice: None,
+            tangents: None,
+            warp: None,
         }
     }
 }
