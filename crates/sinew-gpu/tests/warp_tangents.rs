@@ -284,7 +284,7 @@ fn fox_with_tangents() -> Arc<CharacterModel> {
             .expect("mesh");
             asset.joint = m.joint;
             asset.topology = m.topology;
-            asset.source = m.source.clone();
+            asset.source = m.source;
             Arc::new(asset)
         })
         .collect();
