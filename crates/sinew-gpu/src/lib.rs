@@ -2,18 +2,25 @@
 //!
 //! - [`GpuContext`] opens an adapter; having none is an ordinary [`GpuError::NoAdapter`] whose
 //!   message says how to get one (a GPU driver, or Mesa's software Vulkan).
-//! - [`DeformBatch`] runs morph → skin (LBS | DQS, two-phase for scaled joints) → lattice as WGSL
-//!   compute shaders (top-level `shaders/`) over many mesh instances at once: one dispatch per
-//!   stage, buffers created once, per-frame inputs uploaded in one write each. Its output is
-//!   a vertex buffer the renderer draws from directly. The lattice stage follows
+//! - [`DeformBatch`] runs morph → skin (LBS | DQS | CoR, two-phase for scaled joints) →
+//!   lattice → MLS warp — the CPU deformer chain's order and rules — as WGSL compute shaders
+//!   (top-level `shaders/`) over many mesh instances at once: one dispatch per stage for every
+//!   instance, buffers created once, each per-frame input (all palettes, all morph weights, all
+//!   lattice displacements, all warp targets) uploaded in one write ([`FrameStats`]). Its
+//!   output is a vertex buffer the renderer draws from directly, with the deformed tangents
+//!   (when meshes have them) in a region after the vertices. The lattice stage follows
 //!   `sinew_deform::lattice`'s binding rule (outside points unchanged), uploading a CPU
-//!   `LatticeBinding` or binding on the GPU with the same rule.
+//!   `LatticeBinding` or binding on the GPU with the same rule; the warp stage evaluates
+//!   `sinew_deform::warp::MlsWarp` (affine, similarity, rigid) for points bound to its first
+//!   input, as `sinew_character::WarpStage` does.
 //! - [`Renderer`] draws lit meshes, line and point overlays (skeletons, lattice cages, warp
 //!   handles) and textured 2D grids (warped images), to a window surface or offscreen
 //!   ([`OffscreenTarget`], read back to an RGBA image).
 //!
 //! - [`ecs::GpuBackend`] is the GPU backend of `sinew-ecs`'s deformer stack: mesh entities it
-//!   adopts are skipped by the CPU Deform set and deformed in one batch from the palettes.
+//!   adopts are skipped by the CPU Deform set and deformed in one batch from the palettes,
+//!   morph weights, lattices and warp targets; sprites it adopts are deformed there from their
+//!   handle targets. Only custom stages (and stages out of the chain's order) are refused.
 //!
 //! Apart from that bridge, this crate knows nothing of glTF files, clips or the ECS: callers
 //! hand it vertex streams, influences and palettes (`sinew_math::SkinPalette`) as plain slices.

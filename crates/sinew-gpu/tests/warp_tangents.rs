@@ -509,3 +509,184 @@ fn sprite_stacks_the_gpu_cannot_run_are_named() {
         .to_string();
     assert!(err.contains("needs a character"), "{err}");
 }
+
+#[test]
+fn morph_tangent_deltas_on_the_gpu_match_sinew_deform_morph() {
+    use sinew_deform::morph::{self, MorphDeltas, MorphTargets};
+    use sinew_gpu::{DeformBatch, MeshDesc, MorphDesc};
+    let Some(ctx) = GpuContext::for_tests("GPU morph tangents") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let n = 300;
+    let wave = |k: usize, a: f32, b: f32| {
+        let f = k as f32;
+        Vec3::new((a * f).sin(), (b * f).cos(), (0.3 * f + a).sin())
+    };
+    let positions: Vec<Vec3> = (0..n).map(|k| wave(k, 0.11, 0.07) * 2.0).collect();
+    let normals: Vec<Vec3> = (0..n).map(|k| wave(k, 0.5, 0.9).normalize()).collect();
+    let tangents: Vec<Vec4> = (0..n)
+        .map(|k| {
+            wave(k, 1.1, 0.4)
+                .normalize()
+                .extend(if k % 2 == 0 { 1.0 } else { -1.0 })
+        })
+        .collect();
+    let deltas = |a: f32| -> [Vec<Vec3>; 3] {
+        [
+            (0..n).map(|k| wave(k, a, 0.2) * 0.3).collect(),
+            (0..n).map(|k| wave(k, 0.3, a) * 0.2).collect(),
+            (0..n).map(|k| wave(k, a + 0.5, 0.6) * 0.4).collect(),
+        ]
+    };
+    let [p0, n0, t0] = deltas(0.8);
+    let [p1, n1, t1] = deltas(1.7);
+    let targets = MorphTargets::new(
+        n,
+        vec![
+            MorphDeltas {
+                positions: Some(p0.clone()),
+                normals: Some(n0.clone()),
+                tangents: Some(t0.clone()),
+            },
+            MorphDeltas {
+                positions: Some(p1.clone()),
+                normals: Some(n1.clone()),
+                tangents: Some(t1.clone()),
+            },
+        ],
+    )
+    .unwrap();
+    let (pd, nd, td) = (vec![p0, p1], vec![n0, n1], vec![t0, t1]);
+    let mut batch = DeformBatch::new(
+        &ctx,
+        &deformers,
+        &[MeshDesc {
+            positions: &positions,
+            normals: &normals,
+            tangents: Some(&tangents),
+            morph: Some(MorphDesc {
+                position_deltas: &pd,
+                normal_deltas: Some(&nd),
+                tangent_deltas: Some(&td),
+            }),
+            skin: None,
+            lattice: None,
+            warp: None,
+        }],
+    )
+    .unwrap();
+    for weights in [[0.35f32, -0.6], [1.0, 0.25], [0.0, 0.0]] {
+        batch.set_morph_weights(0, &weights).unwrap();
+        batch.run(&ctx);
+        let (mut p, mut nn, mut t) = (
+            vec![Vec3::ZERO; n],
+            vec![Vec3::ZERO; n],
+            vec![Vec4::ZERO; n],
+        );
+        morph::morph(
+            &targets,
+            &weights,
+            &morph::MorphInput {
+                positions: &positions,
+                normals: Some(&normals),
+                tangents: Some(&tangents),
+            },
+            &mut morph::MorphOutput {
+                positions: &mut p,
+                normals: Some(&mut nn),
+                tangents: Some(&mut t),
+            },
+        )
+        .unwrap();
+        let gp = batch.read_back(&ctx, 0).unwrap().0;
+        let gt = batch.read_back_tangents(&ctx, 0).unwrap();
+        for v in 0..n {
+            assert!(
+                (gp[v] - p[v]).length() <= 1e-5 * 4.0,
+                "{weights:?} vertex {v}"
+            );
+            assert!(
+                (gt[v].truncate() - t[v].truncate()).length() <= 1e-5 && gt[v].w == t[v].w,
+                "{weights:?} tangent {v}: GPU {} vs CPU {}",
+                gt[v],
+                t[v]
+            );
+        }
+        if weights[0] != 0.0 {
+            let turned = (0..n)
+                .filter(|&v| (t[v].truncate() - tangents[v].truncate()).length() > 0.05)
+                .count();
+            assert!(turned > n / 2, "{turned} tangents turned");
+        }
+    }
+    assert!(batch.read_back_tangents(&ctx, 1).is_err());
+}
+
+#[test]
+fn bad_warps_are_named_errors() {
+    use sinew_gpu::{DeformBatch, MeshDesc, WarpDesc};
+    let Some(ctx) = GpuContext::for_tests("GPU warp errors") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+    let normals = vec![Vec3::Z; 3];
+    let collinear = [Vec2::ZERO, Vec2::X, Vec2::new(2.0, 0.0)];
+    let good = [Vec2::ZERO, Vec2::X, Vec2::Y];
+    let mesh = |method, alpha, rest_handles| MeshDesc {
+        positions: &positions,
+        normals: &normals,
+        tangents: None,
+        morph: None,
+        skin: None,
+        lattice: None,
+        warp: Some(WarpDesc {
+            method,
+            alpha,
+            rest_handles,
+        }),
+    };
+    let err = |m: MeshDesc<'_>| {
+        DeformBatch::new(&ctx, &deformers, &[mesh(MlsMethod::Rigid, 1.0, &good), m])
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    let e = err(mesh(MlsMethod::Affine, 1.0, &collinear));
+    assert!(e.contains("mesh 1") && e.contains("line"), "{e}");
+    let e = err(mesh(MlsMethod::Similarity, 1.0, &good[..1]));
+    assert!(e.contains("mesh 1") && e.contains("at least 2"), "{e}");
+    let e = err(mesh(MlsMethod::Rigid, 0.0, &good));
+    assert!(e.contains("mesh 1") && e.contains("alpha"), "{e}");
+    let mut batch = DeformBatch::new(
+        &ctx,
+        &deformers,
+        &[
+            mesh(MlsMethod::Rigid, 1.0, &good),
+            MeshDesc {
+                warp: None,
+                ..mesh(MlsMethod::Rigid, 1.0, &good)
+            },
+        ],
+    )
+    .unwrap();
+    let e = batch
+        .set_warp_targets(0, &good[..2])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("instance 0") && e.contains("2 warp targets for 3"),
+        "{e}"
+    );
+    let nan = [Vec2::ZERO, Vec2::NAN, Vec2::Y];
+    let e = batch.set_warp_targets(0, &nan).unwrap_err().to_string();
+    assert!(e.contains("warp target 1 is not finite"), "{e}");
+    let e = batch.set_warp_targets(1, &good).unwrap_err().to_string();
+    assert!(e.contains("instance 1 has no warp"), "{e}");
+    assert!(batch.set_warp_targets(2, &good).is_err());
+    // Targets at rest: the identity; the vertices on handles map to them exactly.
+    batch.set_warp_targets(0, &good).unwrap();
+    batch.run(&ctx);
+    assert_eq!(batch.read_back(&ctx, 0).unwrap().0, positions);
+}
