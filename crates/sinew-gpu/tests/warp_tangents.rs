@@ -1,7 +1,10 @@
 //! The rest of the GPU deformer chain inside the ECS: MLS warp stages (affine, similarity,
 //! rigid) on sprites and after skinning, and tangents through skinning (LBS, DQS, CoR) and a
 //! lattice, each against the CPU Runtime (a twin entity deformed by the CPU chain) frame after
-//! frame; plus the batch's upload and dispatch counts.
+//! frame; tangents through morph targets and through skinning with stretched palettes against
+//! the CPU kernels; the batch's upload and dispatch counts; and warp errors.
+
+mod common;
 
 use std::sync::Arc;
 
@@ -689,4 +692,94 @@ fn bad_warps_are_named_errors() {
     batch.set_warp_targets(0, &good).unwrap();
     batch.run(&ctx);
     assert_eq!(batch.read_back(&ctx, 0).unwrap().0, positions);
+}
+
+#[test]
+fn gpu_tangents_match_the_cpu_kernels_with_stretched_palettes() {
+    use common::{RefJoint, axis_angle, cylinder, palette};
+    use sinew_deform::skin::{SkinBinding, SkinInput, SkinOutput, skin};
+    use sinew_gpu::{DeformBatch, MeshDesc, SkinDesc};
+    let Some(ctx) = GpuContext::for_tests("GPU tangents with stretch") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let rig = cylinder(12, 16, 0.2, 1.5, 3);
+    let n = rig.positions.len();
+    let tangents: Vec<Vec4> = (0..n)
+        .map(|k| {
+            let nrm = rig.normals[k];
+            nrm.cross(Vec3::Y)
+                .normalize()
+                .lerp(Vec3::Y, 0.3)
+                .normalize()
+                .extend(if k % 2 == 0 { 1.0 } else { -1.0 })
+        })
+        .collect();
+    let mut joints = vec![
+        RefJoint::rigid([0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0]),
+        RefJoint::rigid(axis_angle([0.2, 1.0, 0.1], 1.0), [0.04, 0.1, -0.02]),
+        RefJoint::rigid(axis_angle([0.0, 1.0, 0.3], 2.1), [0.1, 0.16, 0.05]),
+    ];
+    joints[1].s = [[1.3, 0.1, 0.0], [0.1, 0.9, 0.05], [0.0, 0.05, 1.1]];
+    joints[2].s = [[0.7, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, 0.8]];
+    let pal = palette(&joints);
+    assert!(pal.has_stretch);
+    let binding = SkinBinding::new(rig.k, rig.joints.clone(), rig.weights.clone(), 3).unwrap();
+    let centres = binding.bind_cor(&rig.positions, &rig.indices).unwrap();
+    let desc = MeshDesc {
+        tangents: Some(&tangents),
+        skin: Some(SkinDesc {
+            influences: binding.influences(),
+            joints: binding.joints(),
+            weights: binding.weights(),
+            palette_len: 3,
+            cor_centres: Some(centres),
+        }),
+        ..rig.skinned_mesh(3)
+    };
+    let methods = [SkinMethod::Lbs, SkinMethod::Dqs, SkinMethod::Cor];
+    let mut batch = DeformBatch::new(&ctx, &deformers, &[desc; 3]).unwrap();
+    for (i, m) in methods.into_iter().enumerate() {
+        batch.set_method(i, m).unwrap();
+        batch.set_palette(i, &pal).unwrap();
+    }
+    batch.run(&ctx);
+    for (i, method) in methods.into_iter().enumerate() {
+        let (mut p, mut nn, mut t) = (
+            vec![Vec3::ZERO; n],
+            vec![Vec3::ZERO; n],
+            vec![Vec4::ZERO; n],
+        );
+        skin(
+            method,
+            &binding,
+            &pal,
+            &SkinInput {
+                positions: &rig.positions,
+                normals: Some(&rig.normals),
+                tangents: Some(&tangents),
+            },
+            &mut SkinOutput {
+                positions: &mut p,
+                normals: Some(&mut nn),
+                tangents: Some(&mut t),
+            },
+        )
+        .unwrap();
+        let gp = batch.read_back(&ctx, i).unwrap().0;
+        let gt = batch.read_back_tangents(&ctx, i).unwrap();
+        let tol = 1e-5 * diag(&p);
+        let mut turned = 0;
+        for v in 0..n {
+            assert!((gp[v] - p[v]).length() <= tol, "{method:?} vertex {v}");
+            assert!(
+                (gt[v].truncate() - t[v].truncate()).length() <= 1e-5 && gt[v].w == t[v].w,
+                "{method:?} tangent {v}: GPU {} vs CPU {}",
+                gt[v],
+                t[v]
+            );
+            turned += usize::from((t[v].truncate() - tangents[v].truncate()).length() > 0.1);
+        }
+        assert!(turned > n / 4, "{method:?}: {turned} tangents turned");
+    }
 }
