@@ -205,6 +205,8 @@ pub struct DeformBatch {
     warp_params_dirty: bool,
     warp_buf: wgpu::Buffer,
     target_buf: wgpu::Buffer,
+    bound_buf: wgpu::Buffer,
+    coord_buf: wgpu::Buffer,
     stats: FrameStats,
     tangent_base: Option<u32>,
     instances_dirty: bool,
@@ -584,7 +586,7 @@ impl DeformBatch {
         let bound_buf = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("warp_bound_points"),
             size: if any_warp { total as u64 * 8 } else { 32 },
-            usage: U::STORAGE,
+            usage: U::STORAGE | U::COPY_SRC | U::COPY_DST,
             mapped_at_creation: false,
         });
         let morph_weights = vec![0.0f32; weights];
@@ -604,7 +606,7 @@ impl DeformBatch {
             ctx,
             "lattice_coords",
             bytemuck::cast_slice(&coords),
-            U::empty(),
+            U::COPY_SRC | U::COPY_DST,
         );
         let displacement_buf = storage(
             ctx,
@@ -712,6 +714,8 @@ impl DeformBatch {
             warp_params_dirty: false,
             warp_buf,
             target_buf,
+            bound_buf,
+            coord_buf,
             stats: FrameStats::default(),
             tangent_base: any_tangents.then_some(2 * total as u32),
             instances_dirty: false,
@@ -827,6 +831,65 @@ impl DeformBatch {
         self.stats = stats;
         self.lattice_bound();
         self.warp_bound();
+    }
+
+    /// Takes over the bindings `old` made for its first `instances` instances — the points its
+    /// warp stages bound and the box coordinates of its lattices bound once — for a batch that
+    /// starts with the same meshes (as [`crate::ecs::GpuBackend::adopt`] rebuilds it), so
+    /// those instances keep their first binding instead of binding again to a later input, as
+    /// the CPU stages do. Instances that `old` has not dispatched yet, or whose vertex range,
+    /// handle count, lattice layout or placement differ, bind anew. One copy per kept binding,
+    /// submitted at once.
+    pub fn keep_bindings_from(&mut self, ctx: &GpuContext, old: &DeformBatch, instances: usize) {
+        let _span = tracing::debug_span!("gpu_keep_bindings", instances).entered();
+        let mut enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("keep_bindings"),
+            });
+        let mut copies = 0;
+        let n = instances.min(self.infos.len()).min(old.infos.len());
+        for i in 0..n {
+            let (new, was) = (&self.infos[i], &old.infos[i]);
+            if new.vertices != was.vertices {
+                continue;
+            }
+            let (start, end) = (new.vertices.start as u64, new.vertices.end as u64);
+            if new.handles > 0
+                && new.handles == was.handles
+                && old.warps[i].bind == 0
+                && old.instances[i].warp == 1
+            {
+                enc.copy_buffer_to_buffer(
+                    &old.bound_buf,
+                    start * 8,
+                    &self.bound_buf,
+                    start * 8,
+                    (end - start) * 8,
+                );
+                self.warps[i].bind = 0;
+                self.warp_params_dirty = true;
+                copies += 1;
+            }
+            if let (Some(a), Some(b)) = (&old.lattice_states[i], &self.lattice_states[i])
+                && lattice::keeps_binding(a, b)
+                && old.lattices[i].bind == 0
+            {
+                enc.copy_buffer_to_buffer(
+                    &old.coord_buf,
+                    start * 16,
+                    &self.coord_buf,
+                    start * 16,
+                    (end - start) * 16,
+                );
+                self.lattices[i].bind = 0;
+                self.lattice_params_dirty = true;
+                copies += 1;
+            }
+        }
+        if copies > 0 {
+            ctx.queue.submit([enc.finish()]);
+        }
     }
 
     /// Uploads and dispatches of the last [`DeformBatch::encode`] (or [`DeformBatch::run`]).

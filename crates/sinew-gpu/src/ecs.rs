@@ -101,8 +101,9 @@ impl GpuBackend {
     }
 
     /// Moves `meshes` (mesh entities of characters, or sprite entities) to the GPU, after
-    /// those already adopted: marks their stacks external and rebuilds the batch once (warp
-    /// stages then bind again at the next frame).
+    /// those already adopted: marks their stacks external and rebuilds the batch once (the
+    /// meshes adopted before keep the points their warp stages and once-bound lattices bound;
+    /// [`DeformBatch::keep_bindings_from`]).
     ///
     /// # Errors
     /// [`GpuError::Invalid`] naming the entity for one that is neither a character mesh nor a
@@ -158,7 +159,12 @@ impl GpuBackend {
                 }),
             })
             .collect();
-        let batch = DeformBatch::new(ctx, deformers, &descs)?;
+        let mut batch = DeformBatch::new(ctx, deformers, &descs)?;
+        if let Some(old) = &self.batch {
+            // The members adopted before come first, with the same meshes: their warps and
+            // lattices bound once keep their first binding, as the CPU stages do.
+            batch.keep_bindings_from(ctx, old, self.members.len());
+        }
         for &e in &members {
             if let Some(mut stack) = world.get_mut::<DeformerStack>(e) {
                 stack.backend = DeformBackend::External;

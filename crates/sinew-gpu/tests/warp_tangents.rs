@@ -418,7 +418,7 @@ fn gpu_tangents_match_the_cpu_chain_through_skinning_and_a_lattice() {
 }
 
 #[test]
-fn a_warp_after_skinning_binds_to_the_first_skinned_frame_like_the_cpu() {
+fn a_warp_after_skinning_binds_to_the_first_skinned_frame_like_the_cpu_even_after_readoption() {
     let Some(ctx) = GpuContext::for_tests("GPU warp after skinning") else {
         return;
     };
@@ -438,19 +438,33 @@ fn a_warp_after_skinning_binds_to_the_first_skinned_frame_like_the_cpu() {
     let rest = vec![at(0.1, 0.1), at(0.9, 0.2), at(0.8, 0.9), at(0.2, 0.8)];
     let (c, g) = (rt.spawn(&model, &p).unwrap(), rt.spawn(&model, &p).unwrap());
     let (cpu, gpu) = (rt.meshes(c)[0], rt.meshes(g)[0]);
+    let lattice = cage(
+        &model.meshes[0].positions,
+        [4, 4, 4],
+        LatticeBasis::Bernstein,
+    );
     for m in [cpu, gpu] {
         let stage = WarpStage::new(MlsMethod::Similarity, 1.0, rest.clone()).unwrap();
-        rt.world_mut()
-            .get_mut::<DeformerStack>(m)
-            .unwrap()
-            .stages
-            .push(Deformer::warp(stage));
+        let mut stack = rt.world_mut().get_mut::<DeformerStack>(m).unwrap();
+        let once = LatticeStage::new(lattice.clone(), LatticeBind::Once);
+        stack.stages.push(Deformer::Lattice(Box::new(once)));
+        stack.stages.push(Deformer::warp(stage));
     }
     let mut backend = GpuBackend::new();
     backend
         .adopt(&ctx, &deformers, rt.world_mut(), &[gpu])
         .expect("adopt");
-    for frame in 0..5 {
+    for frame in 0..6 {
+        if frame == 3 {
+            // Adopting another mesh rebuilds the batch: the warp and the lattice keep the
+            // points they bound at frame 0 (a rebinding to this frame's pose would differ).
+            let other = rt.spawn(&model, &p).unwrap();
+            let om = rt.meshes(other)[0];
+            backend
+                .adopt(&ctx, &deformers, rt.world_mut(), &[om])
+                .expect("adopt another");
+            assert_eq!(backend.meshes(), &[gpu, om]);
+        }
         let f = frame as f32;
         let t: Vec<Vec2> = rest
             .iter()
@@ -466,14 +480,14 @@ fn a_warp_after_skinning_binds_to_the_first_skinned_frame_like_the_cpu() {
         }
         rt.run_frame();
         backend.run(&ctx, rt.world()).unwrap();
-        assert_eq!(backend.batch().unwrap().frame_stats().dispatches, 2);
+        assert_eq!(backend.batch().unwrap().frame_stats().dispatches, 3);
         assert_twin(
             &ctx,
             &rt,
             &backend,
             cpu,
             gpu,
-            &format!("skin → warp frame {frame}"),
+            &format!("skin → lattice → warp frame {frame}"),
         );
     }
 }

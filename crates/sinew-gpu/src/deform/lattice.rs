@@ -50,7 +50,7 @@ pub struct LatticeDesc<'a> {
 pub(super) struct GpuLattice {
     inv: [[f32; 4]; 3],
     res: [u32; 4],
-    bind: u32,
+    pub(super) bind: u32,
     tolerance: f32,
     _pad: [u32; 2],
 }
@@ -145,6 +145,16 @@ pub(super) fn prepare(
         placement: lattice.placement(),
     };
     Ok((state, GpuLattice::new(lattice, mode != Mode::Cpu)))
+}
+
+/// Whether an instance bound once under `old` may keep those coordinates under `new` (a
+/// rebuilt batch): both bind once, with the same layout, basis and placement.
+pub(super) fn keeps_binding(old: &LatticeState, new: &LatticeState) -> bool {
+    old.mode == Mode::Once
+        && new.mode == Mode::Once
+        && old.resolution == new.resolution
+        && old.basis == new.basis
+        && old.placement == new.placement
 }
 
 fn check_displacements(mesh: usize, lattice: &Lattice) -> Result<(), GpuError> {
