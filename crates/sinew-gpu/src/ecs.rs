@@ -227,7 +227,9 @@ impl GpuBackend {
             updated += 1;
         }
         let Some(frame) = world.get_resource::<ExtractedFrame>() else {
-            batch.run(ctx);
+            if updated > 0 {
+                batch.run(ctx);
+            }
             return Ok(updated);
         };
         for &e in &frame.external_meshes {
