@@ -302,13 +302,14 @@ fn fox_with_tangents() -> Arc<CharacterModel> {
     })
 }
 
-/// A lattice around the lower 60 % of `positions`' box, interior points displaced.
+/// A lattice around the lower 60 % (in y) of `positions`' box, interior points displaced.
 fn cage(positions: &[Vec3], res: [usize; 3], basis: LatticeBasis) -> Lattice {
     let (lo, hi) = positions.iter().fold(
         (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
         |(lo, hi), v| (lo.min(*v), hi.max(*v)),
     );
-    let size = hi - lo;
+    // Flat meshes (sprites) get a box of 10 % of their size across.
+    let size = (hi - lo).max(Vec3::splat(0.1 * (hi - lo).max_element()));
     let lo = lo - size * 0.1;
     let hi = Vec3::new(
         hi.x + 0.1 * size.x,
@@ -795,5 +796,44 @@ fn gpu_tangents_match_the_cpu_kernels_with_stretched_palettes() {
             turned += usize::from((t[v].truncate() - tangents[v].truncate()).length() > 0.1);
         }
         assert!(turned > n / 4, "{method:?}: {turned} tangents turned");
+    }
+}
+
+#[test]
+fn a_sprite_with_a_lattice_then_a_warp_matches_the_cpu_runtime() {
+    let Some(ctx) = GpuContext::for_tests("GPU sprite lattice → warp") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let mesh = grid(17, 64.0);
+    let mut rt = Runtime::new(RuntimeConfig::default()).unwrap();
+    let lattice = cage(&mesh.positions, [4, 4, 3], LatticeBasis::Bernstein);
+    let mut twin = |bind| {
+        let stages = vec![
+            Deformer::Lattice(Box::new(LatticeStage::new(lattice.clone(), bind))),
+            Deformer::warp(WarpStage::new(MlsMethod::Rigid, 1.0, handles()).unwrap()),
+        ];
+        spawn_sprite(rt.world_mut(), mesh.clone(), stages, handles())
+    };
+    let pairs = [
+        (twin(LatticeBind::Once), twin(LatticeBind::Once)),
+        (twin(LatticeBind::EachFrame), twin(LatticeBind::EachFrame)),
+    ];
+    let mut backend = GpuBackend::new();
+    backend
+        .adopt(&ctx, &deformers, rt.world_mut(), &[pairs[0].1, pairs[1].1])
+        .expect("adopt");
+    for frame in 0..4 {
+        for &(cpu, gpu) in &pairs {
+            for e in [cpu, gpu] {
+                rt.world_mut().get_mut::<HandleTargets>(e).unwrap().0 = targets_at(frame);
+            }
+        }
+        rt.run_frame();
+        assert_eq!(backend.run(&ctx, rt.world()).unwrap(), 2);
+        assert_eq!(backend.batch().unwrap().frame_stats().dispatches, 2);
+        for &(cpu, gpu) in &pairs {
+            assert_twin(&ctx, &rt, &backend, cpu, gpu, &format!("frame {frame}"));
+        }
     }
 }
