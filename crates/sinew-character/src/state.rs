@@ -264,8 +264,22 @@ pub fn evaluate(
     (full, out): (bool, &mut SkinPalettes),
     settings: EvalSettings,
 ) {
+    evaluate_pose(model, id, player, scratch, pose, model_matrices, settings);
+    palettes(model, id, model_matrices, full, out);
+}
+
+/// [`evaluate`] without the palettes: sample, blend and local → model, for a character whose
+/// palettes nothing reads this frame (no skinned mesh: joints-only output).
+pub fn evaluate_pose(
+    model: &CharacterModel,
+    id: u64,
+    player: &mut AnimationPlayer,
+    scratch: &mut SampledLayers,
+    pose: &mut CharacterPose,
+    model_matrices: &mut ModelPose,
+    settings: EvalSettings,
+) {
     sample(model, id, player, scratch, settings.rotation_mode);
     blend(model, id, scratch, settings.blend_threshold, pose);
     model_pose(model, id, pose, model_matrices);
-    palettes(model, id, model_matrices, full, out);
 }

@@ -93,6 +93,13 @@ pub struct FrameState {
     /// matrices: Advance sets it when the character has [`FullPalettes`] or a mesh of it skins
     /// with DQS, runs a custom deformer or is deformed by an external backend.
     pub full_palette: bool,
+    /// Whether Palette runs for the character this frame at all: Advance sets it when the
+    /// character has [`FullPalettes`] or a skinned mesh (deformed on the CPU or by an external
+    /// backend). A character without one (joints-only output: a Bevy app that skins with its
+    /// own `SkinnedMesh`, `sinew simulate --skin none`) skips Palette, and its
+    /// [`SkinPalettes`](crate::SkinPalettes) keep their last values; add [`FullPalettes`] to
+    /// read them anyway.
+    pub palette: bool,
 }
 
 /// A mesh entity: the character whose palette drives it and the shared mesh.

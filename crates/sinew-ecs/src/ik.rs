@@ -39,7 +39,7 @@ pub(crate) fn apply_ik(
             return;
         }
         sinew_character::ik::apply(&ch.model, ch.id, ik, pose, model);
-        if fused {
+        if fused && fs.palette {
             state::palettes(&ch.model, ch.id, model, fs.full_palette, palettes);
         }
     };

@@ -403,7 +403,9 @@ impl Runtime {
         self.world.get::<ModelPose>(character).map(|p| &p.0[..])
     }
 
-    /// A character's palettes (one per skin).
+    /// A character's palettes (one per skin), as of the last frame Palette ran for it: every
+    /// evaluated frame when it has a skinned mesh or [`FullPalettes`](crate::FullPalettes),
+    /// never otherwise (see [`FrameState::palette`](crate::FrameState::palette)).
     pub fn palettes(&self, character: Entity) -> Option<&[SkinPalette]> {
         self.world.get::<SkinPalettes>(character).map(|p| &p.0[..])
     }

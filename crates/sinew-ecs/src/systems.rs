@@ -94,6 +94,7 @@ pub(crate) fn advance_players(
                 root: Option<(&mut RootMotionDelta, &mut CharacterTransform)>| {
         fs.pending_dt += dt;
         fs.full_palette = full;
+        fs.palette = full;
         let rate = rate.copied().unwrap_or_default();
         let interval = u64::from(rate.interval.max(1));
         // (The common interval 1 skips the 64-bit division.)
@@ -150,19 +151,23 @@ pub(crate) fn advance_players(
     }
 }
 
-/// Advance: characters with a mesh that reads dual quaternions or stretches get whole
-/// palettes this frame ([`FrameState::full_palette`]); the others get matrices only.
+/// Advance: characters with a skinned mesh get palettes this frame ([`FrameState::palette`]);
+/// those with a mesh that reads dual quaternions or stretches get whole palettes
+/// ([`FrameState::full_palette`]), the others matrices only.
 pub(crate) fn request_full_palettes(
     meshes: Query<(&CharacterMesh, &DeformerStack)>,
     mut states: Query<&mut FrameState>,
 ) {
     let _span = tracing::trace_span!("sinew::request_full_palettes").entered();
     for (cm, stack) in &meshes {
-        if stack.needs_full_palette()
+        let full = stack.needs_full_palette();
+        let skinned = full || cm.mesh.skin.is_some();
+        if skinned
             && let Ok(mut fs) = states.get_mut(cm.character)
-            && !fs.full_palette
+            && (!fs.palette || (full && !fs.full_palette))
         {
-            fs.full_palette = true;
+            fs.palette = true;
+            fs.full_palette |= full;
         }
     }
 }
@@ -283,7 +288,7 @@ pub(crate) fn sample_layers(
                 &mut player,
                 &mut pose,
                 &mut model,
-                (fs.full_palette, &mut palettes),
+                (fs, &mut palettes),
                 eval,
             );
         } else {
@@ -342,12 +347,15 @@ impl<'a> FusedBatch<'a> {
     /// Prefetches character `j`'s arrays, and character `j + 1`'s palette headers, which sit
     /// behind one more pointer and so are asked for a step earlier (where they exist).
     fn prefetch(&self, j: usize) {
-        if let Some(p) = self.palettes.get(j + 1) {
+        if let Some(p) = self.palettes.get(j + 1)
+            && self.fss[j + 1].palette
+        {
             prefetch(&p.0);
         }
         if j < self.chs.len() {
             prefetch_inputs(&self.players[j]);
-            prefetch_outputs(&self.poses[j], &self.models[j], &self.palettes[j]);
+            let palettes = self.fss[j].palette.then(|| &self.palettes[j]);
+            prefetch_outputs(&self.poses[j], &self.models[j], palettes);
         }
     }
 }
@@ -366,27 +374,38 @@ fn fused_batch(b: FusedBatch<'_>, eval: EvalSettings) {
                 &mut b.players[i],
                 &mut b.poses[i],
                 &mut b.models[i],
-                (b.fss[i].full_palette, &mut b.palettes[i]),
+                (&b.fss[i], &mut b.palettes[i]),
                 eval,
             );
         }
     }
 }
 
-/// Sample, blend, local → model and palettes of one character (whole palettes when the flag
-/// is set), sampling into the per-thread scratch.
+/// Sample, blend, local → model and, when the frame state asks, palettes of one character
+/// (whole palettes when it asks for them), sampling into the per-thread scratch.
 fn fused_character(
     ch: &Character,
     player: &mut AnimationPlayer,
     pose: &mut CharacterPose,
     model: &mut ModelPose,
-    palettes: (bool, &mut SkinPalettes),
+    (fs, palettes): (&FrameState, &mut SkinPalettes),
     settings: EvalSettings,
 ) {
     FUSED_LAYERS.with_borrow_mut(|scratch| {
-        state::evaluate(
-            &ch.model, ch.id, player, scratch, pose, model, palettes, settings,
-        );
+        if fs.palette {
+            state::evaluate(
+                &ch.model,
+                ch.id,
+                player,
+                scratch,
+                pose,
+                model,
+                (fs.full_palette, palettes),
+                settings,
+            );
+        } else {
+            state::evaluate_pose(&ch.model, ch.id, player, scratch, pose, model, settings);
+        }
     });
 }
 
@@ -398,12 +417,12 @@ fn prefetch_inputs(player: &AnimationPlayer) {
 }
 
 /// Prefetches a character's output arrays (usually out of cache: a crowd's state exceeds it).
-fn prefetch_outputs(pose: &CharacterPose, model: &ModelPose, palettes: &SkinPalettes) {
+fn prefetch_outputs(pose: &CharacterPose, model: &ModelPose, palettes: Option<&SkinPalettes>) {
     prefetch(&pose.0.translations);
     prefetch(&pose.0.rotations);
     prefetch(&pose.0.scales);
     prefetch(&model.0);
-    for p in &palettes.0 {
+    for p in palettes.iter().flat_map(|p| &p.0) {
         prefetch(&p.matrices);
         // Empty unless the previous frame computed whole palettes (then this one likely does).
         prefetch(&p.dual_quats);
@@ -541,7 +560,7 @@ pub(crate) fn compute_palettes(
         return;
     }
     let one = |ch: &Character, model: &ModelPose, palettes: &mut SkinPalettes, fs: &FrameState| {
-        if fs.evaluate {
+        if fs.evaluate && fs.palette {
             state::palettes(&ch.model, ch.id, model, fs.full_palette, palettes);
         }
     };

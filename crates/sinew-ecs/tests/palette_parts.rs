@@ -1,6 +1,7 @@
 //! The Palette set computes dual quaternions and stretches only for characters something reads
 //! them for (a DQS mesh, an external backend, [`FullPalettes`]); the others get matrices only,
-//! bit-identical to the whole palette's matrices.
+//! bit-identical to the whole palette's matrices; and a character with no skinned mesh (and no
+//! [`FullPalettes`]) gets no palette at all.
 
 mod common;
 
@@ -67,16 +68,19 @@ fn palettes_carry_dual_quaternions_only_when_read() {
             .get_mut::<DeformerStack>(ext_mesh)
             .unwrap()
             .backend = DeformBackend::External;
+        let bare_at_spawn = rt.palettes(bare).unwrap()[0].clone();
         for _ in 0..3 {
             rt.run_frame();
         }
-        for (ch, whole) in [
-            (bare, false),
-            (lbs, false),
-            (dqs, true),
-            (forced, true),
-            (external, true),
-        ] {
+        // No skinned mesh: Palette skipped, the spawn-time palette kept as it was, though the
+        // pose moved (the direct palette differs).
+        let (held, direct) = held_and_direct(&rt, bare);
+        assert_eq!(
+            held, bare_at_spawn,
+            "{threads} threads: bare palette untouched"
+        );
+        assert_ne!(matrix_bits(&held), matrix_bits(&direct));
+        for (ch, whole) in [(lbs, false), (dqs, true), (forced, true), (external, true)] {
             let (held, direct) = held_and_direct(&rt, ch);
             assert_eq!(
                 matrix_bits(&held),
