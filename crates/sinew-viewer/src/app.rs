@@ -1,19 +1,25 @@
 //! The viewer application: a winit 0.30 [`ApplicationHandler`] over a wgpu surface. A glTF
-//! model is one character of a `sinew_ecs::Runtime` ([`GpuModel`]): the keys drive its player
-//! and its meshes' deformer stacks, one Runtime frame per drawn frame.
+//! model is one character of a `sinew_ecs::Runtime` ([`GpuModel`]), one Runtime frame per
+//! drawn frame. An egui side panel ([`crate::ui::panel`], painted over the 3D view in the same
+//! frame) edits a plain [`UiState`] (clip, cross-fade, speed, play/pause, timeline seek, LBS /
+//! DQS / CoR, GPU / CPU, overlays) that the app applies to the model each frame; it also shows
+//! the frame time and the Runtime's per-stage times. Keys and scripted `--ui` actions edit the
+//! same state.
 //!
-//! Keys: Space play/pause · C next clip · +/- speed · M LBS/DQS · G GPU/CPU · K skeleton ·
-//! L lattice cage · R reset lattice (or warp handles) · O open the file again · Esc quit.
-//! Mouse: left-drag orbits, or drags a lattice point when one is under the cursor; wheel zooms.
-//! Drop a .gltf/.glb on the window to open it, or a .png to warp it: then left-drag moves
-//! the MLS handles (the grid is warped on the CPU and drawn as a textured grid on the GPU).
+//! Keys: Space play/pause · C next clip · +/- speed · M LBS → DQS → CoR · G GPU/CPU ·
+//! K skeleton · L lattice cage · W warp handles · R reset lattice (or warp handles) · O open the
+//! file again · H hide/show the panel · Esc quit. Mouse (outside the panel: events egui
+//! consumes never reach the 3D view): left-drag orbits, or drags a lattice point when one is
+//! under the cursor; wheel zooms. Drop a .gltf/.glb on the window to open it, or a .png to warp
+//! it: then left-drag moves the MLS handles (the grid is warped on the CPU and drawn as a
+//! textured grid on the GPU).
 
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context as _;
-use glam::{Vec2, Vec3};
+use glam::{Mat4, Vec2, Vec3};
 use sinew_deform::skin::SkinMethod;
 use sinew_gpu::{
     Camera, Deformers, GpuContext, OffscreenTarget, OrbitCamera, PointSprite, Renderer, Scene,
@@ -25,8 +31,9 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
-use crate::font::text_sprites;
+use crate::gui::Gui;
 use crate::model::GpuModel;
+use crate::ui::{ClipRef, PanelInfo, SPEED_RANGE, ScheduledAction, UiState, next_method};
 use crate::warp_image::WarpImage;
 
 /// What the viewer was asked to do.
@@ -51,10 +58,13 @@ pub struct Options {
     /// Key presses applied in order once the file is open (scripted runs): single characters
     /// as on the keyboard, or `space`.
     pub keys: Vec<String>,
+    /// UI actions applied through the [`UiState`] before their frame (scripted runs).
+    pub ui: Vec<ScheduledAction>,
+    /// Start with the egui panel hidden.
+    pub no_ui: bool,
+    /// Print the applied state after every frame on stdout (one `state ...` line).
+    pub print_state: bool,
 }
-
-/// The on-screen help line.
-pub const HELP: &str = "SPACE PLAY  C CLIP  +/- SPEED  M LBS/DQS  G GPU/CPU  K SKELETON  L LATTICE  R RESET  O RELOAD  DRAG ORBIT/POINT  WHEEL ZOOM  DROP GLTF/PNG";
 
 /// True when `path` names an image the viewer warps (PNG) rather than a glTF model.
 pub fn is_image(path: &std::path::Path) -> bool {
@@ -73,6 +83,8 @@ struct Gpu {
     depth: wgpu::TextureView,
     /// The surface can be copied from (screenshots read the presented frame itself).
     copy_src: bool,
+    gui: Gui,
+    adapter: String,
 }
 
 /// The viewer's state.
@@ -83,18 +95,15 @@ pub struct App {
     image: Option<WarpImage>,
     path: Option<PathBuf>,
     orbit: OrbitCamera,
-    clip: Option<usize>,
+    /// What the panel, the keys and the scripted actions asked for.
+    ui: UiState,
     dt: f32,
-    speed: f32,
-    playing: bool,
-    cpu: bool,
-    show_skeleton: bool,
-    show_lattice: bool,
     cursor: Vec2,
     dragging: Option<Drag>,
     frame: u64,
     last: Option<Instant>,
     frame_ms: f32,
+    step_ms: f32,
     status: String,
     /// First error that ended the run (reported by [`run`]).
     pub error: Option<anyhow::Error>,
@@ -110,25 +119,31 @@ enum Drag {
 impl App {
     /// A viewer with the given options (nothing opened until the event loop resumes).
     pub fn new(opts: Options) -> Self {
+        let ui = UiState {
+            method: if opts.dqs {
+                SkinMethod::Dqs
+            } else {
+                SkinMethod::Lbs
+            },
+            gpu: !opts.cpu,
+            panel: !opts.no_ui,
+            ..UiState::default()
+        };
         Self {
-            cpu: opts.cpu,
+            ui,
             opts,
             gpu: None,
             model: None,
             image: None,
             path: None,
             orbit: OrbitCamera::framing(Vec3::splat(-1.0), Vec3::splat(1.0)),
-            clip: None,
             dt: 0.0,
-            speed: 1.0,
-            playing: true,
-            show_skeleton: true,
-            show_lattice: false,
             cursor: Vec2::ZERO,
             dragging: None,
             frame: 0,
             last: None,
             frame_ms: 0.0,
+            step_ms: 0.0,
             status: String::new(),
             error: None,
         }
@@ -151,7 +166,7 @@ impl App {
             self.model = None;
         } else {
             let mut m = GpuModel::load(&gpu.ctx, &gpu.deformers, &path)?;
-            self.clip = match m.clip_index(self.opts.clip.as_deref()) {
+            self.ui.clip = match m.clip_index(self.opts.clip.as_deref()) {
                 Ok(c) => c,
                 Err(e) if !strict => {
                     tracing::warn!("{e:#}; playing the first clip");
@@ -159,20 +174,9 @@ impl App {
                 }
                 Err(e) => return Err(e),
             };
-            m.set_method(if self.opts.dqs {
-                SkinMethod::Dqs
-            } else {
-                SkinMethod::Lbs
-            });
-            m.set_gpu(!self.cpu);
-            m.play(self.clip);
-            let mut p = m.player_mut();
-            p.set_speed(self.speed);
-            if self.playing {
-                p.resume();
-            } else {
-                p.pause();
-            }
+            // The rest of the state (method, backend, speed, pause) is applied every frame;
+            // the clip starts here, without a cross-fade from the previous model's.
+            m.play(self.ui.clip);
             let (lo, hi) = m.rest_bounds();
             self.orbit = OrbitCamera::framing(lo, hi);
             // A three-quarter view shows more of a model than its front.
@@ -187,9 +191,26 @@ impl App {
         Ok(())
     }
 
+    /// The orbit camera, framed on the part of the window right of the panel (an off-axis
+    /// projection: the panel is drawn over the 3D view, which keeps the whole window).
     fn camera(&self) -> Camera {
         let (w, h) = self.size();
-        self.orbit.camera(w as f32 / h.max(1) as f32)
+        let (w, h) = (w.max(1) as f32, h.max(1) as f32);
+        let inset = match &self.gpu {
+            Some(g) if self.ui.panel => {
+                (crate::ui::PANEL_WIDTH * g.gui.ctx.pixels_per_point()).min(w * 0.5)
+            }
+            _ => 0.0,
+        };
+        let visible = w - inset;
+        let mut cam = self.orbit.camera(visible / h);
+        if inset > 0.0 {
+            // Visible NDC x in -1..1 → -1 + 2·inset/w..1.
+            cam.proj = Mat4::from_translation(Vec3::new(inset / w, 0.0, 0.0))
+                * Mat4::from_scale(Vec3::new(visible / w, 1.0, 1.0))
+                * cam.proj;
+        }
+        cam
     }
 
     fn size(&self) -> (u32, u32) {
@@ -198,77 +219,156 @@ impl App {
             .map_or(self.opts.size, |g| (g.config.width, g.config.height))
     }
 
+    /// A keyboard shortcut: edits the [`UiState`] like the panel does.
     fn key(&mut self, key: &Key) {
+        let ui = &mut self.ui;
         match key {
-            Key::Named(NamedKey::Space) => {
-                self.playing = !self.playing;
-                if let Some(m) = &mut self.model {
-                    let mut p = m.player_mut();
-                    if self.playing {
-                        p.resume();
-                    } else {
-                        p.pause();
-                    }
-                }
-            }
+            Key::Named(NamedKey::Space) => ui.playing = !ui.playing,
             Key::Character(c) => match c.as_str() {
                 "c" | "C" => {
-                    if let Some(m) = &mut self.model {
-                        let n = m.model.clips.len();
-                        if n > 0 {
-                            self.clip = Some(self.clip.map_or(0, |c| (c + 1) % n));
-                            m.play(self.clip);
-                        }
+                    let n = self.model.as_ref().map_or(0, |m| m.model.clips.len());
+                    if n > 0 {
+                        ui.clip = Some(ui.clip.map_or(0, |c| (c + 1) % n));
                     }
                 }
-                "+" | "=" | "-" | "_" => {
-                    self.speed = if matches!(c.as_str(), "+" | "=") {
-                        (self.speed * 1.25).min(8.0)
-                    } else {
-                        (self.speed / 1.25).max(0.05)
-                    };
-                    if let Some(m) = &mut self.model {
-                        m.player_mut().set_speed(self.speed);
-                    }
-                }
-                "m" | "M" => {
-                    if let Some(m) = &mut self.model {
-                        let next = match m.method() {
-                            SkinMethod::Lbs => SkinMethod::Dqs,
-                            SkinMethod::Dqs => SkinMethod::Cor,
-                            SkinMethod::Cor => SkinMethod::Lbs,
-                        };
-                        m.set_method(next);
-                    }
-                }
-                "g" | "G" => {
-                    self.cpu = !self.cpu;
-                    if let Some(m) = &mut self.model {
-                        m.set_gpu(!self.cpu);
-                    }
-                }
-                "k" | "K" => self.show_skeleton = !self.show_skeleton,
-                "l" | "L" => self.show_lattice = !self.show_lattice,
-                "r" | "R" => {
-                    if let Some(m) = &mut self.model {
-                        m.cage.disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
-                    }
-                    if let Some(img) = &mut self.image {
-                        img.reset();
-                    }
-                }
-                "o" | "O" => {
-                    if let Some(p) = self.path.clone()
-                        && let Err(e) = self.open(p.clone(), false)
-                    {
-                        self.status = format!("cannot open {}", p.display());
-                        eprintln!("sinew-viewer: {e:#}");
-                    }
-                }
+                "+" | "=" => ui.speed = (ui.speed * 1.25).min(*SPEED_RANGE.end()),
+                "-" | "_" => ui.speed = (ui.speed / 1.25).max(*SPEED_RANGE.start()),
+                "m" | "M" => ui.method = next_method(ui.method),
+                "g" | "G" => ui.gpu = !ui.gpu,
+                "k" | "K" => ui.skeleton = !ui.skeleton,
+                "l" | "L" => ui.lattice = !ui.lattice,
+                "w" | "W" => ui.handles = !ui.handles,
+                "h" | "H" => ui.panel = !ui.panel,
+                "r" | "R" => ui.reset = true,
+                "o" | "O" => ui.reload = true,
                 _ => {}
             },
             _ => {}
         }
+    }
+
+    /// Resolves a clip named by a scripted action against the open model.
+    fn resolve_clip(model: Option<&GpuModel>, c: &ClipRef) -> anyhow::Result<Option<usize>> {
+        let m = model.context("ui action clip=...: no model is open")?;
+        match c {
+            ClipRef::Rest => Ok(None),
+            ClipRef::Index(i) => m.clip_index(Some(&i.to_string())),
+            ClipRef::Name(n) => m.clip_index(Some(n)),
+        }
+    }
+
+    /// Applies the scripted actions due before this frame to the [`UiState`].
+    fn apply_scheduled(&mut self) -> anyhow::Result<()> {
+        let frame = self.frame;
+        for a in self.opts.ui.iter().filter(|a| a.frame == frame) {
+            let model = self.model.as_ref();
+            self.ui
+                .apply(&a.action, |c| Self::resolve_clip(model, c))
+                .with_context(|| format!("--ui {:?} at frame {frame}", a.action))?;
+        }
+        Ok(())
+    }
+
+    /// Applies the [`UiState`] to the open model or image (only what differs, so nothing is
+    /// redone every frame), taking the one-shot requests (seek, reset, reload).
+    fn apply_ui(&mut self) {
+        if std::mem::take(&mut self.ui.reload)
+            && let Some(p) = self.path.clone()
+            && let Err(e) = self.open(p.clone(), false)
+        {
+            self.status = format!("cannot open {}", p.display());
+            eprintln!("sinew-viewer: {e:#}");
+        }
+        let reset = std::mem::take(&mut self.ui.reset);
+        let seek = self.ui.seek.take();
+        let ui = &self.ui;
+        if let Some(img) = &mut self.image {
+            img.set_cpu(!ui.gpu);
+            if reset {
+                img.reset();
+            }
+        }
+        let Some(m) = &mut self.model else {
+            return;
+        };
+        if reset {
+            m.cage.disp.iter_mut().for_each(|d| *d = Vec3::ZERO);
+        }
+        if m.method() != ui.method {
+            m.set_method(ui.method);
+        }
+        if m.gpu() != ui.gpu {
+            m.set_gpu(ui.gpu);
+        }
+        let clip = ui.clip.filter(|&c| c < m.model.clips.len());
+        if m.player().clip() != clip {
+            match clip {
+                Some(c) if ui.fade > 0.0 && m.player().clip().is_some() => {
+                    m.player_mut().cross_fade(c, ui.fade);
+                }
+                c => m.play(c),
+            }
+        }
+        if m.player().speed() != ui.speed {
+            m.player_mut().set_speed(ui.speed);
+        }
+        if m.player().is_paused() == ui.playing {
+            let mut p = m.player_mut();
+            if ui.playing {
+                p.resume();
+            } else {
+                p.pause();
+            }
+        }
+        if let (Some(s), Some(c)) = (seek, m.player().clip()) {
+            let t = s.seconds(m.model.clips[c].duration());
+            m.player_mut().seek(t);
+        }
+    }
+
+    /// What the panel shows this frame.
+    fn panel_info(&self) -> PanelInfo {
+        let mut info = PanelInfo {
+            file: self
+                .path
+                .as_ref()
+                .and_then(|p| p.file_name())
+                .map(|n| n.to_string_lossy().into_owned()),
+            frame_ms: self.frame_ms,
+            step_ms: self.step_ms,
+            adapter: self
+                .gpu
+                .as_ref()
+                .map(|g| g.adapter.clone())
+                .unwrap_or_default(),
+            status: self.status.clone(),
+            weight: 1.0,
+            ..PanelInfo::default()
+        };
+        if let Some(img) = &self.image {
+            info.image = Some(format!(
+                "{} {}x{}, {} handles",
+                img.name,
+                img.width,
+                img.height,
+                img.targets.len()
+            ));
+        }
+        if let Some(m) = &self.model {
+            info.clips = m
+                .model
+                .clips
+                .iter()
+                .map(|c| (c.name().to_owned(), c.duration()))
+                .collect();
+            let p = m.player();
+            info.time = p.time();
+            info.fading = p.fading().map(|f| f.0);
+            info.weight = p.current_weight();
+            let times = m.runtime.stage_times();
+            info.stages = sinew_ecs::STAGES.iter().copied().zip(times.0).collect();
+        }
+        info
     }
 
     /// What a left press at the cursor drags: a warp handle, a lattice point, or the camera.
@@ -276,6 +376,7 @@ impl App {
         if let Some(img) = &self.image {
             return img
                 .pick(self.cursor, self.size(), 12.0)
+                .filter(|_| self.ui.handles)
                 .map_or(Drag::Orbit, Drag::Handle);
         }
         self.pick().map_or(Drag::Orbit, Drag::Point)
@@ -283,7 +384,7 @@ impl App {
 
     /// The lattice point under the cursor (within 10 pixels), when the cage is shown.
     fn pick(&self) -> Option<usize> {
-        let cage = &self.model.as_ref().filter(|_| self.show_lattice)?.cage;
+        let cage = &self.model.as_ref().filter(|_| self.ui.lattice)?.cage;
         let cam = self.camera();
         let (w, h) = self.size();
         let mut best = None;
@@ -340,6 +441,28 @@ impl App {
     fn redraw(&mut self) -> anyhow::Result<()> {
         let _span = tracing::trace_span!("frame", n = self.frame).entered();
         self.advance();
+        self.apply_scheduled()?;
+        // The panel edits the state first, so its changes show in this very frame.
+        let info = self.ui.panel.then(|| self.panel_info());
+        let gui_frame = match (&mut self.gpu, info) {
+            (Some(gpu), Some(info)) => {
+                let state = &mut self.ui;
+                let mut rect = None;
+                let frame = gpu
+                    .gui
+                    .run(&gpu.window, &gpu.ctx.device, &gpu.ctx.queue, |ui| {
+                        rect = Some(crate::ui::panel(ui, state, &info));
+                    });
+                gpu.gui.panel_rect = rect;
+                Some(frame)
+            }
+            (Some(gpu), None) => {
+                gpu.gui.panel_rect = None;
+                None
+            }
+            _ => None,
+        };
+        self.apply_ui();
         let camera = self.camera();
         let size = self.size();
         let Some(gpu) = self.gpu.as_mut() else {
@@ -349,12 +472,33 @@ impl App {
         let mut lines = Vec::new();
         let mut points = Vec::new();
         let mut overlay_lines = Vec::new();
+        let mut overlay_points = Vec::new();
         if let Some(m) = &mut self.model {
+            let t0 = Instant::now();
             m.step(&gpu.ctx, self.dt)?;
-            if self.show_skeleton {
+            self.step_ms = t0.elapsed().as_secs_f32() * 1e3;
+            if self.opts.print_state {
+                let p = m.player();
+                println!(
+                    "state frame={} method={} runtime_method={} backend={} clip={} time={:.4} speed={:.3} playing={} yaw={:.4} pitch={:.4} checksum={:.6}",
+                    self.frame,
+                    self.ui.method.name(),
+                    m.runtime_method().map_or("none", |m| m.name()),
+                    if m.gpu() { "gpu" } else { "cpu" },
+                    p.clip()
+                        .map_or_else(|| "rest".to_owned(), |c| c.to_string()),
+                    p.time(),
+                    p.speed(),
+                    !p.is_paused(),
+                    self.orbit.yaw,
+                    self.orbit.pitch,
+                    m.position_checksum(&gpu.ctx)?,
+                );
+            }
+            if self.ui.skeleton {
                 m.skeleton_lines([1.0, 0.85, 0.2, 1.0], &mut lines);
             }
-            if self.show_lattice {
+            if self.ui.lattice {
                 m.cage.lines([0.3, 0.8, 1.0, 1.0], &mut lines);
                 for c in 0..m.cage.rest.len() {
                     points.push(PointSprite {
@@ -365,11 +509,11 @@ impl App {
                 }
             }
         }
-        let mut text = Vec::new();
         if let Some(img) = &mut self.image {
-            img.set_cpu(self.cpu);
             img.update(&gpu.ctx, size, false)?;
-            img.handles(size, &mut overlay_lines, &mut text);
+            if self.ui.handles {
+                img.handles(size, &mut overlay_lines, &mut overlay_points);
+            }
         }
         let texture = match gpu.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t)
@@ -404,61 +548,23 @@ impl App {
             .render(&gpu.ctx, &mut encoder, &view, &gpu.depth, (w, h), &scene);
         gpu.ctx.queue.submit([encoder.finish()]);
 
-        // Text (and warp handles) in pixel space: a second pass that keeps the frame.
-        let method = self.model.as_ref().map_or("-", |m| match m.method() {
-            SkinMethod::Lbs => "LBS",
-            SkinMethod::Dqs => "DQS",
-            SkinMethod::Cor => "COR",
-        });
-        let clip = self
-            .model
-            .as_ref()
-            .and_then(|m| self.clip.map(|c| m.model.clips[c].name().to_owned()))
-            .unwrap_or_else(|| "-".into());
-        let status = match (&self.model, &self.image) {
-            (_, Some(img)) => format!(
-                "{:.2} MS  {} WARP {}  {}X{}  {} HANDLES  {}",
-                self.frame_ms,
-                if self.cpu { "CPU" } else { "GPU" },
-                img.name,
-                img.width,
-                img.height,
-                img.targets.len(),
-                self.status
-            ),
-            (Some(_), None) => format!(
-                "{:.2} MS  {}  {}  CLIP {}  T {:.2}  SPEED {:.2}  {}  {}",
-                self.frame_ms,
-                method,
-                if self.cpu { "CPU" } else { "GPU" },
-                clip,
-                self.model.as_ref().map_or(0.0, |m| m.player().time()),
-                self.speed,
-                if self.playing { "PLAYING" } else { "PAUSED" },
-                self.status
-            ),
-            (None, None) => format!(
-                "{:.2} MS  DROP A GLTF OR PNG ON THE WINDOW  {}",
-                self.frame_ms, self.status
-            ),
-        };
-        text_sprites(&status, 8.0, 8.0, 2.0, [1.0, 1.0, 1.0, 1.0], &mut text);
-        text_sprites(
-            HELP,
-            8.0,
-            h as f32 - 20.0,
-            2.0,
-            [0.8, 0.85, 0.9, 1.0],
-            &mut text,
-        );
+        // Warp handles in pixel space: a second pass that keeps the frame.
         let mut overlay = Scene::new(Camera::pixels(w as f32, h as f32));
-        overlay.points = &text;
+        overlay.points = &overlay_points;
         overlay.lines = &overlay_lines;
         overlay.clear = None;
-        let mut encoder = gpu.ctx.device.create_command_encoder(&Default::default());
-        gpu.renderer
-            .render(&gpu.ctx, &mut encoder, &view, &gpu.depth, (w, h), &overlay);
-        gpu.ctx.queue.submit([encoder.finish()]);
+        let has_overlay = !overlay_lines.is_empty() || !overlay_points.is_empty();
+        if has_overlay {
+            let mut encoder = gpu.ctx.device.create_command_encoder(&Default::default());
+            gpu.renderer
+                .render(&gpu.ctx, &mut encoder, &view, &gpu.depth, (w, h), &overlay);
+            gpu.ctx.queue.submit([encoder.finish()]);
+        }
+        // The egui panel over the frame.
+        if let Some(f) = &gui_frame {
+            gpu.gui
+                .paint(&gpu.ctx.device, &gpu.ctx.queue, &view, f, false);
+        }
 
         self.frame += 1;
         let last = self.opts.frames.is_some_and(|n| self.frame >= n);
@@ -477,7 +583,13 @@ impl App {
                 let grid_refs: Vec<&sinew_gpu::TexturedGrid> = grids.iter().collect();
                 scene.grids = &grid_refs;
                 target.render(&gpu.ctx, &mut r, &scene, |_| {});
-                target.render(&gpu.ctx, &mut r, &overlay, |_| {});
+                if has_overlay {
+                    target.render(&gpu.ctx, &mut r, &overlay, |_| {});
+                }
+                if let Some(f) = &gui_frame {
+                    gpu.gui
+                        .paint(&gpu.ctx.device, &gpu.ctx.queue, target.view(), f, true);
+                }
                 target.read_rgba(&gpu.ctx)?
             };
             image::save_buffer(&path, &rgba, w, h, image::ExtendedColorType::Rgba8)
@@ -550,8 +662,15 @@ impl ApplicationHandler for App {
                 view_formats: vec![],
             };
             surface.configure(&ctx.device, &config);
-            eprintln!("sinew-viewer on {}", ctx.describe());
+            let adapter = ctx.describe();
+            eprintln!("sinew-viewer on {adapter}");
+            // A second egui renderer for offscreen screenshots when the surface cannot be read.
+            let offscreen = (self.opts.screenshot.is_some() && !copy_src)
+                .then_some(sinew_gpu::OFFSCREEN_FORMAT);
+            let gui = Gui::new(&window, &ctx.device, format, offscreen);
             Ok(Gpu {
+                gui,
+                adapter,
                 renderer: Renderer::new(&ctx, format),
                 deformers: Deformers::new(&ctx),
                 depth: sinew_gpu::depth_view(&ctx, config.width, config.height),
@@ -595,6 +714,26 @@ impl ApplicationHandler for App {
     }
 
     fn window_event(&mut self, el: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        // egui sees the events while the panel is shown. Pointer presses and the wheel over the
+        // panel (or its popups) are egui's and never orbit or drag. Keys are the viewer's
+        // shortcuts (egui gets them only while a text field has focus, so Space on a focused
+        // button does not toggle twice).
+        let panel = self.ui.panel;
+        let cursor = match &event {
+            WindowEvent::CursorMoved { position, .. } => {
+                Vec2::new(position.x as f32, position.y as f32)
+            }
+            _ => self.cursor,
+        };
+        let (consumed, over_egui) = match &mut self.gpu {
+            Some(g) if panel => {
+                let keys = matches!(event, WindowEvent::KeyboardInput { .. });
+                let consumed =
+                    (!keys || g.gui.ctx.text_edit_focused()) && g.gui.on_event(&g.window, &event);
+                (consumed && keys, g.gui.is_over(cursor))
+            }
+            _ => (false, false),
+        };
         match event {
             WindowEvent::CloseRequested => el.exit(),
             WindowEvent::Resized(size) => {
@@ -614,7 +753,7 @@ impl ApplicationHandler for App {
             WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
                 if event.logical_key == Key::Named(NamedKey::Escape) {
                     el.exit();
-                } else {
+                } else if !consumed {
                     self.key(&event.logical_key);
                 }
             }
@@ -627,11 +766,11 @@ impl ApplicationHandler for App {
                 ..
             } => {
                 self.dragging = match state {
-                    ElementState::Pressed => Some(self.press()),
-                    ElementState::Released => None,
+                    ElementState::Pressed if !over_egui => Some(self.press()),
+                    _ => None,
                 };
             }
-            WindowEvent::MouseWheel { delta, .. } => {
+            WindowEvent::MouseWheel { delta, .. } if !over_egui => {
                 let d = match delta {
                     MouseScrollDelta::LineDelta(_, y) => y,
                     MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,

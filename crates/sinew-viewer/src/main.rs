@@ -1,11 +1,13 @@
-//! `sinew-viewer [MODEL] [--clip C] [--frames N --screenshot F.png]`: the Sinew viewer window.
+//! `sinew-viewer [MODEL] [--clip C] [--frames N --screenshot F.png] [--ui ACTION,...]`: the
+//! Sinew viewer window.
 
 use std::path::PathBuf;
 
 use clap::Parser;
 use sinew_viewer::app::{Options, run};
+use sinew_viewer::ui::ScheduledAction;
 
-/// Sinew viewer: play a glTF's clips deformed on the GPU (or CPU), LBS or DQS.
+/// Sinew viewer: play a glTF's clips deformed on the GPU (or CPU), LBS, DQS or CoR.
 #[derive(Parser)]
 #[command(name = "sinew-viewer", version, about)]
 struct Cli {
@@ -35,6 +37,19 @@ struct Cli {
     /// Key presses to apply at start, comma separated (e.g. `m,g,l`; `space` for Space).
     #[arg(long, value_delimiter = ',')]
     keys: Vec<String>,
+    /// UI actions applied through the panel's state, comma separated, each `ACTION` (before
+    /// the first frame) or `FRAME:ACTION`: method=lbs|dqs|cor, backend=gpu|cpu,
+    /// clip=INDEX|NAME|rest, fade=SECONDS, speed=X, play, pause, seek=FRACTION|SECONDSs,
+    /// skeleton=on|off, lattice=on|off, handles=on|off, panel=on|off, reset.
+    #[arg(long, value_delimiter = ',')]
+    ui: Vec<ScheduledAction>,
+    /// Start with the egui panel hidden (H shows it).
+    #[arg(long)]
+    no_ui: bool,
+    /// Print the applied state (method, backend, clip, time, a checksum of the deformed
+    /// positions) after every frame on stdout.
+    #[arg(long)]
+    print_state: bool,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -62,5 +77,8 @@ fn main() -> anyhow::Result<()> {
         cpu: cli.cpu,
         fixed_dt: cli.fixed_dt,
         keys: cli.keys,
+        ui: cli.ui,
+        no_ui: cli.no_ui,
+        print_state: cli.print_state,
     })
 }

@@ -429,7 +429,7 @@ impl GpuModel {
         self.gpu
     }
 
-    /// Chooses LBS or DQS for every skinned mesh (CPU and GPU alike).
+    /// Chooses the skinning method (LBS, DQS or CoR) of every skinned mesh (CPU and GPU alike).
     pub fn set_method(&mut self, method: SkinMethod) {
         self.method = method;
         for &e in &self.meshes {
@@ -442,6 +442,38 @@ impl GpuModel {
     /// The current skinning method.
     pub fn method(&self) -> SkinMethod {
         self.method
+    }
+
+    /// The skinning method the Runtime's deformer stacks hold (the first skinned mesh's), as
+    /// opposed to the one last asked for: what scripted runs check.
+    pub fn runtime_method(&self) -> Option<SkinMethod> {
+        self.meshes
+            .iter()
+            .find_map(|&e| self.runtime.world().get::<DeformerStack>(e)?.skin_method())
+    }
+
+    /// A checksum of every drawn part's current deformed positions (Σ x + 2y + 3z, f64; read
+    /// back from the GPU while [`GpuModel::gpu`] is on): equal poses give equal sums, and a
+    /// change of skinning method changes it.
+    ///
+    /// # Errors
+    /// Readback failures.
+    pub fn position_checksum(&self, ctx: &GpuContext) -> anyhow::Result<f64> {
+        let mut sum = 0.0f64;
+        for i in 0..self.parts.len() {
+            let positions = if self.gpu {
+                self.read_back(ctx, i)?.0
+            } else {
+                self.cpu_streams(i)
+                    .map(|s| s.positions.clone())
+                    .unwrap_or_default()
+            };
+            sum += positions
+                .iter()
+                .map(|p| f64::from(p.x) + 2.0 * f64::from(p.y) + 3.0 * f64::from(p.z))
+                .sum::<f64>();
+        }
+        Ok(sum)
     }
 
     /// The vertex buffer to draw from: the GPU batch output, or the CPU streams' copy.
