@@ -191,17 +191,20 @@ impl App {
         Ok(())
     }
 
+    /// Window pixels the panel covers at the left (0 while hidden).
+    fn panel_inset(&self) -> f32 {
+        match &self.gpu {
+            Some(g) if self.ui.panel => crate::ui::PANEL_WIDTH * g.gui.ctx.pixels_per_point(),
+            _ => 0.0,
+        }
+    }
+
     /// The orbit camera, framed on the part of the window right of the panel (an off-axis
     /// projection: the panel is drawn over the 3D view, which keeps the whole window).
     fn camera(&self) -> Camera {
         let (w, h) = self.size();
         let (w, h) = (w.max(1) as f32, h.max(1) as f32);
-        let inset = match &self.gpu {
-            Some(g) if self.ui.panel => {
-                (crate::ui::PANEL_WIDTH * g.gui.ctx.pixels_per_point()).min(w * 0.5)
-            }
-            _ => 0.0,
-        };
+        let inset = self.panel_inset().min(w * 0.5);
         let visible = w - inset;
         let mut cam = self.orbit.camera(visible / h);
         if inset > 0.0 {
@@ -465,6 +468,7 @@ impl App {
         self.apply_ui();
         let camera = self.camera();
         let size = self.size();
+        let inset = self.panel_inset();
         let Some(gpu) = self.gpu.as_mut() else {
             return Ok(());
         };
@@ -510,6 +514,7 @@ impl App {
             }
         }
         if let Some(img) = &mut self.image {
+            img.set_inset(inset);
             img.update(&gpu.ctx, size, false)?;
             if self.ui.handles {
                 img.handles(size, &mut overlay_lines, &mut overlay_points);
@@ -574,6 +579,7 @@ impl App {
                 sinew_gpu::read_texture_rgba(&gpu.ctx, &texture.texture, w, h)?
             } else {
                 // The surface cannot be read: render the same frame offscreen.
+                tracing::debug!("screenshot rendered offscreen (the surface cannot be read)");
                 let target = OffscreenTarget::new(&gpu.ctx, w, h)?;
                 let mut r = Renderer::new(&gpu.ctx, sinew_gpu::OFFSCREEN_FORMAT);
                 let grids = match &self.image {
@@ -633,8 +639,10 @@ impl ApplicationHandler for App {
                 .find(|f| f.is_srgb())
                 .or(caps.formats.first().copied())
                 .context("surface has no formats")?;
-            // Screenshots copy the frame itself when the surface allows it (8-bit RGBA/BGRA).
+            // Screenshots copy the frame itself when the surface allows it (8-bit RGBA/BGRA);
+            // SINEW_VIEWER_OFFSCREEN_SHOT=1 takes the offscreen path anyway (tests).
             let copy_src = caps.usages.contains(wgpu::TextureUsages::COPY_SRC)
+                && std::env::var_os("SINEW_VIEWER_OFFSCREEN_SHOT").is_none_or(|v| v != "1")
                 && matches!(
                     format,
                     wgpu::TextureFormat::Rgba8Unorm

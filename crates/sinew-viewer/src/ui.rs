@@ -352,7 +352,7 @@ pub struct PanelInfo {
     pub clips: Vec<(String, f32)>,
     /// Current clip time, seconds.
     pub time: f32,
-    /// The clip fading out (index) and the current clip's weight, during a cross-fade.
+    /// The clip fading out (index), during a cross-fade.
     pub fading: Option<usize>,
     /// Weight of the current clip (1 outside a cross-fade).
     pub weight: f32,
@@ -517,7 +517,7 @@ fn panel_contents(ui: &mut egui::Ui, state: &mut UiState, info: &PanelInfo) {
         ui.label("frame");
         ui.monospace(format!("{:7.2} ms", info.frame_ms));
         ui.end_row();
-        if info.file.is_some() {
+        if !info.stages.is_empty() {
             ui.label("model step");
             ui.monospace(format!("{:7.2} ms", info.step_ms));
             ui.end_row();
@@ -633,7 +633,7 @@ mod tests {
     #[test]
     fn actions_edit_the_state() {
         let mut s = UiState::default();
-        let no_clip = |_: &ClipRef| -> anyhow::Result<Option<usize>> { Ok(Some(2)) };
+        let resolve = |_: &ClipRef| -> anyhow::Result<Option<usize>> { Ok(Some(2)) };
         for a in [
             "method=dqs",
             "backend=cpu",
@@ -646,7 +646,7 @@ mod tests {
             "panel=off",
             "reset",
         ] {
-            s.apply(&parse(a).unwrap(), no_clip).unwrap();
+            s.apply(&parse(a).unwrap(), resolve).unwrap();
         }
         assert_eq!(s.method, SkinMethod::Dqs);
         assert!(!s.gpu && !s.playing && !s.skeleton && s.lattice && !s.panel && s.reset);

@@ -15,7 +15,7 @@ use sinew_gpu::{GpuContext, GridVertex, LineVertex, PointSprite, Renderer, Textu
 /// Grid cells per axis of the warp.
 pub const CELLS: usize = 32;
 
-/// Space kept free at the top and bottom of the window for the text lines, in pixels.
+/// Space kept free at the top and bottom of the window, in pixels.
 const MARGIN: f32 = 28.0;
 
 /// An image, its MLS warp, the handle targets being edited and the GPU grid that draws it.
@@ -44,6 +44,8 @@ pub struct WarpImage {
     grid: TexturedGrid,
     dirty: bool,
     last_size: (u32, u32),
+    /// Window pixels at the left covered by the viewer's panel (the image fits right of them).
+    inset: f32,
 }
 
 /// Triangle indices of a `cells × cells` grid of `(cells + 1)²` row-major vertices.
@@ -131,13 +133,28 @@ impl WarpImage {
             grid,
             dirty: true,
             last_size: (0, 0),
+            inset: 0.0,
         })
     }
 
-    /// Scale and offset that fit the image into a `w × h` window (pixels, y down), leaving room
-    /// for the text lines.
+    /// Keeps the `px` window pixels at the left free (the panel drawn there); the image is laid
+    /// out right of them from the next [`WarpImage::update`].
+    pub fn set_inset(&mut self, px: f32) {
+        let px = px.max(0.0);
+        if self.inset != px {
+            self.inset = px;
+            self.dirty = true;
+        }
+    }
+
+    /// Scale and offset that fit the image into a `w × h` window (pixels, y down), right of the
+    /// inset ([`WarpImage::set_inset`]), with a margin at the top and bottom.
     pub fn layout(&self, w: u32, h: u32) -> (f32, Vec2) {
-        let avail = Vec2::new(w as f32, (h as f32 - 2.0 * MARGIN).max(1.0));
+        let inset = self.inset.min(w as f32 * 0.5);
+        let avail = Vec2::new(
+            (w as f32 - inset).max(1.0),
+            (h as f32 - 2.0 * MARGIN).max(1.0),
+        );
         let s = (avail.x / self.width as f32)
             .min(avail.y / self.height as f32)
             .max(1e-3)
@@ -145,7 +162,10 @@ impl WarpImage {
         let size = Vec2::new(self.width as f32, self.height as f32) * s;
         (
             s,
-            Vec2::new((w as f32 - size.x) * 0.5, MARGIN + (avail.y - size.y) * 0.5),
+            Vec2::new(
+                inset + (avail.x - size.x) * 0.5,
+                MARGIN + (avail.y - size.y) * 0.5,
+            ),
         )
     }
 

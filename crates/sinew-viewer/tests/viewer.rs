@@ -35,10 +35,19 @@ fn viewer(args: &[&std::ffi::OsStr]) -> (std::process::ExitStatus, String) {
 /// Runs the viewer binary with `args`, returning its exit status, stdout and stderr. A
 /// failure to reach the X server (not the viewer's fault) is retried once.
 fn viewer_out(args: &[&std::ffi::OsStr]) -> (std::process::ExitStatus, String, String) {
+    viewer_env(args, &[])
+}
+
+/// [`viewer_out`] with extra environment variables.
+fn viewer_env(
+    args: &[&std::ffi::OsStr],
+    envs: &[(&str, &str)],
+) -> (std::process::ExitStatus, String, String) {
     let _one = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
     let run = || {
         let o = Command::new(env!("CARGO_BIN_EXE_sinew-viewer"))
             .args(args)
+            .envs(envs.iter().copied())
             .output()
             .expect("running sinew-viewer");
         (
@@ -319,6 +328,40 @@ fn viewer_draws_the_egui_panel_over_the_3d_view_and_hides_it() {
         model_with > 3000,
         "only {model_with} model pixels right of the panel"
     );
+
+    // Surfaces that cannot be read are screenshotted by rendering the frame offscreen, the
+    // panel included (its own egui renderer in the offscreen format): the same picture.
+    let out =
+        std::env::temp_dir().join(format!("sinew-viewer-{}-offscreen.png", std::process::id()));
+    let size = format!("{w}x{h}");
+    let mut argv: Vec<&std::ffi::OsStr> = vec![fox.as_os_str()];
+    argv.extend(args.iter().map(std::ffi::OsStr::new));
+    argv.extend([
+        "--size".as_ref(),
+        size.as_ref(),
+        "--screenshot".as_ref(),
+        out.as_os_str(),
+    ]);
+    let (status, _, err) = viewer_env(&argv, &[("SINEW_VIEWER_OFFSCREEN_SHOT", "1")]);
+    assert!(status.success(), "offscreen screenshot run: {err}");
+    let off = image::open(&out).expect("offscreen screenshot").to_rgba8();
+    let _ = std::fs::remove_file(&out);
+    assert_eq!(off.dimensions(), (w, h));
+    let fill_off = region(&off);
+    // The frame time differs between runs; the rest of the panel and the view agree.
+    let differ = off
+        .pixels()
+        .zip(with.pixels())
+        .filter(|(p, q)| p.0.iter().zip(q.0).any(|(u, v)| u.abs_diff(v) > 8))
+        .count();
+    eprintln!(
+        "offscreen screenshot: {fill_off} panel-fill px, {differ} px differ from the surface copy"
+    );
+    assert!(
+        fill_off.abs_diff(fill_with) < area / 50,
+        "{fill_off} vs {fill_with}"
+    );
+    assert!(differ < (w * h / 50) as usize, "{differ} pixels differ");
 }
 
 /// The `state ...` lines a `--print-state` run printed, as (frame, key → value) maps.
