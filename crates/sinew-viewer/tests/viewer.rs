@@ -538,6 +538,14 @@ fn viewer_mouse_drags_over_the_panel_do_not_orbit_the_camera() {
     }
     let fox = shared().join("gltf/Fox/Fox.glb");
     let _one = DISPLAY_LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    /// Ends the viewer however the test ends (it was started for 100,000 frames).
+    struct Kill(std::process::Child);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
     let mut child = Command::new(env!("CARGO_BIN_EXE_sinew-viewer"))
         .arg(&fox)
         .args([
@@ -552,12 +560,13 @@ fn viewer_mouse_drags_over_the_panel_do_not_orbit_the_camera() {
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
+        .map(Kill)
         .expect("running sinew-viewer");
     // The latest state line, read on a thread.
     let latest = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
     let reader = {
         let latest = latest.clone();
-        let stdout = child.stdout.take().expect("stdout");
+        let stdout = child.0.stdout.take().expect("stdout");
         std::thread::spawn(move || {
             use std::io::BufRead;
             for line in std::io::BufReader::new(stdout)
@@ -619,8 +628,7 @@ fn viewer_mouse_drags_over_the_panel_do_not_orbit_the_camera() {
     // Over the 3D view: the same drag orbits.
     drag(300, 420, 300);
     let after_view = yaw().expect("yaw");
-    let _ = child.kill();
-    let _ = child.wait();
+    drop(child);
     let _ = reader.join();
     eprintln!("yaw: {before} → {after_panel} (drag over the panel) → {after_view} (over the view)");
     assert_eq!(
