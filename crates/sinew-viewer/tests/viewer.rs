@@ -302,6 +302,14 @@ fn viewer_draws_the_egui_panel_over_the_3d_view_and_hides_it() {
         fill_without < area / 100,
         "{fill_without} pixels look like the panel with it hidden"
     );
+    // The H key and the `panel=off` action hide it too (both through the UI state).
+    for extra in [["--keys", "h"], ["--ui", "2:panel=off"]] {
+        let mut a = args.to_vec();
+        a.extend(extra);
+        let img = screenshot(&fox, &a, (w, h)).expect("frame with the panel hidden");
+        let fill = region(&img);
+        assert!(fill < area / 100, "{extra:?}: {fill} panel-fill pixels");
+    }
     // Text and widgets: the panel holds pixels much brighter than its fill.
     let bright = (0..h)
         .flat_map(|y| (0..pw).map(move |x| (x, y)))
