@@ -71,7 +71,7 @@ pub(crate) fn parse(text: &[u8]) -> Result<(Root, Repairs)> {
     };
     let mut repairs = Repairs::default();
     let mut floats = 0usize;
-    normalise_numbers(top, &mut floats, "")?;
+    normalise_numbers(top, &mut floats, &mut Vec::new())?;
     if floats > 0 {
         // Valid JSON for an integer (the validator accepts it); not worth a warning.
         tracing::debug!(
@@ -114,34 +114,40 @@ pub(crate) fn parse(text: &[u8]) -> Result<(Root, Repairs)> {
     Ok((root, repairs))
 }
 
-/// Rewrites integral floats as integers and refuses indices gltf-json would truncate. `key` is
-/// the key this object was found under (for `extras`, left alone).
-fn normalise_numbers(obj: &mut Map<String, Value>, floats: &mut usize, path: &str) -> Result<()> {
+/// Rewrites integral floats as integers and refuses indices gltf-json would truncate. `path`
+/// holds the keys above `obj` (joined only for an error message, so a large document costs
+/// no allocation per key); `extras` are left alone.
+fn normalise_numbers<'a>(
+    obj: &'a mut Map<String, Value>,
+    floats: &mut usize,
+    path: &mut Vec<&'a str>,
+) -> Result<()> {
     // The parser caps nesting at 128 levels, so this recursion is bounded.
     for (k, v) in obj.iter_mut() {
         if k == "extras" {
             continue;
         }
-        let here = if path.is_empty() {
-            k.clone()
-        } else {
-            format!("{path}.{k}")
-        };
-        normalise_value(v, floats, &here)?;
+        path.push(k.as_str());
         if INDEX_KEYS.contains(&k.as_str()) {
-            check_index(v, &here)?;
+            check_index(v, path)?;
         } else if INDEX_ARRAY_KEYS.contains(&k.as_str())
-            && let Value::Array(a) = v
+            && let Value::Array(a) = &*v
         {
-            for x in a.iter() {
-                check_index(x, &here)?;
+            for x in a {
+                check_index(x, path)?;
             }
         }
+        normalise_value(v, floats, path)?;
+        path.pop();
     }
     Ok(())
 }
 
-fn normalise_value(v: &mut Value, floats: &mut usize, path: &str) -> Result<()> {
+fn normalise_value<'a>(
+    v: &'a mut Value,
+    floats: &mut usize,
+    path: &mut Vec<&'a str>,
+) -> Result<()> {
     match v {
         Value::Number(n) => {
             if let Some(f) = n.as_f64()
@@ -169,12 +175,19 @@ fn normalise_value(v: &mut Value, floats: &mut usize, path: &str) -> Result<()> 
     Ok(())
 }
 
-fn check_index(v: &Value, path: &str) -> Result<()> {
-    if let Some(i) = v.as_u64()
+/// Refuses an index above [`MAX_INDEX`], written as an integer or as an integral float (which
+/// [`normalise_value`] turns into an integer afterwards).
+fn check_index(v: &Value, path: &[&str]) -> Result<()> {
+    let index = v.as_u64().or_else(|| {
+        v.as_f64()
+            .filter(|f| f.fract() == 0.0 && *f >= 0.0)
+            .map(|f| f as u64)
+    });
+    if let Some(i) = index
         && i > MAX_INDEX
     {
         return Err(json_err(
-            path.to_owned(),
+            path.join("."),
             format!("index {i} is larger than {MAX_INDEX}"),
         ));
     }
@@ -184,6 +197,21 @@ fn check_index(v: &Value, path: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn huge_indices_are_refused_as_integers_and_as_floats_naming_the_keys() {
+        for mesh in ["5000000000000", "5000000000000.0", "5e12"] {
+            let doc = format!(r#"{{"asset":{{"version":"2.0"}},"nodes":[{{"mesh":{mesh}}}]}}"#);
+            let Err(e) = parse(doc.as_bytes()) else {
+                panic!("{mesh}: accepted");
+            };
+            let e = e.to_string();
+            assert!(
+                e.contains("nodes.mesh") && e.contains("index 5000000000000 is larger"),
+                "{mesh}: {e}"
+            );
+        }
+    }
 
     #[test]
     fn integral_floats_become_integers() {
