@@ -1,10 +1,12 @@
 //! The `.gltf` / `.glb` asset loader: a file becomes a [`SinewModel`] (Sinew's
 //! [`CharacterModel`], built by `sinew-gltf` and [`CharacterModel::from_gltf`]).
 //!
-//! External buffers of a `.gltf` are read through the asset source (so they work from any
-//! source, and count as dependencies of the model for hot reload) and handed to `sinew-gltf`
-//! as data URIs.
+//! External files of a `.gltf` / `.glb` (buffers and images) are read through the asset source
+//! (so they work from any source, and count as dependencies of the model for hot reload) and
+//! handed to `sinew-gltf` as bytes ([`sinew_gltf::from_slice_with_resources`]), which checks
+//! their URIs and sizes as it does for files it reads itself.
 
+use std::path::Path;
 use std::sync::Arc;
 
 use bevy_asset::io::Reader;
@@ -18,6 +20,20 @@ use sinew_ecs::CharacterModel;
 pub struct SinewModel {
     /// The model (skeleton, skins, clips, meshes).
     pub model: Arc<CharacterModel>,
+    /// The file's materials, textures and decoded images (for building the app's own
+    /// materials; Sinew's evaluation does not read them). Empty for a model not loaded from a
+    /// file.
+    pub materials: Arc<sinew_gltf::Materials>,
+}
+
+impl SinewModel {
+    /// A model asset without materials (e.g. one built in code).
+    pub fn new(model: Arc<CharacterModel>) -> Self {
+        Self {
+            model,
+            materials: Arc::default(),
+        }
+    }
 }
 
 /// Why a model file could not be loaded (names the file and the glTF object).
@@ -33,7 +49,7 @@ pub enum SinewLoadError {
         /// The underlying error.
         error: String,
     },
-    /// The glTF JSON could not be parsed to find its buffers.
+    /// The glTF container or JSON could not be parsed to find its external files.
     #[error("{file}: glTF JSON: {error}")]
     Json {
         /// The asset path.
@@ -72,7 +88,7 @@ impl AssetLoader for SinewGltfLoader {
                 what: "the file".into(),
                 error: e.to_string(),
             })?;
-        let bytes = inline_external_buffers(bytes, &file, load_context).await?;
+        let resources = read_external_files(&bytes, &file, load_context).await?;
         // (Entered after the last await: a span guard may not be held across one.)
         let _span = tracing::info_span!("sinew_bevy::load_model", file = %file).entered();
         let name = load_context
@@ -80,11 +96,24 @@ impl AssetLoader for SinewGltfLoader {
             .path()
             .file_name()
             .map_or_else(|| file.clone(), |n| n.to_string_lossy().into_owned());
-        let gltf = sinew_gltf::from_slice(&bytes, None, &name, &sinew_gltf::LoadOptions::default())
-            .map_err(|e| SinewLoadError::Model(e.to_string()))?;
+        let mut gltf = sinew_gltf::from_slice_with_resources(
+            &bytes,
+            &name,
+            &sinew_gltf::LoadOptions::default(),
+            &|path| {
+                resources
+                    .iter()
+                    .find(|(p, _)| p == path)
+                    .map(|(_, b)| b.clone())
+            },
+        )
+        .map_err(|e| SinewLoadError::Model(e.to_string()))?;
         let model = CharacterModel::from_gltf(&gltf, &name)
             .map_err(|e| SinewLoadError::Model(format!("{file}: {e}")))?;
-        Ok(SinewModel { model })
+        Ok(SinewModel {
+            model,
+            materials: Arc::new(std::mem::take(&mut gltf.materials)),
+        })
     }
 
     fn extensions(&self) -> &[&str] {
@@ -92,145 +121,43 @@ impl AssetLoader for SinewGltfLoader {
     }
 }
 
-/// A `.gltf` (JSON) whose buffers name files: reads each through the asset source, relative
-/// to the model, and rewrites its URI to a data URI, so `sinew-gltf` needs no file system.
-/// GLB files and JSON without external buffers are returned unchanged.
-async fn inline_external_buffers(
-    bytes: Vec<u8>,
+/// The external files of a `.gltf` / `.glb` (buffers and images that are not data URIs, as
+/// `sinew-gltf` lists them: decoded, checked not to leave the model's folder), each read
+/// through the asset source relative to the model, so they work from any source and are
+/// dependencies of the model for hot reload. Returned as (path, bytes) for
+/// [`sinew_gltf::from_slice_with_resources`], which applies its limits to them. A buffer that
+/// cannot be read is an error; an image is left out with a warning (as `sinew-gltf` does).
+async fn read_external_files(
+    bytes: &[u8],
     file: &str,
     load_context: &mut LoadContext<'_>,
-) -> Result<Vec<u8>, SinewLoadError> {
-    if bytes.starts_with(b"glTF") {
-        return Ok(bytes);
-    }
-    let mut root: serde_json::Value =
-        serde_json::from_slice(&bytes).map_err(|e| SinewLoadError::Json {
-            file: file.to_owned(),
-            error: e.to_string(),
-        })?;
-    let Some(buffers) = root.get_mut("buffers").and_then(|b| b.as_array_mut()) else {
-        return Ok(bytes);
-    };
-    let mut changed = false;
-    for (i, buffer) in buffers.iter_mut().enumerate() {
-        let Some(uri) = buffer.get("uri").and_then(|u| u.as_str()) else {
-            continue;
-        };
-        if uri.starts_with("data:") {
-            continue;
-        }
-        let decoded = percent_decode(uri);
-        let path: AssetPath<'static> =
-            load_context
-                .path()
-                .resolve_embed_str(&decoded)
-                .map_err(|e| SinewLoadError::Io {
-                    file: file.to_owned(),
-                    what: format!("buffer {i} ({uri})"),
-                    error: e.to_string(),
-                })?;
-        let data = load_context
-            .read_asset_bytes(path)
-            .await
-            .map_err(|e| SinewLoadError::Io {
-                file: file.to_owned(),
-                what: format!("buffer {i} ({uri})"),
-                error: e.to_string(),
-            })?;
-        let mut data_uri = String::from("data:application/octet-stream;base64,");
-        base64_encode(&data, &mut data_uri);
-        buffer["uri"] = serde_json::Value::String(data_uri);
-        changed = true;
-    }
-    if !changed {
-        return Ok(bytes);
-    }
-    serde_json::to_vec(&root).map_err(|e| SinewLoadError::Json {
+) -> Result<Vec<(String, Vec<u8>)>, SinewLoadError> {
+    let files = sinew_gltf::external_files(bytes).map_err(|e| SinewLoadError::Json {
         file: file.to_owned(),
         error: e.to_string(),
-    })
-}
-
-/// `%XX` escapes of a relative URI decoded (glTF URIs are RFC 3986); anything malformed is
-/// kept as written.
-fn percent_decode(uri: &str) -> String {
-    let b = uri.as_bytes();
-    let mut out = Vec::with_capacity(b.len());
-    let mut i = 0;
-    while i < b.len() {
-        if b[i] == b'%'
-            && i + 2 < b.len()
-            && let (Some(h), Some(l)) = (hex(b[i + 1]), hex(b[i + 2]))
-        {
-            out.push(h << 4 | l);
-            i += 3;
-        } else {
-            out.push(b[i]);
-            i += 1;
+    })?;
+    let mut out = Vec::with_capacity(files.len());
+    for f in files {
+        let path = load_context
+            .path()
+            .resolve_embed(&AssetPath::from_path(Path::new(&f.path)));
+        match load_context.read_asset_bytes(path).await {
+            Ok(data) => out.push((f.path, data)),
+            Err(e) if f.object == "image" => tracing::warn!(
+                file,
+                image = f.index,
+                uri = f.uri,
+                error = %e,
+                "image not readable: textures using it are drawn without it"
+            ),
+            Err(e) => {
+                return Err(SinewLoadError::Io {
+                    file: file.to_owned(),
+                    what: format!("{} {} ({})", f.object, f.index, f.uri),
+                    error: e.to_string(),
+                });
+            }
         }
     }
-    String::from_utf8(out).unwrap_or_else(|_| uri.to_owned())
-}
-
-fn hex(c: u8) -> Option<u8> {
-    match c {
-        b'0'..=b'9' => Some(c - b'0'),
-        b'a'..=b'f' => Some(c - b'a' + 10),
-        b'A'..=b'F' => Some(c - b'A' + 10),
-        _ => None,
-    }
-}
-
-/// Standard base64 (RFC 4648, with padding) of `data`, appended to `out`.
-fn base64_encode(data: &[u8], out: &mut String) {
-    const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    out.reserve(data.len().div_ceil(3) * 4);
-    for c in data.chunks(3) {
-        let n = (u32::from(c[0]) << 16)
-            | (u32::from(*c.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*c.get(2).unwrap_or(&0));
-        out.push(T[(n >> 18) as usize & 63] as char);
-        out.push(T[(n >> 12) as usize & 63] as char);
-        out.push(if c.len() > 1 {
-            T[(n >> 6) as usize & 63] as char
-        } else {
-            '='
-        });
-        out.push(if c.len() > 2 {
-            T[n as usize & 63] as char
-        } else {
-            '='
-        });
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn base64_matches_rfc4648_vectors() {
-        // RFC 4648 §10 test vectors.
-        for (input, want) in [
-            ("", ""),
-            ("f", "Zg=="),
-            ("fo", "Zm8="),
-            ("foo", "Zm9v"),
-            ("foob", "Zm9vYg=="),
-            ("fooba", "Zm9vYmE="),
-            ("foobar", "Zm9vYmFy"),
-        ] {
-            let mut s = String::new();
-            base64_encode(input.as_bytes(), &mut s);
-            assert_eq!(s, want, "base64 of {input:?}");
-        }
-    }
-
-    #[test]
-    fn percent_decoding() {
-        assert_eq!(percent_decode("a%20b.bin"), "a b.bin");
-        assert_eq!(percent_decode("plain.bin"), "plain.bin");
-        assert_eq!(percent_decode("bad%zz.bin"), "bad%zz.bin");
-        assert_eq!(percent_decode("end%2"), "end%2");
-    }
+    Ok(out)
 }

@@ -145,14 +145,18 @@ pub(crate) struct SinewBuilt {
 pub(crate) struct NextCharacterId(u64);
 
 /// Prepare: builds every character whose model has loaded and that is not built yet (new, or
-/// its model was reloaded). Exclusive: spawning outputs and inserting state is structural.
-pub(crate) fn build_characters(world: &mut World) {
-    let mut q = world.query_filtered::<(Entity, &SinewCharacter), Without<SinewBuilt>>();
-    let pending: Vec<(Entity, SinewCharacter)> =
-        q.iter(world).map(|(e, c)| (e, c.clone())).collect();
-    if pending.is_empty() {
+/// its model was reloaded). Exclusive: spawning outputs and inserting state is structural. The
+/// query is the system's own (kept between frames), so a frame with nothing to build costs a
+/// look at the archetypes that have unbuilt characters, and allocates nothing.
+pub(crate) fn build_characters(
+    world: &mut World,
+    unbuilt: &mut QueryState<(Entity, &SinewCharacter), Without<SinewBuilt>>,
+) {
+    if unbuilt.iter(world).next().is_none() {
         return;
     }
+    let pending: Vec<(Entity, SinewCharacter)> =
+        unbuilt.iter(world).map(|(e, c)| (e, c.clone())).collect();
     let _span = tracing::debug_span!("sinew_bevy::build_characters", n = pending.len()).entered();
     for (e, c) in pending {
         let Some(model) = world

@@ -14,11 +14,48 @@ use sinew_ecs::{
 
 use crate::character::SinewJoint;
 
-/// Bounds of a deformed mesh's current positions (model space of its character), updated with
-/// the mesh. (Bevy's `Aabb` lives in `bevy_camera`, which sits on the render stack; copy these
-/// into it where you have it.)
+/// Bounds of a deformed mesh's current positions, in the mesh entity's space (the model space
+/// of its character: the mesh entity is a child of the character at identity). In
+/// deformed-mesh mode they are the bounds of the positions written into the `Mesh` asset this
+/// frame (Sinew's Bounds set over its deformed stream, never the bind pose once the character
+/// has been evaluated); frames in which the character is not evaluated keep the last ones.
+/// Before its first evaluation it holds the mesh's rest bounds.
+///
+/// Bevy culls with `bevy_camera::primitives::Aabb` (on the render stack, so not a dependency
+/// here). The plugin also writes these bounds into the `Mesh` asset's `final_aabb` with the
+/// positions, which `bevy_camera`'s `MeshAabb::compute_aabb` returns as they are (instead of
+/// walking the positions again) when it refreshes an entity's `Aabb` after the asset changed.
+/// Where the `Aabb` is not refreshed automatically (older Bevy, or `NoAutoAabb`), copy these
+/// into it after [`crate::SinewBevySet::Output`] and before visibility is checked:
+///
+/// ```ignore
+/// fn copy_bounds(mut q: Query<(&SinewBounds, &mut Aabb), Changed<SinewBounds>>) {
+///     for (b, mut aabb) in &mut q {
+///         let (center, half_extents) = b.center_half_extents();
+///         *aabb = Aabb { center, half_extents };
+///     }
+/// }
+/// app.add_systems(PostUpdate, copy_bounds
+///     .after(SinewBevySet::Output)
+///     .before(VisibilitySystems::CheckVisibility));
+/// ```
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct SinewBounds(pub Aabb);
+
+impl SinewBounds {
+    /// Centre and half extents, the fields of Bevy's `Aabb` (`bevy_camera::primitives`). An
+    /// empty box (a mesh without positions) gives zero extents at the origin.
+    pub fn center_half_extents(&self) -> (glam::Vec3A, glam::Vec3A) {
+        let Aabb { min, max } = self.0;
+        if !(min.cmple(max).all()) {
+            return (glam::Vec3A::ZERO, glam::Vec3A::ZERO);
+        }
+        (
+            glam::Vec3A::from((min + max) * 0.5),
+            glam::Vec3A::from((max - min) * 0.5),
+        )
+    }
+}
 
 /// A Bevy mesh of Sinew's mesh at rest: positions, normals (when it has them) and indices, kept
 /// in the main world too so Output can rewrite them.
@@ -52,6 +89,7 @@ pub(crate) fn mesh_from_asset(m: &MeshAsset) -> Mesh {
     if !m.indices.is_empty() {
         mesh.insert_indices(Indices::U32(m.indices.clone()));
     }
+    mesh.final_aabb = mesh_aabb(m.rest_bounds);
     mesh
 }
 
@@ -90,28 +128,68 @@ pub(crate) fn root_motion_out(
     }
 }
 
-/// Output: each joint entity's `Transform` is its joint's local transform in the character's
-/// blended pose (skipped when the character was not evaluated this frame, so change detection
-/// stays quiet). Parallel over joints; each reads its character's pose.
+/// Output: each joint entity's `Transform` is its joint's local transform in its character's
+/// blended pose; characters not evaluated this frame are skipped (their joints are neither
+/// written nor marked changed, so propagation stays quiet).
+///
+/// Written character by character: the joints are walked as the contiguous table slices they
+/// are stored in (a character's joints are spawned together, so they lie in a few long runs),
+/// and each run of one character's joints looks its pose up once and copies it into the run's
+/// `Transform`s, parallel over the slices. No per-joint lookup, no unsafe: each joint entity
+/// is written by the one character its [`SinewJoint`] names.
 pub(crate) fn write_joints(
     mut joints: Query<(&SinewJoint, &mut Transform)>,
     characters: Query<(&CharacterPose, &FrameState)>,
 ) {
     let _span = tracing::trace_span!("sinew_bevy::write_joints").entered();
-    joints.par_iter_mut().for_each(|(j, mut t)| {
-        let Ok((pose, fs)) = characters.get(j.character) else {
-            return;
-        };
-        let i = usize::from(j.index);
-        if !fs.evaluate || i >= pose.0.translations.len() {
-            return;
+    let Ok(slices) = joints.contiguous_par_iter_mut() else {
+        // Table components are always dense; kept for the day one of them is not.
+        joints.par_iter_mut().for_each(|(j, mut t)| {
+            if let Ok((pose, fs)) = characters.get(j.character)
+                && fs.evaluate
+                && let Some(v) = joint_transform(&pose.0, j.index)
+            {
+                *t = v;
+            }
+        });
+        return;
+    };
+    slices.for_each(|(owners, mut transforms)| {
+        let n = owners.len();
+        let mut start = 0;
+        while start < n {
+            let character = owners[start].character;
+            let end = start
+                + owners[start..]
+                    .iter()
+                    .take_while(|j| j.character == character)
+                    .count();
+            if let Ok((pose, fs)) = characters.get(character)
+                && fs.evaluate
+            {
+                let pose = &pose.0;
+                // Marks only this run's rows changed.
+                let run = transforms.reborrow().slice(start as u32..end as u32);
+                for (t, j) in run.into_iter().zip(&owners[start..end]) {
+                    if let Some(v) = joint_transform(pose, j.index) {
+                        *t = v;
+                    }
+                }
+            }
+            start = end;
         }
-        *t = Transform {
-            translation: pose.0.translations[i],
-            rotation: pose.0.rotations[i],
-            scale: pose.0.scales[i],
-        };
     });
+}
+
+/// Joint `index`'s local transform in `pose` (`None` past its end: a stale [`SinewJoint`]).
+#[inline]
+fn joint_transform(pose: &sinew_anim::LocalPose, index: u16) -> Option<Transform> {
+    let i = usize::from(index);
+    Some(Transform {
+        translation: *pose.translations.get(i)?,
+        rotation: *pose.rotations.get(i)?,
+        scale: *pose.scales.get(i)?,
+    })
 }
 
 /// Output: each mesh Sinew rewrote this frame is copied into its Bevy mesh asset (positions,
@@ -127,12 +205,15 @@ pub(crate) fn write_meshes(
         if !d.updated {
             continue;
         }
-        if let Some(b) = d.bounds {
-            bounds.0 = b;
-        }
         let Some(mut mesh) = meshes.get_mut(&handle.0) else {
             continue;
         };
+        if let Some(b) = d.bounds {
+            bounds.0 = b;
+            // What bevy_camera builds the entity's culling `Aabb` from when the asset changes
+            // (instead of walking the positions again).
+            mesh.final_aabb = mesh_aabb(b);
+        }
         if let Some(VertexAttributeValues::Float32x3(p)) =
             mesh.attribute_mut(Mesh::ATTRIBUTE_POSITION)
         {
@@ -145,6 +226,14 @@ pub(crate) fn write_meshes(
             copy_vec3s(&d.streams.normals, n);
         }
     }
+}
+
+/// Sinew's bounds as Bevy's mesh bounds (`None` for an empty box: no positions).
+pub(crate) fn mesh_aabb(b: Aabb) -> Option<bevy_shape::Aabb3d> {
+    b.min.cmple(b.max).all().then(|| bevy_shape::Aabb3d {
+        min: b.min.into(),
+        max: b.max.into(),
+    })
 }
 
 /// Copies `src` into `dst` (same length by construction: both are the mesh's vertex count).

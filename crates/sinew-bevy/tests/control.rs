@@ -73,9 +73,7 @@ fn events_arrive_once_each_as_messages() {
     let handle = app
         .world_mut()
         .resource_mut::<Assets<SinewModel>>()
-        .add(SinewModel {
-            model: event_model(2),
-        });
+        .add(SinewModel::new(event_model(2)));
     let e = app.world_mut().spawn(SinewCharacter::new(handle)).id();
     let mut clock = 0.0f64;
     for _ in 0..150 {
@@ -109,9 +107,7 @@ fn commands_cross_fade_and_speed() {
     let handle = app
         .world_mut()
         .resource_mut::<Assets<SinewModel>>()
-        .add(SinewModel {
-            model: event_model(2),
-        });
+        .add(SinewModel::new(event_model(2)));
     let e = app.world_mut().spawn(SinewCharacter::new(handle)).id();
     for _ in 0..5 {
         app.update();
@@ -155,9 +151,7 @@ fn root_motion_moves_the_transform() {
     let handle = app
         .world_mut()
         .resource_mut::<Assets<SinewModel>>()
-        .add(SinewModel {
-            model: event_model(2),
-        });
+        .add(SinewModel::new(event_model(2)));
     let start = Vec3::new(5.0, 0.0, 1.0);
     let e = app
         .world_mut()
@@ -211,9 +205,7 @@ fn replacing_the_model_rebuilds_the_character() {
     let handle = app
         .world_mut()
         .resource_mut::<Assets<SinewModel>>()
-        .add(SinewModel {
-            model: event_model(2),
-        });
+        .add(SinewModel::new(event_model(2)));
     let e = app
         .world_mut()
         .spawn(SinewCharacter::new(handle.clone()))
@@ -225,12 +217,7 @@ fn replacing_the_model_rebuilds_the_character() {
     assert_eq!(old.len(), 2);
     app.world_mut()
         .resource_mut::<Assets<SinewModel>>()
-        .insert(
-            handle.id(),
-            SinewModel {
-                model: event_model(4),
-            },
-        )
+        .insert(handle.id(), SinewModel::new(event_model(4)))
         .unwrap();
     for _ in 0..3 {
         app.update();

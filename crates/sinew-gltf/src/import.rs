@@ -10,9 +10,7 @@ use gltf::json::Root;
 use crate::accessor::{Budget, Want, read_f32, read_u32};
 use crate::error::{ErrorKind, GltfError, Result, invalid};
 use crate::model::*;
-use crate::source::{
-    LoadOptions, data_uri, read_confined, read_limited, resolve_relative_uri, split_container,
-};
+use crate::source::{External, LoadOptions, data_uri, read_limited, split_container};
 
 /// Extensions that change how geometry is stored; a file requiring them cannot be read here.
 const UNSUPPORTED_REQUIRED: &[&str] = &[
@@ -58,10 +56,34 @@ pub fn from_slice(
     name: &str,
     options: &LoadOptions,
 ) -> Result<Model> {
-    import(bytes, base, name, options).map_err(|e| e.in_file(name))
+    import(bytes, External::from(base), name, options).map_err(|e| e.in_file(name))
 }
 
-fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) -> Result<Model> {
+/// Loads a model from memory whose external files (buffer and image URIs that are not data
+/// URIs, see [`crate::external_files`]) the caller reads itself, e.g. through an asset system:
+/// `resources` gets each one's path relative to the model's folder (decoded, `/`-separated,
+/// checked not to leave the folder, as [`load`] checks it) and returns its bytes, or `None`
+/// (a missing buffer is an error, a missing image a warning). The limits of `options` apply
+/// as to files [`load`] reads: a buffer is cut at its `byteLength`, an image at
+/// [`LoadOptions::max_buffer_bytes`].
+///
+/// # Errors
+/// As [`load`].
+pub fn from_slice_with_resources(
+    bytes: &[u8],
+    name: &str,
+    options: &LoadOptions,
+    resources: &dyn Fn(&str) -> Option<Vec<u8>>,
+) -> Result<Model> {
+    import(bytes, External::Provided(resources), name, options).map_err(|e| e.in_file(name))
+}
+
+fn import(
+    bytes: &[u8],
+    external: External<'_>,
+    name: &str,
+    options: &LoadOptions,
+) -> Result<Model> {
     if bytes.len() as u64 > options.max_file_bytes {
         return Err(GltfError::new(
             ErrorKind::Limit,
@@ -89,7 +111,7 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
             ));
         }
     }
-    let buffers = Buffers::new(&root, container.bin, base, options);
+    let buffers = Buffers::new(&root, container.bin, external, options);
     let builder = Builder {
         root: &root,
         buffers: &buffers,
@@ -103,7 +125,7 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
         builder.warn(w.clone());
     }
     let mut model = builder.build(name)?;
-    model.materials = crate::material::read(&root, &buffers, base, options, &builder.budget())?;
+    model.materials = crate::material::read(&root, &buffers, external, options, &builder.budget())?;
     Ok(model)
 }
 
@@ -112,7 +134,7 @@ fn import(bytes: &[u8], base: Option<&Path>, name: &str, options: &LoadOptions) 
 pub(crate) struct Buffers<'a> {
     root: &'a Root,
     bin: Option<&'a [u8]>,
-    base: Option<&'a Path>,
+    external: External<'a>,
     options: &'a LoadOptions,
     slots: Vec<OnceCell<Vec<u8>>>,
     total: Cell<u64>,
@@ -122,13 +144,13 @@ impl<'a> Buffers<'a> {
     fn new(
         root: &'a Root,
         bin: Option<&'a [u8]>,
-        base: Option<&'a Path>,
+        external: External<'a>,
         options: &'a LoadOptions,
     ) -> Self {
         Self {
             root,
             bin,
-            base,
+            external,
             options,
             slots: (0..root.buffers.len()).map(|_| OnceCell::new()).collect(),
             total: Cell::new(0),
@@ -190,16 +212,9 @@ impl<'a> Buffers<'a> {
                 if let Some(d) = data_uri(uri, &ctx) {
                     d?
                 } else {
-                    let Some(base) = self.base else {
-                        return Err(GltfError::new(
-                            ErrorKind::Uri,
-                            ctx,
-                            format!("external URI {uri:?} but the model was loaded from memory"),
-                        ));
-                    };
-                    let p = resolve_relative_uri(base, uri, &ctx)?;
-                    // At most byteLength bytes, from a regular file inside the folder.
-                    read_confined(base, &p, declared, &ctx)?
+                    // At most byteLength bytes, from a regular file inside the folder (or
+                    // from the caller, the URI checked the same way).
+                    self.external.read(uri, declared, &ctx)?
                 }
             }
         };

@@ -35,7 +35,7 @@ pub mod texture;
 pub use gltf;
 
 pub use error::{ErrorKind, GltfError};
-pub use import::{from_slice, load, load_with};
+pub use import::{from_slice, from_slice_with_resources, load, load_with};
 pub use material::Materials;
 pub use model::*;
-pub use source::LoadOptions;
+pub use source::{ExternalFile, LoadOptions, external_files};

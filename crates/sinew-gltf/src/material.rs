@@ -8,8 +8,6 @@
 //! reported with a `tracing` warning naming the image, and textures that use it are left out
 //! (the material keeps its factors).
 
-use std::path::Path;
-
 use glam::{Vec2, Vec4};
 use gltf::json::Root;
 use gltf::json::accessor::Type;
@@ -20,6 +18,7 @@ use gltf::json::validation::Checked;
 use crate::accessor::{Budget, F32, U8N, U16N, Want, read_f32};
 use crate::error::{Result, invalid};
 use crate::import::Buffers;
+use crate::source::External;
 use crate::source::LoadOptions;
 pub use crate::texture::Sampler;
 pub use crate::texture::{Filter, Image, SharedImage, Texture, Wrap};
@@ -377,14 +376,14 @@ fn look(
 pub(crate) fn read(
     root: &Root,
     buffers: &Buffers<'_>,
-    base: Option<&Path>,
+    external: External<'_>,
     options: &LoadOptions,
     budget: &Budget<'_>,
 ) -> Result<Materials> {
     let _span = tracing::info_span!("gltf_materials", images = root.images.len()).entered();
     let images = (0..root.images.len())
         .map(|i| {
-            match crate::texture::load_image(root, buffers, i, base, options) {
+            match crate::texture::load_image(root, buffers, i, external, options) {
                 Ok(img) => Some(SharedImage::new(img)),
                 Err(e) => {
                     tracing::warn!(image = i, error = %e, "image left out: textures using it are drawn without it");

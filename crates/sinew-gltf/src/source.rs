@@ -254,6 +254,127 @@ pub(crate) fn read_confined(
     Ok(out)
 }
 
+/// Where the external files of a model (buffer and image URIs that are not data URIs) come
+/// from. Every URI is validated by [`resolve_relative_uri`] first, whichever the source.
+#[derive(Clone, Copy)]
+pub(crate) enum External<'a> {
+    /// Loaded from memory: external URIs are refused.
+    Refused,
+    /// Files beside the model, confined to this folder ([`read_confined`]).
+    Dir(&'a Path),
+    /// Bytes the caller hands over, asked for by the URI's relative path ([`relative_key`]).
+    Provided(&'a dyn Fn(&str) -> Option<Vec<u8>>),
+}
+
+impl<'a> From<Option<&'a Path>> for External<'a> {
+    fn from(base: Option<&'a Path>) -> Self {
+        base.map_or(External::Refused, External::Dir)
+    }
+}
+
+impl External<'_> {
+    /// The bytes of external `uri` (not a data URI), at most `limit` of them (a longer file
+    /// is cut there, as [`read_confined`] does).
+    pub(crate) fn read(&self, uri: &str, limit: u64, context: &str) -> Result<Vec<u8>> {
+        match *self {
+            External::Refused => Err(GltfError::new(
+                ErrorKind::Uri,
+                context,
+                format!("external URI {uri:?} but the model was loaded from memory"),
+            )),
+            External::Dir(base) => {
+                let p = resolve_relative_uri(base, uri, context)?;
+                read_confined(base, &p, limit, context)
+            }
+            External::Provided(get) => {
+                let key = relative_key(uri, context)?;
+                let mut data = get(&key).ok_or_else(|| {
+                    GltfError::new(
+                        ErrorKind::Io,
+                        context,
+                        format!("external file {key:?} (URI {uri:?}) was not provided"),
+                    )
+                })?;
+                data.truncate(usize::try_from(limit).unwrap_or(usize::MAX));
+                Ok(data)
+            }
+        }
+    }
+}
+
+/// A relative URI as the path it names inside the model's folder: `%XX` decoded, `.` and `..`
+/// resolved, `/`-separated (`"tex/a%20b.png"` → `"tex/a b.png"`). Refused like
+/// [`resolve_relative_uri`] refuses it.
+pub(crate) fn relative_key(uri: &str, context: &str) -> Result<String> {
+    let rel = resolve_relative_uri(Path::new(""), uri, context)?;
+    let parts: Vec<&str> = rel
+        .components()
+        .filter_map(|c| match c {
+            Component::Normal(p) => p.to_str(),
+            _ => None,
+        })
+        .collect();
+    Ok(parts.join("/"))
+}
+
+/// An external file a model names (a buffer or image URI that is not a data URI), for callers
+/// that read files themselves and hand them to [`crate::from_slice_with_resources`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ExternalFile {
+    /// `"buffer"` or `"image"`.
+    pub object: &'static str,
+    /// Index of the buffer or image.
+    pub index: usize,
+    /// The URI as written in the file.
+    pub uri: String,
+    /// The path it names relative to the model's folder (decoded, `/`-separated, never
+    /// leaving the folder): the key [`crate::from_slice_with_resources`] asks for.
+    pub path: String,
+}
+
+/// The external files of a `.gltf` / `.glb` (`bytes`), buffers first, in index order, without
+/// repeating a path. URIs that are refused (absolute, a scheme, escaping the folder) are left
+/// out: loading reports them (a buffer as an error, an image as a warning).
+///
+/// # Errors
+/// A malformed GLB container or JSON that does not parse, as a [`GltfError`].
+pub fn external_files(bytes: &[u8]) -> Result<Vec<ExternalFile>> {
+    let container = split_container(bytes)?;
+    let root: serde_json::Value = serde_json::from_slice(container.json)
+        .map_err(|e| GltfError::new(ErrorKind::Json, "json", e.to_string()))?;
+    let mut out: Vec<ExternalFile> = Vec::new();
+    for object in ["buffer", "image"] {
+        let key = if object == "buffer" {
+            "buffers"
+        } else {
+            "images"
+        };
+        let Some(list) = root.get(key).and_then(serde_json::Value::as_array) else {
+            continue;
+        };
+        for (index, item) in list.iter().enumerate() {
+            let Some(uri) = item.get("uri").and_then(serde_json::Value::as_str) else {
+                continue;
+            };
+            if uri.starts_with("data:") {
+                continue;
+            }
+            let Ok(path) = relative_key(uri, object) else {
+                continue;
+            };
+            if out.iter().all(|f| f.path != path) {
+                out.push(ExternalFile {
+                    object,
+                    index,
+                    uri: uri.to_owned(),
+                    path,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// Decodes `%XX` escapes of a URI path.
 fn percent_decode(s: &str) -> Option<String> {
     let b = s.as_bytes();
@@ -392,6 +513,61 @@ mod tests {
             let e = resolve_relative_uri(base, bad, "buffer 0").unwrap_err();
             assert_eq!(e.kind, ErrorKind::Uri, "{bad}");
         }
+    }
+
+    #[test]
+    fn relative_keys_are_normalised_and_confined() {
+        assert_eq!(relative_key("a%20b.bin", "b").unwrap(), "a b.bin");
+        assert_eq!(relative_key("./x/../tex/c.png", "i").unwrap(), "tex/c.png");
+        assert_eq!(relative_key("x\\y.bin", "b").unwrap(), "x/y.bin");
+        for bad in ["../y.bin", "/etc/passwd", "http://e/x.bin", "", "a%zz.bin"] {
+            assert_eq!(
+                relative_key(bad, "b").unwrap_err().kind,
+                ErrorKind::Uri,
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
+    fn provided_bytes_are_cut_at_the_limit_and_missing_ones_named() {
+        let get = |k: &str| (k == "m.bin").then(|| vec![1u8, 2, 3, 4]);
+        let ext = External::Provided(&get);
+        assert_eq!(ext.read("./m.bin", 3, "buffer 0").unwrap(), [1, 2, 3]);
+        let e = ext.read("n.bin", 3, "buffer 1").unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Io);
+        assert!(e.to_string().contains("n.bin"), "{e}");
+        let e = ext.read("../m.bin", 3, "buffer 2").unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Uri);
+        let e = External::Refused.read("m.bin", 3, "buffer 3").unwrap_err();
+        assert_eq!(e.kind, ErrorKind::Uri);
+    }
+
+    #[test]
+    fn external_files_lists_buffers_then_images_once() {
+        let json = br#"{"asset":{"version":"2.0"},
+            "buffers":[{"byteLength":4,"uri":"m.bin"},{"byteLength":4,"uri":"data:application/octet-stream;base64,AAAAAA=="},
+                       {"byteLength":4,"uri":"../out.bin"},{"byteLength":4,"uri":"./m.bin"}],
+            "images":[{"uri":"tex/a%20b.png"},{"bufferView":0,"mimeType":"image/png"}]}"#;
+        let files = external_files(json).unwrap();
+        assert_eq!(
+            files,
+            [
+                ExternalFile {
+                    object: "buffer",
+                    index: 0,
+                    uri: "m.bin".into(),
+                    path: "m.bin".into()
+                },
+                ExternalFile {
+                    object: "image",
+                    index: 0,
+                    uri: "tex/a%20b.png".into(),
+                    path: "tex/a b.png".into()
+                },
+            ]
+        );
+        assert_eq!(external_files(b"{").unwrap_err().kind, ErrorKind::Json);
     }
 
     #[test]

@@ -2,7 +2,6 @@
 //! view, a data URI, or a file beside the model under the same URI rules as buffers), and the
 //! samplers that say how they are filtered and wrapped.
 
-use std::path::Path;
 use std::sync::Arc;
 
 use gltf::json::Root;
@@ -11,7 +10,7 @@ use gltf::json::validation::Checked;
 
 use crate::error::{ErrorKind, GltfError, Result};
 use crate::import::Buffers;
-use crate::source::{LoadOptions, data_uri, read_confined, resolve_relative_uri};
+use crate::source::{External, LoadOptions, data_uri};
 
 /// A decoded image: tightly packed RGBA8 rows, top row first (glTF's UV (0, 0) is its top-left
 /// corner). The bytes are as stored: sRGB-encoded for colour textures, linear for normal maps.
@@ -193,12 +192,12 @@ pub(crate) fn sampler(root: &Root, i: Option<usize>) -> Sampler {
 }
 
 /// Reads and decodes image `i`: from its buffer view (GLB), a data URI, or a file resolved
-/// like buffer URIs (relative to `base`, confined to the model's folder).
+/// like buffer URIs (confined to the model's folder, or handed over by the caller).
 pub(crate) fn load_image(
     root: &Root,
     buffers: &Buffers<'_>,
     i: usize,
-    base: Option<&Path>,
+    external: External<'_>,
     options: &LoadOptions,
 ) -> Result<Image> {
     let ctx = format!("image {i}");
@@ -235,17 +234,7 @@ pub(crate) fn load_image(
         }
         (None, Some(uri)) => match data_uri(uri, &ctx) {
             Some(d) => d?,
-            None => {
-                let Some(base) = base else {
-                    return Err(GltfError::new(
-                        ErrorKind::Uri,
-                        &ctx,
-                        format!("external URI {uri:?} but the model was loaded from memory"),
-                    ));
-                };
-                let p = resolve_relative_uri(base, uri, &ctx)?;
-                read_confined(base, &p, options.max_buffer_bytes, &ctx)?
-            }
+            None => external.read(uri, options.max_buffer_bytes, &ctx)?,
         },
         (None, None) => {
             return Err(GltfError::new(
