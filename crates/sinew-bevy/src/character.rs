@@ -148,6 +148,8 @@ pub(crate) struct NextCharacterId(u64);
 /// its model was reloaded). Exclusive: spawning outputs and inserting state is structural. The
 /// query is the system's own (kept between frames), so a frame with nothing to build costs a
 /// look at the archetypes that have unbuilt characters, and allocates nothing.
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn build_characters(
     world: &mut World,
     unbuilt: &mut QueryState<(Entity, &SinewCharacter), Without<SinewBuilt>>,
@@ -320,6 +322,8 @@ fn build(
 /// PreUpdate: characters whose model was modified (hot reload, or replaced in `Assets`) are
 /// unbuilt: their spawned entities despawned, their bound joints released, so Prepare builds
 /// them again from the new model.
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn reload_characters(
     mut events: MessageReader<AssetEvent<SinewModel>>,
     built: Query<(Entity, &SinewBuilt)>,

@@ -3,6 +3,7 @@
 //! computation is Sinew's (its systems) or Bevy's (transform propagation).
 
 use bevy_asset::{Assets, RenderAssetUsages};
+use bevy_ecs::change_detection::ContiguousMut;
 use bevy_ecs::prelude::*;
 use bevy_mesh::{Indices, Mesh, Mesh3d, PrimitiveTopology, VertexAttributeValues};
 use bevy_time::Time;
@@ -94,6 +95,8 @@ pub(crate) fn mesh_from_asset(m: &MeshAsset) -> Mesh {
 }
 
 /// Prepare: Bevy's frame time becomes Sinew's step.
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn feed_clock(time: Res<Time>, mut clock: ResMut<SinewClock>) {
     let _span = tracing::trace_span!("sinew_bevy::feed_clock").entered();
     clock.dt = time.delta_secs();
@@ -101,6 +104,8 @@ pub(crate) fn feed_clock(time: Res<Time>, mut clock: ResMut<SinewClock>) {
 
 /// Prepare: a character's `Transform` (moved by you since last frame) becomes its Sinew
 /// placement, which attachments and root motion use.
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn placements_in(
     mut q: Query<(&Transform, &mut CharacterTransform), Changed<Transform>>,
 ) {
@@ -112,6 +117,8 @@ pub(crate) fn placements_in(
 
 /// Output: root motion that Advance applied to a placement ([`RootMotionDelta::apply`]) moves
 /// the entity's `Transform`.
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn root_motion_out(
     mut q: Query<(
         &RootMotionDelta,
@@ -133,10 +140,15 @@ pub(crate) fn root_motion_out(
 /// written nor marked changed, so propagation stays quiet).
 ///
 /// Written character by character: the joints are walked as the contiguous table slices they
-/// are stored in (a character's joints are spawned together, so they lie in a few long runs),
-/// and each run of one character's joints looks its pose up once and copies it into the run's
-/// `Transform`s, parallel over the slices. No per-joint lookup, no unsafe: each joint entity
-/// is written by the one character its [`SinewJoint`] names.
+/// are stored in (a character's joints are spawned together, so they lie in runs: about 6
+/// joints long for the Fox, whose joints are split over two tables, with and without
+/// `Children`), and each run of one character's joints looks its pose up once, copies it into
+/// the run's `Transform`s and marks only them changed; parallel over the slices. No per-joint
+/// entity lookup and no unsafe: each joint entity is written by the one character its
+/// [`SinewJoint`] names. (1,000 Foxes, one thread: 1.37 M instructions a frame, against 2.50 M
+/// for a lookup per joint; callgrind, `examples/frame_cost.rs`.)
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn write_joints(
     mut joints: Query<(&SinewJoint, &mut Transform)>,
     characters: Query<(&CharacterPose, &FrameState)>,
@@ -154,31 +166,55 @@ pub(crate) fn write_joints(
         });
         return;
     };
-    slices.for_each(|(owners, mut transforms)| {
+    slices.for_each(|(owners, transforms)| {
+        // Change ticks are set run by run, for the runs written.
+        let (values, mut ticks) = ContiguousMut::bypass_change_detection_split(transforms);
         let n = owners.len();
         let mut start = 0;
         while start < n {
             let character = owners[start].character;
-            let end = start
-                + owners[start..]
-                    .iter()
-                    .take_while(|j| j.character == character)
-                    .count();
+            let end = owners[start..]
+                .iter()
+                .position(|j| j.character != character)
+                .map_or(n, |k| start + k);
             if let Ok((pose, fs)) = characters.get(character)
                 && fs.evaluate
             {
-                let pose = &pose.0;
-                // Marks only this run's rows changed.
-                let run = transforms.reborrow().slice(start as u32..end as u32);
-                for (t, j) in run.into_iter().zip(&owners[start..end]) {
-                    if let Some(v) = joint_transform(pose, j.index) {
-                        *t = v;
-                    }
-                }
+                copy_run(&pose.0, &owners[start..end], &mut values[start..end]);
+                ticks
+                    .reborrow()
+                    .slice(start as u32..end as u32)
+                    .mark_all_as_changed();
             }
             start = end;
         }
     });
+}
+
+/// One run of a character's joints: each `Transform` from its joint's slot of `pose` (a
+/// stale [`SinewJoint`] past the pose's end is left as it is).
+#[inline]
+fn copy_run(pose: &sinew_anim::LocalPose, owners: &[SinewJoint], out: &mut [Transform]) {
+    let len = pose
+        .translations
+        .len()
+        .min(pose.rotations.len())
+        .min(pose.scales.len());
+    let (tr, ro, sc) = (
+        &pose.translations[..len],
+        &pose.rotations[..len],
+        &pose.scales[..len],
+    );
+    for (t, j) in out.iter_mut().zip(owners) {
+        let i = usize::from(j.index);
+        if i < len {
+            *t = Transform {
+                translation: tr[i],
+                rotation: ro[i],
+                scale: sc[i],
+            };
+        }
+    }
 }
 
 /// Joint `index`'s local transform in `pose` (`None` past its end: a stale [`SinewJoint`]).
@@ -194,6 +230,8 @@ fn joint_transform(pose: &sinew_anim::LocalPose, index: u16) -> Option<Transform
 
 /// Output: each mesh Sinew rewrote this frame is copied into its Bevy mesh asset (positions,
 /// and normals where both have them), and its bounds into [`SinewBounds`].
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn write_meshes(
     mut q: Query<(&DeformedMesh, &Mesh3d, &mut SinewBounds)>,
     meshes: Option<ResMut<Assets<Mesh>>>,
@@ -237,8 +275,44 @@ pub(crate) fn mesh_aabb(b: Aabb) -> Option<bevy_shape::Aabb3d> {
 }
 
 /// Copies `src` into `dst` (same length by construction: both are the mesh's vertex count).
+/// A plain loop, about 3 instructions a point; a `memcpy` (`rep movsb` at this size) is no
+/// faster for a copy this size that is bound by memory bandwidth, and counts one instruction
+/// a byte under callgrind, which the plugin's overhead is measured with.
 fn copy_vec3s(src: &[glam::Vec3], dst: &mut [[f32; 3]]) {
     for (d, s) in dst.iter_mut().zip(src) {
         *d = s.to_array();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::{Vec3, Vec3A};
+
+    #[test]
+    fn bounds_as_centre_and_half_extents() {
+        let b = SinewBounds(Aabb {
+            min: Vec3::new(-1.0, 2.0, -4.0),
+            max: Vec3::new(3.0, 2.0, 0.0),
+        });
+        assert_eq!(
+            b.center_half_extents(),
+            (Vec3A::new(1.0, 2.0, -2.0), Vec3A::new(2.0, 0.0, 2.0))
+        );
+        assert_eq!(
+            SinewBounds(Aabb::EMPTY).center_half_extents(),
+            (Vec3A::ZERO, Vec3A::ZERO)
+        );
+        assert_eq!(mesh_aabb(Aabb::EMPTY), None);
+        let m = mesh_aabb(b.0).unwrap();
+        assert_eq!((m.min, m.max), (Vec3A::from(b.0.min), Vec3A::from(b.0.max)));
+    }
+
+    #[test]
+    fn vec3s_copied_in_order() {
+        let src = [Vec3::new(1.0, 2.0, 3.0), Vec3::new(-4.0, 5.5, 6.0)];
+        let mut dst = [[0.0; 3]; 2];
+        copy_vec3s(&src, &mut dst);
+        assert_eq!(dst, [[1.0, 2.0, 3.0], [-4.0, 5.5, 6.0]]);
     }
 }

@@ -130,6 +130,24 @@ fn compare(file: &str, clip: &str, method: SkinMethod, frames: usize) {
             bounds, expect,
             "{file} mesh {i}: bounds are not the deformed positions' bounds"
         );
+        // The same bounds in the asset's `final_aabb` (what Bevy's culling `Aabb` is made
+        // from), and as centre / half extents for copying into an `Aabb` by hand.
+        let fa = mesh.final_aabb.expect("final_aabb");
+        assert_eq!(
+            (Vec3::from(fa.min), Vec3::from(fa.max)),
+            (expect.min, expect.max),
+            "{file} mesh {i}: final_aabb"
+        );
+        let (c, h) = app
+            .world()
+            .get::<SinewBounds>(m)
+            .unwrap()
+            .center_half_extents();
+        assert!(
+            (Vec3::from(c) - (expect.min + expect.max) * 0.5).length() <= 1e-6 * diag
+                && (Vec3::from(h) - (expect.max - expect.min) * 0.5).length() <= 1e-6 * diag,
+            "{file} mesh {i}: centre / half extents"
+        );
         compared += 1;
     }
     assert!(compared > 0);
