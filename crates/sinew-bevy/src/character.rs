@@ -145,14 +145,20 @@ pub(crate) struct SinewBuilt {
 pub(crate) struct NextCharacterId(u64);
 
 /// Prepare: builds every character whose model has loaded and that is not built yet (new, or
-/// its model was reloaded). Exclusive: spawning outputs and inserting state is structural.
-pub(crate) fn build_characters(world: &mut World) {
-    let mut q = world.query_filtered::<(Entity, &SinewCharacter), Without<SinewBuilt>>();
-    let pending: Vec<(Entity, SinewCharacter)> =
-        q.iter(world).map(|(e, c)| (e, c.clone())).collect();
-    if pending.is_empty() {
+/// its model was reloaded). Exclusive: spawning outputs and inserting state is structural. The
+/// query is the system's own (kept between frames), so a frame with nothing to build costs a
+/// look at the archetypes that have unbuilt characters, and allocates nothing.
+// Out of line, so profilers see the system by name.
+#[inline(never)]
+pub(crate) fn build_characters(
+    world: &mut World,
+    unbuilt: &mut QueryState<(Entity, &SinewCharacter), Without<SinewBuilt>>,
+) {
+    if unbuilt.iter(world).next().is_none() {
         return;
     }
+    let pending: Vec<(Entity, SinewCharacter)> =
+        unbuilt.iter(world).map(|(e, c)| (e, c.clone())).collect();
     let _span = tracing::debug_span!("sinew_bevy::build_characters", n = pending.len()).entered();
     for (e, c) in pending {
         let Some(model) = world
@@ -316,6 +322,8 @@ fn build(
 /// PreUpdate: characters whose model was modified (hot reload, or replaced in `Assets`) are
 /// unbuilt: their spawned entities despawned, their bound joints released, so Prepare builds
 /// them again from the new model.
+// Out of line, so profilers see the system by name.
+#[inline(never)]
 pub(crate) fn reload_characters(
     mut events: MessageReader<AssetEvent<SinewModel>>,
     built: Query<(Entity, &SinewBuilt)>,
