@@ -64,12 +64,15 @@ fn case(name: &str) -> &'static Case {
 }
 
 /// Accessor 7: three VEC3 zeros (no bufferView). Accessor 8: zeros with vertex 2 replaced by
-/// the sparse value (1, 0, 0) read from the POSITION view at byte 12. Both are morph targets.
+/// the sparse value (1, 0, 0) read from the POSITION view at byte 12. Both are morph targets,
+/// with the `min` / `max` the spec asks of POSITION accessors (three.js warns without them).
 fn zeros_json() -> Value {
     let mut j = base_json(None);
     let acc = j["accessors"].as_array_mut().unwrap();
-    acc.push(json!({"componentType": 5126, "count": 3, "type": "VEC3"}));
     acc.push(json!({"componentType": 5126, "count": 3, "type": "VEC3",
+        "min": [0.0, 0.0, 0.0], "max": [0.0, 0.0, 0.0]}));
+    acc.push(json!({"componentType": 5126, "count": 3, "type": "VEC3",
+        "min": [0.0, 0.0, 0.0], "max": [1.0, 0.0, 0.0],
         "sparse": {"count": 1, "indices": {"bufferView": 1, "componentType": 5123, "byteOffset": 4},
                    "values": {"bufferView": 0, "byteOffset": 12}}}));
     j["meshes"][0]["primitives"][0]["targets"] = json!([{"POSITION": 7}, {"POSITION": 8}]);
