@@ -28,6 +28,14 @@
 //!   does). Sprites (no character) may have lattice and warp stages only. The CPU sprite
 //!   system does not look at the backend, so an adopted sprite's [`DeformedMesh`] is still
 //!   written on the CPU as well;
+//! - a sprite with a [`SpriteImage`] also gets its image warped on the GPU
+//!   ([`GpuImageWarp`], built at adoption from the component's CPU `ImageWarp` and source, by
+//!   the same pixel rule): each [`GpuBackend::run`] where the sprite's [`HandleTargets`] moved
+//!   (the CPU system's trigger) records the grid's warp dispatch and raster pass, submitted
+//!   with the batch; read it with [`GpuBackend::image`]. Targets the CPU image warp would
+//!   reject (count, outside the image) are skipped with a warning, as there. The CPU sprite
+//!   system does not look at the backend for images, so `SpriteImage::output` is still
+//!   written on the CPU as well;
 //! - tangents (xyz, handedness w), when the mesh has them, go through every stage as on the
 //!   CPU and come out in the batch's tangent region ([`DeformBatch::tangent_offset`],
 //!   [`DeformBatch::read_back_tangents`]); morph targets' tangent deltas are added.
@@ -47,13 +55,13 @@ use sinew_deform::warp::MlsMethod;
 use sinew_ecs::bevy_ecs::prelude::{Entity, World};
 use sinew_ecs::{
     CharacterMesh, CharacterPose, DeformBackend, Deformer, DeformerStack, ExtractedFrame,
-    HandleTargets, LatticeBind, MeshAsset, ModelPose, SkinPalettes, Sprite,
+    HandleTargets, LatticeBind, MeshAsset, ModelPose, SkinPalettes, Sprite, SpriteImage,
 };
 use sinew_math::SkinPalette;
 
 use crate::{
-    DeformBatch, Deformers, GpuContext, GpuError, LatticeBindMode, LatticeDesc, MeshDesc,
-    MorphDesc, SkinDesc, WarpDesc,
+    DeformBatch, Deformers, GpuContext, GpuError, GpuImageWarp, LatticeBindMode, LatticeDesc,
+    MeshDesc, MorphDesc, SkinDesc, WarpDesc,
 };
 
 /// Mesh entities deformed on the GPU (see the module docs).
@@ -71,6 +79,17 @@ pub struct GpuBackend {
     /// Per member with lattice shape keys: the lattice they are applied to and its
     /// displacements as uploaded (made at first use, reused).
     keyed: Vec<Option<(Lattice, Vec<Vec3>)>>,
+    /// Adopted sprites with a [`SpriteImage`]: their GPU image warps.
+    images: HashMap<Entity, SpriteImageGpu>,
+}
+
+/// A sprite's image warped on the GPU and the targets it was last warped for.
+struct SpriteImageGpu {
+    warp: GpuImageWarp,
+    last: Option<Vec<Vec2>>,
+    /// Whether `last` is still to be warped (by the next submit).
+    pending: bool,
+    generation: u64,
 }
 
 /// Owned copies of one mesh's streams, in the layout [`MeshDesc`] borrows.
@@ -174,6 +193,26 @@ impl GpuBackend {
         self.rigid = prepared.iter().map(|p| p.rigid).collect();
         self.sprite = prepared.iter().map(|p| p.sprite).collect();
         self.keyed.resize_with(members.len(), || None);
+        for (&e, p) in members.iter().zip(&prepared) {
+            if !p.sprite || self.images.contains_key(&e) {
+                continue;
+            }
+            if let Some(img) = world.get::<SpriteImage>(e) {
+                let warp = GpuImageWarp::new(ctx, deformers, &img.warp, img.source.as_raw())
+                    .map_err(|err| {
+                        GpuError::Invalid(format!("sprite entity {e:?}: its image: {err}"))
+                    })?;
+                self.images.insert(
+                    e,
+                    SpriteImageGpu {
+                        warp,
+                        last: None,
+                        pending: false,
+                        generation: 0,
+                    },
+                );
+            }
+        }
         self.members = members;
         self.batch = Some(batch);
         Ok(())
@@ -227,8 +266,9 @@ impl GpuBackend {
             updated += 1;
         }
         let Some(frame) = world.get_resource::<ExtractedFrame>() else {
-            if updated > 0 {
-                batch.run(ctx);
+            let images = self.images_moved(world);
+            if updated > 0 || images {
+                self.submit(ctx, updated > 0);
             }
             return Ok(updated);
         };
@@ -304,8 +344,68 @@ impl GpuBackend {
             }
             updated += 1;
         }
-        batch.run(ctx);
+        self.images_moved(world);
+        self.submit(ctx, true);
         Ok(updated)
+    }
+
+    /// Stores, for each adopted sprite image whose targets moved since its last GPU warp (and
+    /// that the CPU rule accepts), the targets to warp for; returns whether there is any.
+    fn images_moved(&mut self, world: &World) -> bool {
+        let mut any = false;
+        for (&e, img) in &mut self.images {
+            let (Some(targets), Some(cpu)) =
+                (world.get::<HandleTargets>(e), world.get::<SpriteImage>(e))
+            else {
+                continue;
+            };
+            if img.last.as_ref() == Some(&targets.0) {
+                continue;
+            }
+            let (w, h) = img.warp.size();
+            let max = Vec2::new((w - 1) as f32, (h - 1) as f32);
+            let outside = targets
+                .0
+                .iter()
+                .position(|p| !(p.cmpge(Vec2::ZERO).all() && p.cmple(max).all()));
+            if targets.0.len() != cpu.warp.mls().handle_count() || outside.is_some() {
+                tracing::warn!(sprite = ?e, targets = targets.0.len(), handles = cpu.warp.mls().handle_count(), outside = ?outside, "image warp targets rejected; GPU image not updated");
+                continue;
+            }
+            img.last = Some(targets.0.clone());
+            img.pending = true;
+            any = true;
+        }
+        any
+    }
+
+    /// Records the batch (when `batch`) and every image warp marked by
+    /// [`GpuBackend::images_moved`] this run into one encoder and submits it.
+    fn submit(&mut self, ctx: &GpuContext, batch: bool) {
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("gpu_backend"),
+            });
+        if batch && let Some(b) = &mut self.batch {
+            b.encode(ctx, &mut encoder);
+        }
+        for (e, img) in &mut self.images {
+            if !img.pending {
+                continue;
+            }
+            img.pending = false;
+            let Some(targets) = &img.last else {
+                continue;
+            };
+            match img.warp.encode(ctx, &mut encoder, targets) {
+                Ok(()) => img.generation += 1,
+                Err(err) => {
+                    tracing::warn!(sprite = ?e, error = %err, "GPU image warp failed; image not updated")
+                }
+            }
+        }
+        ctx.queue.submit([encoder.finish()]);
     }
 
     /// The batch (its output buffer holds every adopted mesh's deformed vertices).
@@ -322,6 +422,13 @@ impl GpuBackend {
     pub fn vertices(&self, mesh: Entity) -> Option<Range<u32>> {
         let i = self.instance_of(mesh)?;
         Some(self.batch.as_ref()?.instances().get(i)?.vertices.clone())
+    }
+
+    /// The GPU image warp of an adopted sprite with a [`SpriteImage`] (its output holds the
+    /// image warped for the sprite's targets at the last [`GpuBackend::run`] that moved them)
+    /// and how many times it has been warped.
+    pub fn image(&self, sprite: Entity) -> Option<(&GpuImageWarp, u64)> {
+        self.images.get(&sprite).map(|i| (&i.warp, i.generation))
     }
 
     /// Adopted mesh entities, in instance order.

@@ -16,6 +16,9 @@
 //! - [`Renderer`] draws lit meshes, line and point overlays (skeletons, lattice cages, warp
 //!   handles) and textured 2D grids (warped images), to a window surface or offscreen
 //!   ([`OffscreenTarget`], read back to an RGBA image).
+//! - [`GpuImageWarp`] warps an RGBA8 image by MLS handles on the GPU by the rule of
+//!   `sinew_deform::warp::ImageWarp` (its grid moved by a batch's warp stage, rasterised with
+//!   the CPU's pixel centres, bilinear fixed-point sampling and transparent background).
 //!
 //! - [`ecs::GpuBackend`] is the GPU backend of `sinew-ecs`'s deformer stack: mesh entities it
 //!   adopts are skipped by the CPU Deform set and deformed in one batch from the palettes,
@@ -29,6 +32,7 @@ mod context;
 mod deform;
 pub mod ecs;
 mod error;
+mod image_warp;
 mod render;
 
 pub use context::{GpuContext, REQUIRE_GPU_ENV, quiet_backends, require_gpu};
@@ -37,6 +41,7 @@ pub use deform::{
     MAX_GPU_BERNSTEIN, MeshDesc, MorphDesc, SkinDesc, WarpDesc, read_buffer, vertex_bytes,
 };
 pub use error::GpuError;
+pub use image_warp::{GpuImageWarp, IMAGE_WARP_FORMAT};
 pub use render::gltf::{GltfMaterials, vertex_attributes};
 pub use render::{
     AlphaMode, BACKGROUND_GRADIENT, GpuMaterial, GpuTexture, Ground, MaterialDesc, MeshLook,
