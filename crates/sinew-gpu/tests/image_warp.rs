@@ -5,7 +5,8 @@
 //! by more than 8/255 (a pixel centre within the rasteriser's sub-pixel snap — or the f32 vs
 //! f64 MLS difference — of a triangle edge may go to the neighbour triangle, or at the
 //! image's border be covered on one side only: measured at most 0.003 %, about two pixels of
-//! 65,536, on llvmpipe); the identity warp; errors;
+//! 65,536, on llvmpipe; each such pixel is asserted to lie within 0.01 px of a triangle edge);
+//! the identity warp; errors;
 //! and a sprite with a `SpriteImage` adopted by `GpuBackend`, frame after frame, against the
 //! CPU sprite system's image.
 
@@ -89,8 +90,63 @@ fn compare(gpu: &[u8], cpu: &[u8]) -> (f64, u8, f64) {
     )
 }
 
-fn assert_close(what: &str, gpu: &[u8], cpu: &[u8]) -> (f64, u8, f64) {
+/// Distance from `p` to the nearest triangle edge of a deformed `cells × cells` grid.
+fn edge_distance(grid: &[Vec2], cells: usize, p: Vec2) -> f32 {
+    let n = cells + 1;
+    let seg = |a: Vec2, b: Vec2| {
+        let d = b - a;
+        let t = ((p - a).dot(d) / d.length_squared().max(1e-30)).clamp(0.0, 1.0);
+        p.distance(a + t * d)
+    };
+    let mut best = f32::MAX;
+    for j in 0..n {
+        for i in 0..n {
+            let a = grid[j * n + i];
+            if i + 1 < n {
+                best = best.min(seg(a, grid[j * n + i + 1]));
+            }
+            if j + 1 < n {
+                best = best.min(seg(a, grid[(j + 1) * n + i]));
+            }
+            if i + 1 < n && j + 1 < n {
+                best = best.min(seg(a, grid[(j + 1) * n + i + 1]));
+            }
+        }
+    }
+    best
+}
+
+/// Asserts the pixel bounds of the module docs and that every pixel off by more than 8/255
+/// has its centre within 0.01 px of a triangle edge of the CPU's deformed grid (`cells` per
+/// axis): the GPU's sub-pixel snap (1/256 px on llvmpipe) plus the f32 MLS difference.
+fn assert_close(what: &str, gpu: &[u8], cpu: &[u8], grid: &[Vec2], cells: usize) -> (f64, u8, f64) {
     let (mean, max, frac) = compare(gpu, cpu);
+    let mut far = 0.0f32;
+    for (i, (g, c)) in gpu.chunks_exact(4).zip(cpu.chunks_exact(4)).enumerate() {
+        if g.iter().zip(c).any(|(a, b)| a.abs_diff(*b) > 8) {
+            let p = Vec2::new((i as u32 % SIZE) as f32, (i as u32 / SIZE) as f32);
+            let d = edge_distance(grid, cells, p);
+            far = far.max(d);
+            assert!(
+                d <= 0.01,
+                "{what}: pixel {p} differs ({g:?} vs {c:?}) {d} px from any triangle edge"
+            );
+        }
+    }
+    // Where the outliers are (a few), to tell edge snapping from a wrong rule.
+    let outliers: Vec<_> = gpu
+        .chunks_exact(4)
+        .zip(cpu.chunks_exact(4))
+        .enumerate()
+        .filter(|(_, (g, c))| g.iter().zip(*c).any(|(a, b)| a.abs_diff(*b) > 8))
+        .take(4)
+        .map(|(i, (g, c))| (i as u32 % SIZE, i as u32 / SIZE, g.to_vec(), c.to_vec()))
+        .collect();
+    if !outliers.is_empty() {
+        eprintln!(
+            "{what}: outliers (x, y, gpu, cpu) {outliers:?}, at most {far:.5} px from an edge"
+        );
+    }
     eprintln!(
         "{what}: mean |Δ| {mean:.4}/255, max {max}/255, {:.3} % of pixels > 8/255",
         frac * 100.0
@@ -141,7 +197,8 @@ fn gpu_image_warp_matches_the_cpu_image_warp() {
                     );
                     let pixels = gpu.read_rgba(&ctx).unwrap();
                     let what = format!("{name} {method:?} {cells} cells pose {k}");
-                    let (mean, max, frac) = assert_close(&what, &pixels, out.as_raw());
+                    let (mean, max, frac) =
+                        assert_close(&what, &pixels, out.as_raw(), cpu.deformed_grid(), cells);
                     worst = (worst.0.max(mean), worst.1.max(max), worst.2.max(frac));
                 }
             }
@@ -188,7 +245,13 @@ fn identity_gpu_image_warp_reproduces_the_source() {
             "{who} identity: mean {mean}, max {max}"
         );
     }
-    assert_close("identity GPU vs CPU", &pixels, out.as_raw());
+    assert_close(
+        "identity GPU vs CPU",
+        &pixels,
+        out.as_raw(),
+        cpu.deformed_grid(),
+        32,
+    );
 }
 
 #[test]
@@ -266,6 +329,8 @@ fn sprite_image_warps_on_the_gpu_inside_the_ecs() {
                 &format!("ECS sprite {method:?} frame {frame}"),
                 &pixels,
                 cpu.output.as_raw(),
+                cpu.warp.deformed_grid(),
+                cpu.warp.cells(),
             );
         }
     }
