@@ -23,7 +23,12 @@
 //!   of a channel where neighbouring texels differ).
 //!
 //! The output texture also has an `Rgba8UnormSrgb` view ([`GpuImageWarp::output_view_srgb`])
-//! for drawing the warped image as sRGB.
+//! for drawing the warped image as sRGB, e.g. on a rest quad through
+//! [`crate::Renderer::create_grid_for_view`] (texel for texel at one texel per pixel).
+//!
+//! Per frame: [`GpuImageWarp::warp`] (or [`GpuImageWarp::encode`] into the caller's encoder)
+//! uploads the targets, dispatches the warp stage over the grid and rasterises; nothing is
+//! read back unless asked ([`GpuImageWarp::read_rgba`], [`GpuImageWarp::read_grid`]).
 
 use glam::{Vec2, Vec3};
 use sinew_deform::warp::ImageWarp;

@@ -349,3 +349,76 @@ fn sprite_image_warps_on_the_gpu_inside_the_ecs() {
     backend.run(&ctx, rt.world()).unwrap();
     assert_eq!(backend.image(sprites[0].0).unwrap().1, 4);
 }
+
+/// The GPU-warped image drawn by the renderer (`Renderer::create_grid_for_view` over its sRGB
+/// view), one texel per window pixel: the warped pixels, up to the sRGB round trip, with the
+/// clear colour where the warp left the image transparent.
+#[test]
+fn gpu_warped_image_draws_through_the_renderer() {
+    use sinew_gpu::{Camera, GridVertex, OFFSCREEN_FORMAT, OffscreenTarget, Renderer, Scene};
+    let Some(ctx) = GpuContext::for_tests("GPU warped image drawn") else {
+        return;
+    };
+    let deformers = Deformers::new(&ctx);
+    let src = photo();
+    let cpu = ImageWarp::new(SIZE, SIZE, MlsMethod::Rigid, 1.0, 32, &handles()).unwrap();
+    let mut gpu = GpuImageWarp::new(&ctx, &deformers, &cpu, src.as_raw()).unwrap();
+    gpu.warp(&ctx, &moved(0.3, Vec2::new(8.0, 5.0), 10.0))
+        .unwrap();
+    let warped = gpu.read_rgba(&ctx).unwrap();
+    let mut renderer = Renderer::new(&ctx, OFFSCREEN_FORMAT);
+    let s = SIZE as f32;
+    let corner = |x: f32, y: f32| GridVertex {
+        position: [x * s, y * s],
+        uv: [x, y],
+    };
+    let quad = [
+        corner(0.0, 0.0),
+        corner(1.0, 0.0),
+        corner(0.0, 1.0),
+        corner(1.0, 1.0),
+    ];
+    let grid = renderer
+        .create_grid_for_view(
+            &ctx,
+            gpu.output_view_srgb(),
+            gpu.size(),
+            &quad,
+            &[0, 2, 1, 1, 2, 3],
+        )
+        .unwrap();
+    assert_eq!(grid.image_size(), (SIZE, SIZE));
+    let err = grid
+        .update_image(&ctx, src.as_raw())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("made elsewhere"), "{err}");
+    let target = OffscreenTarget::new(&ctx, SIZE, SIZE).unwrap();
+    let grids = [&grid];
+    let mut scene = Scene::new(Camera::pixels(s, s));
+    scene.clear = Some([0.0, 0.0, 0.0, 1.0]);
+    scene.background = None;
+    scene.grids = &grids;
+    target.render(&ctx, &mut renderer, &scene, |_| {});
+    let shown = target.read_rgba(&ctx).unwrap();
+    let (mut opaque, mut worst) = (0usize, 0u8);
+    for (w, d) in warped.chunks_exact(4).zip(shown.chunks_exact(4)) {
+        if w[3] == 255 {
+            opaque += 1;
+            for c in 0..3 {
+                worst = worst.max(w[c].abs_diff(d[c]));
+            }
+        } else if w[3] == 0 {
+            assert_eq!(
+                &d[..3],
+                &[0, 0, 0],
+                "transparent pixels show the clear colour"
+            );
+        }
+    }
+    eprintln!("drawn warped image: {opaque} opaque pixels, max |Δ| {worst}/255");
+    assert!(
+        opaque > (SIZE * SIZE) as usize / 2 && worst <= 2,
+        "max |Δ| {worst}"
+    );
+}

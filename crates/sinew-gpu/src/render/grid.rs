@@ -19,7 +19,10 @@ pub struct GridVertex {
 /// A textured triangle grid (a warped image): texture, vertices (updatable), indices.
 pub struct TexturedGrid {
     pub(super) bind_group: wgpu::BindGroup,
-    texture: wgpu::Texture,
+    /// The grid's own texture (`None` when it draws a view made elsewhere,
+    /// [`Renderer::create_grid_for_view`]).
+    texture: Option<wgpu::Texture>,
+    size: (u32, u32),
     pub(super) vertices: wgpu::Buffer,
     pub(super) indices: wgpu::Buffer,
     pub(super) index_count: u32,
@@ -46,16 +49,22 @@ impl TexturedGrid {
 
     /// Size of the grid's image in pixels.
     pub fn image_size(&self) -> (u32, u32) {
-        (self.texture.width(), self.texture.height())
+        self.size
     }
 
     /// Replaces the grid's image with RGBA8 (sRGB) pixels of the same size, e.g. an image
     /// warped on the CPU and drawn on an undeformed grid.
     ///
     /// # Errors
-    /// [`GpuError::Invalid`] when `rgba` is not `width × height × 4` bytes of the grid's image.
+    /// [`GpuError::Invalid`] when `rgba` is not `width × height × 4` bytes of the grid's image,
+    /// or the grid draws a view it does not own ([`Renderer::create_grid_for_view`]).
     pub fn update_image(&self, ctx: &GpuContext, rgba: &[u8]) -> Result<(), GpuError> {
         let (width, height) = self.image_size();
+        let Some(texture) = &self.texture else {
+            return Err(GpuError::Invalid(
+                "this grid draws a texture view made elsewhere; update that texture".into(),
+            ));
+        };
         if rgba.len() != width as usize * height as usize * 4 {
             return Err(GpuError::Invalid(format!(
                 "grid image of {width}x{height} needs {} RGBA bytes, got {}",
@@ -65,7 +74,7 @@ impl TexturedGrid {
         }
         ctx.queue.write_texture(
             wgpu::TexelCopyTextureInfo {
-                texture: &self.texture,
+                texture,
                 mip_level: 0,
                 origin: wgpu::Origin3d::ZERO,
                 aspect: wgpu::TextureAspect::All,
@@ -134,13 +143,39 @@ impl Renderer {
             rgba,
         );
         let view = texture.create_view(&Default::default());
+        let mut grid = self.create_grid_for_view(ctx, &view, (width, height), vertices, indices)?;
+        grid.texture = Some(texture);
+        Ok(grid)
+    }
+
+    /// A grid drawing a texture view made elsewhere (filterable, sRGB for colour images), e.g.
+    /// [`crate::GpuImageWarp::output_view_srgb`]: the image warped on the GPU. `size` is the
+    /// view's size in pixels ([`TexturedGrid::image_size`]).
+    ///
+    /// # Errors
+    /// [`GpuError::Invalid`] when an index is out of range.
+    pub fn create_grid_for_view(
+        &self,
+        ctx: &GpuContext,
+        view: &wgpu::TextureView,
+        size: (u32, u32),
+        vertices: &[GridVertex],
+        indices: &[u32],
+    ) -> Result<TexturedGrid, GpuError> {
+        if let Some(i) = indices.iter().position(|&i| i as usize >= vertices.len()) {
+            return Err(GpuError::Invalid(format!(
+                "grid index {i} = {} is outside {} vertices",
+                indices[i],
+                vertices.len()
+            )));
+        }
         let bind_group = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("grid"),
             layout: &self.grid_bgl,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&view),
+                    resource: wgpu::BindingResource::TextureView(view),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -158,7 +193,8 @@ impl Renderer {
         let ib = index_buffer(ctx, indices);
         Ok(TexturedGrid {
             bind_group,
-            texture,
+            texture: None,
+            size,
             vertices: vb,
             indices: ib,
             index_count: indices.len() as u32,
