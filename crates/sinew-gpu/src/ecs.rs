@@ -26,8 +26,7 @@
 //!   character mesh's from the stage's `targets`; a [`Sprite`]'s from its [`HandleTargets`]
 //!   (when their count matches the stage's, otherwise the stage's, as the CPU sprite system
 //!   does). Sprites (no character) may have lattice and warp stages only. The CPU sprite
-//!   system does not look at the backend, so an adopted sprite's [`DeformedMesh`] is still
-//!   written on the CPU as well;
+//!   system skips an adopted sprite's stack (its [`DeformedMesh`] is not written on the CPU);
 //! - a sprite with a [`SpriteImage`] also gets its image warped on the GPU
 //!   ([`GpuImageWarp`], built at adoption from the component's CPU `ImageWarp` and source, by
 //!   the same pixel rule): each [`GpuBackend::run`] where the sprite's [`HandleTargets`] moved
