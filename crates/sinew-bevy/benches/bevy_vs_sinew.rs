@@ -40,7 +40,7 @@ fn bench(c: &mut Criterion) {
     group.warm_up_time(Duration::from_secs(1));
     group.measurement_time(Duration::from_secs(4));
     for n in counts() {
-        let cases: [(&str, MakeApp<'_>); 4] = [
+        let cases: [(&str, MakeApp<'_>); 5] = [
             ("bevy_animation", Box::new(|| bevy_app(&g, n))),
             (
                 "sinew_joints",
@@ -49,6 +49,16 @@ fn bench(c: &mut Criterion) {
                         &model,
                         n,
                         SinewOutput::Joints(sinew_bevy::JointSource::Spawn),
+                    )
+                }),
+            ),
+            (
+                "sinew_global_joints",
+                Box::new(|| {
+                    sinew_app(
+                        &model,
+                        n,
+                        SinewOutput::Joints(sinew_bevy::JointSource::SpawnGlobal),
                     )
                 }),
             ),

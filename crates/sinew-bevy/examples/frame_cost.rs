@@ -8,7 +8,8 @@
 //!     target/release/examples/frame_cost joints 1000 5
 //! callgrind_annotate --inclusive=yes callgrind.out.<pid>
 //! ```
-//! Arguments: `bevy|joints|mesh|pose` (bevy_animation; Sinew's joints mode; deformed mesh with
+//! Arguments: `bevy|joints|global|mesh|pose` (bevy_animation; Sinew's joints mode; joints
+//! mode with `JointSource::SpawnGlobal`; deformed mesh with
 //! CPU LBS; pose and palettes only), foxes (1000), frames (5); compute threads from
 //! `SINEW_BENCH_THREADS` (1), as in the bench. Instruction counts do not depend on the host's
 //! load, unlike wall time.
@@ -42,10 +43,11 @@ fn main() {
     let mut app = match mode.as_str() {
         "bevy" => common::bevy_app(&g, n),
         "joints" => common::sinew_app(&model, n, SinewOutput::Joints(JointSource::Spawn)),
+        "global" => common::sinew_app(&model, n, SinewOutput::Joints(JointSource::SpawnGlobal)),
         "mesh" => common::sinew_app(&model, n, SinewOutput::DeformedMesh(SkinMethod::Lbs)),
         "pose" => common::sinew_app(&model, n, SinewOutput::PoseOnly),
         other => {
-            eprintln!("unknown mode {other:?}: bevy, joints, mesh or pose");
+            eprintln!("unknown mode {other:?}: bevy, joints, global, mesh or pose");
             std::process::exit(2);
         }
     };

@@ -9,7 +9,7 @@ use bevy_asset::{AssetEvent, AssetId, Assets, Handle};
 use bevy_ecs::name::Name;
 use bevy_ecs::prelude::*;
 use bevy_mesh::Mesh;
-use bevy_transform::components::Transform;
+use bevy_transform::components::{GlobalTransform, Transform};
 use sinew_deform::skin::SkinMethod;
 use sinew_ecs::{CharacterMeshes, MeshMode, SpawnParams, UpdateRate};
 
@@ -33,6 +33,14 @@ pub enum JointSource {
     /// The plugin spawns one entity per skeleton joint (a [`Name`], a `Transform`, a
     /// [`SinewJoint`]), parented as the skeleton is, its roots children of the character.
     Spawn,
+    /// The plugin spawns one entity per skeleton joint holding only a `GlobalTransform` (a
+    /// [`Name`], a [`SinewJoint`], a [`SinewGlobalJoint`] marker; no `Transform`, no parent), which Sinew
+    /// writes after Bevy's transform propagation as the character's `GlobalTransform` × the
+    /// joint's model-space matrix. That is all a `SkinnedMesh` reads of its joints, and Bevy's
+    /// propagation never visits them: a skeleton costs one matrix product per joint instead of
+    /// a hierarchy walk (Sinew already composed the hierarchy). The joints' local `Transform`s
+    /// do not exist: use [`JointSource::Spawn`] to parent things under a joint.
+    SpawnGlobal,
     /// Entities you already have (e.g. the node entities `bevy_gltf` spawned), one per
     /// skeleton joint in Sinew's joint order (`Skeleton::find` maps names to indices); each
     /// gets a [`SinewJoint`]. Their parents must be the skeleton's parents.
@@ -123,6 +131,15 @@ pub struct SinewJoint {
 /// The joint entities of a joints-mode character, in Sinew's skeleton order.
 #[derive(Component, Clone, Debug, Default)]
 pub struct SinewJoints(pub Vec<Entity>);
+
+/// Marker of a character whose joints are [`JointSource::SpawnGlobal`] ones.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub(crate) struct WritesGlobalJoints;
+
+/// Marker of a joint entity spawned by [`JointSource::SpawnGlobal`]: its `GlobalTransform` is
+/// written by the plugin after transform propagation; it has no `Transform`.
+#[derive(Component, Clone, Copy, Debug, Default)]
+pub struct SinewGlobalJoint;
 
 /// Why a character could not be built (the entity keeps this component and is not animated;
 /// the error is also logged).
@@ -296,6 +313,34 @@ fn build(
                         out.push(je);
                     }
                     owned.extend_from_slice(&out);
+                    out
+                }
+                JointSource::SpawnGlobal => {
+                    let model_pose = world
+                        .get::<sinew_ecs::ModelPose>(e)
+                        .map(|m| m.0.clone())
+                        .unwrap_or_default();
+                    let mut out: Vec<Entity> = Vec::with_capacity(skeleton.len());
+                    for j in 0..skeleton.len() {
+                        let m = model_pose
+                            .get(j)
+                            .copied()
+                            .unwrap_or(glam::Affine3A::IDENTITY);
+                        let je = world
+                            .spawn((
+                                Name::new(skeleton.names()[j].clone()),
+                                GlobalTransform::from(m),
+                                SinewJoint {
+                                    character: e,
+                                    index: j as u16,
+                                },
+                                SinewGlobalJoint,
+                            ))
+                            .id();
+                        out.push(je);
+                    }
+                    owned.extend_from_slice(&out);
+                    world.entity_mut(e).insert(WritesGlobalJoints);
                     out
                 }
                 JointSource::Existing(list) => {

@@ -35,8 +35,8 @@ use bevy_transform::TransformSystems;
 
 pub use asset::{SinewGltfLoader, SinewLoadError, SinewModel};
 pub use character::{
-    JointSource, SinewCharacter, SinewCharacterError, SinewJoint, SinewJoints, SinewOutput,
-    StartClip,
+    JointSource, SinewCharacter, SinewCharacterError, SinewGlobalJoint, SinewJoint, SinewJoints,
+    SinewOutput, StartClip,
 };
 pub use control::SinewCommandsExt;
 pub use output::SinewBounds;
@@ -148,6 +148,10 @@ impl Plugin for SinewPlugin {
                 output::write_meshes,
             )
                 .in_set(SinewBevySet::Output),
+        );
+        app.add_systems(
+            label,
+            output::write_global_joints.after(TransformSystems::Propagate),
         );
         app.add_systems(bevy_app::PreUpdate, character::reload_characters);
     }

@@ -7,13 +7,13 @@ use bevy_ecs::change_detection::ContiguousMut;
 use bevy_ecs::prelude::*;
 use bevy_mesh::{Indices, Mesh, Mesh3d, PrimitiveTopology, VertexAttributeValues};
 use bevy_time::Time;
-use bevy_transform::components::Transform;
+use bevy_transform::components::{GlobalTransform, Transform};
 use sinew_ecs::{
     Aabb, CharacterPose, CharacterTransform, DeformedMesh, FrameState, MeshAsset, RootMotionDelta,
     SinewClock, Topology,
 };
 
-use crate::character::SinewJoint;
+use crate::character::{SinewGlobalJoint, SinewJoint, SinewJoints, WritesGlobalJoints};
 
 /// Bounds of a deformed mesh's current positions, in the mesh entity's space (the model space
 /// of its character: the mesh entity is a child of the character at identity). In
@@ -131,6 +131,30 @@ pub(crate) fn root_motion_out(
     for (rm, p, fs, mut t) in &mut q {
         if rm.apply && fs.evaluate {
             *t = Transform::from_matrix(glam::Mat4::from(p.0));
+        }
+    }
+}
+
+/// After transform propagation: each [`JointSource::SpawnGlobal`](crate::JointSource) joint's
+/// `GlobalTransform` is its character's (just propagated) `GlobalTransform` × the joint's
+/// model-space matrix from Sinew's pose. Written every frame (a character not evaluated this
+/// frame may still have moved).
+#[inline(never)]
+#[allow(clippy::type_complexity)]
+pub(crate) fn write_global_joints(
+    characters: Query<
+        (&SinewJoints, &sinew_ecs::ModelPose, &GlobalTransform),
+        (With<WritesGlobalJoints>, Without<SinewGlobalJoint>),
+    >,
+    mut joints: Query<&mut GlobalTransform, With<SinewGlobalJoint>>,
+) {
+    let _span = tracing::trace_span!("sinew_bevy::write_global_joints").entered();
+    for (list, model, place) in &characters {
+        let root = place.affine();
+        for (&je, m) in list.0.iter().zip(&model.0) {
+            if let Ok(mut g) = joints.get_mut(je) {
+                *g = GlobalTransform::from(root * *m);
+            }
         }
     }
 }

@@ -7,7 +7,9 @@ mod common;
 use bevy_asset::{AssetServer, Assets};
 use bevy_transform::components::{GlobalTransform, Transform};
 use glam::{Affine3A, Quat, Vec3};
-use sinew_bevy::{SinewCharacter, SinewJoint, SinewJoints, SinewModel};
+use sinew_bevy::{
+    JointSource, SinewCharacter, SinewGlobalJoint, SinewJoint, SinewJoints, SinewModel, SinewOutput,
+};
 use sinew_ecs::{CharacterInstance, PlayParams};
 
 fn max_affine_diff(a: Affine3A, b: Affine3A) -> f32 {
@@ -18,7 +20,8 @@ fn max_affine_diff(a: Affine3A, b: Affine3A) -> f32 {
         .fold(0.0, f32::max)
 }
 
-fn check(file: &str, clip: &str, placement: Transform, threads: usize) {
+fn check(file: &str, clip: &str, placement: Transform, threads: usize, source: JointSource) {
+    let global = source == JointSource::SpawnGlobal;
     let dir = sinew_testdata::gltf_dir();
     let mut app = common::app(&dir, threads);
     let handle = app
@@ -30,7 +33,8 @@ fn check(file: &str, clip: &str, placement: Transform, threads: usize) {
         .spawn((
             SinewCharacter::new(handle.clone())
                 .with_clip_named(clip.to_owned())
-                .with_time_speed(0.05, 0.9),
+                .with_time_speed(0.05, 0.9)
+                .with_output(SinewOutput::Joints(source)),
             placement,
         ))
         .id();
@@ -87,6 +91,9 @@ fn check(file: &str, clip: &str, placement: Transform, threads: usize) {
                 index: j as u16
             }
         );
+        // Global joints have no local transform and are not in the hierarchy.
+        assert_eq!(app.world().get::<Transform>(je).is_none(), global);
+        assert_eq!(app.world().get::<SinewGlobalJoint>(je).is_some(), global);
         let got = app.world().get::<GlobalTransform>(je).unwrap().affine();
         let want = root * reference.model_pose()[j];
         let d = max_affine_diff(got, want);
@@ -105,7 +112,24 @@ fn check(file: &str, clip: &str, placement: Transform, threads: usize) {
 
 #[test]
 fn fox_joints_global_transforms_match_model_pose() {
-    check("Fox/Fox.glb", "Walk", Transform::IDENTITY, 1);
+    check(
+        "Fox/Fox.glb",
+        "Walk",
+        Transform::IDENTITY,
+        1,
+        JointSource::Spawn,
+    );
+}
+
+#[test]
+fn fox_global_joints_match_model_pose() {
+    check(
+        "Fox/Fox.glb",
+        "Walk",
+        Transform::IDENTITY,
+        1,
+        JointSource::SpawnGlobal,
+    );
 }
 
 #[test]
@@ -121,7 +145,20 @@ fn cesium_man_joints_placed_character_two_threads() {
         rotation: Quat::from_rotation_y(0.7),
         scale: Vec3::splat(1.0),
     };
-    check("CesiumMan/CesiumMan.glb", &clip, placement, 2);
+    check(
+        "CesiumMan/CesiumMan.glb",
+        &clip,
+        placement,
+        2,
+        JointSource::Spawn,
+    );
+    check(
+        "CesiumMan/CesiumMan.glb",
+        &clip,
+        placement,
+        2,
+        JointSource::SpawnGlobal,
+    );
 }
 
 /// Several characters' joints in one table, interleaved (two bound to entities spawned
