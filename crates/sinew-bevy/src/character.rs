@@ -132,10 +132,6 @@ pub struct SinewJoint {
 #[derive(Component, Clone, Debug, Default)]
 pub struct SinewJoints(pub Vec<Entity>);
 
-/// Marker of a character whose joints are [`JointSource::SpawnGlobal`] ones.
-#[derive(Component, Clone, Copy, Debug, Default)]
-pub(crate) struct WritesGlobalJoints;
-
 /// Marker of a joint entity spawned by [`JointSource::SpawnGlobal`]: its `GlobalTransform` is
 /// written by the plugin after transform propagation; it has no `Transform`.
 #[derive(Component, Clone, Copy, Debug, Default)]
@@ -340,7 +336,6 @@ fn build(
                         out.push(je);
                     }
                     owned.extend_from_slice(&out);
-                    world.entity_mut(e).insert(WritesGlobalJoints);
                     out
                 }
                 JointSource::Existing(list) => {

@@ -13,7 +13,7 @@ use sinew_ecs::{
     SinewClock, Topology,
 };
 
-use crate::character::{SinewGlobalJoint, SinewJoint, SinewJoints, WritesGlobalJoints};
+use crate::character::{SinewGlobalJoint, SinewJoint};
 
 /// Bounds of a deformed mesh's current positions, in the mesh entity's space (the model space
 /// of its character: the mesh entity is a child of the character at identity). In
@@ -138,25 +138,50 @@ pub(crate) fn root_motion_out(
 /// After transform propagation: each [`JointSource::SpawnGlobal`](crate::JointSource) joint's
 /// `GlobalTransform` is its character's (just propagated) `GlobalTransform` × the joint's
 /// model-space matrix from Sinew's pose. Written every frame (a character not evaluated this
-/// frame may still have moved).
+/// frame may still have moved), walking the joints' table slices as [`write_joints`] does:
+/// one character lookup per run of its joints.
 #[inline(never)]
-#[allow(clippy::type_complexity)]
 pub(crate) fn write_global_joints(
-    characters: Query<
-        (&SinewJoints, &sinew_ecs::ModelPose, &GlobalTransform),
-        (With<WritesGlobalJoints>, Without<SinewGlobalJoint>),
-    >,
-    mut joints: Query<&mut GlobalTransform, With<SinewGlobalJoint>>,
+    mut joints: Query<(&SinewJoint, &mut GlobalTransform), With<SinewGlobalJoint>>,
+    characters: Query<(&sinew_ecs::ModelPose, &GlobalTransform), Without<SinewGlobalJoint>>,
 ) {
     let _span = tracing::trace_span!("sinew_bevy::write_global_joints").entered();
-    for (list, model, place) in &characters {
-        let root = place.affine();
-        for (&je, m) in list.0.iter().zip(&model.0) {
-            if let Ok(mut g) = joints.get_mut(je) {
-                *g = GlobalTransform::from(root * *m);
+    let global = |model: &sinew_ecs::ModelPose, place: &GlobalTransform, j: &SinewJoint| {
+        let m = model.0.get(usize::from(j.index))?;
+        Some(GlobalTransform::from(place.affine() * *m))
+    };
+    let Ok(slices) = joints.contiguous_par_iter_mut() else {
+        // Table components are always dense; kept for the day one of them is not.
+        joints.par_iter_mut().for_each(|(j, mut g)| {
+            if let Ok((model, place)) = characters.get(j.character)
+                && let Some(v) = global(model, place, j)
+            {
+                *g = v;
             }
+        });
+        return;
+    };
+    slices.for_each(|(owners, mut globals)| {
+        let values: &mut [GlobalTransform] = &mut globals;
+        let n = owners.len();
+        let mut start = 0;
+        while start < n {
+            let character = owners[start].character;
+            let end = owners[start..]
+                .iter()
+                .position(|j| j.character != character)
+                .map_or(n, |k| start + k);
+            if let Ok((model, place)) = characters.get(character) {
+                let root = place.affine();
+                for (g, j) in values[start..end].iter_mut().zip(&owners[start..end]) {
+                    if let Some(m) = model.0.get(usize::from(j.index)) {
+                        *g = GlobalTransform::from(root * *m);
+                    }
+                }
+            }
+            start = end;
         }
-    }
+    });
 }
 
 /// Output: each joint entity's `Transform` is its joint's local transform in its character's
