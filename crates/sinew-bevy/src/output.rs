@@ -163,25 +163,34 @@ pub(crate) fn write_global_joints(
     };
     slices.for_each(|(owners, mut globals)| {
         let values: &mut [GlobalTransform] = &mut globals;
-        let n = owners.len();
-        let mut start = 0;
-        while start < n {
-            let character = owners[start].character;
-            let end = owners[start..]
-                .iter()
-                .position(|j| j.character != character)
-                .map_or(n, |k| start + k);
+        for (run, character) in character_runs(owners) {
             if let Ok((model, place)) = characters.get(character) {
-                let root = place.affine();
-                for (g, j) in values[start..end].iter_mut().zip(&owners[start..end]) {
-                    if let Some(m) = model.0.get(usize::from(j.index)) {
-                        *g = GlobalTransform::from(root * *m);
+                for (g, j) in values[run.clone()].iter_mut().zip(&owners[run]) {
+                    if let Some(v) = global(model, place, j) {
+                        *g = v;
                     }
                 }
             }
-            start = end;
         }
     });
+}
+
+/// The runs of consecutive joints of one character in a table slice, with that character.
+fn character_runs(
+    owners: &[SinewJoint],
+) -> impl Iterator<Item = (std::ops::Range<usize>, Entity)> + '_ {
+    let n = owners.len();
+    let mut start = 0;
+    std::iter::from_fn(move || {
+        let character = owners.get(start)?.character;
+        let end = owners[start..]
+            .iter()
+            .position(|j| j.character != character)
+            .map_or(n, |k| start + k);
+        let run = start..end;
+        start = end;
+        Some((run, character))
+    })
 }
 
 /// Output: each joint entity's `Transform` is its joint's local transform in its character's
@@ -218,24 +227,16 @@ pub(crate) fn write_joints(
     slices.for_each(|(owners, transforms)| {
         // Change ticks are set run by run, for the runs written.
         let (values, mut ticks) = ContiguousMut::bypass_change_detection_split(transforms);
-        let n = owners.len();
-        let mut start = 0;
-        while start < n {
-            let character = owners[start].character;
-            let end = owners[start..]
-                .iter()
-                .position(|j| j.character != character)
-                .map_or(n, |k| start + k);
+        for (run, character) in character_runs(owners) {
             if let Ok((pose, fs)) = characters.get(character)
                 && fs.evaluate
             {
-                copy_run(&pose.0, &owners[start..end], &mut values[start..end]);
+                copy_run(&pose.0, &owners[run.clone()], &mut values[run.clone()]);
                 ticks
                     .reborrow()
-                    .slice(start as u32..end as u32)
+                    .slice(run.start as u32..run.end as u32)
                     .mark_all_as_changed();
             }
-            start = end;
         }
     });
 }
