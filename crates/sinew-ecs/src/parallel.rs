@@ -206,6 +206,26 @@ impl ForkJoinPool {
         });
     }
 
+    /// Calls `f(i, &mut column[i])` for every row of `column`, in chunks of
+    /// [`ForkJoinPool::chunk_size`]`(len, min)` spread over the pool: the loop of a system that
+    /// writes one component column and reads others by row index.
+    pub(crate) fn for_each_row_mut<T: Send>(
+        &self,
+        column: &mut [T],
+        min: usize,
+        f: impl Fn(usize, &mut T) + Sync,
+    ) {
+        let len = column.len();
+        let split = SplitMut::new(column);
+        self.for_each_chunk(len, self.chunk_size(len, min), |r| {
+            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
+            let part = unsafe { split.part(r.clone()) };
+            for (i, x) in r.zip(part) {
+                f(i, x);
+            }
+        });
+    }
+
     /// A chunk size that gives each thread about four chunks of `len` items (for balance),
     /// and at least `min` items per chunk (so the per-chunk cost stays small).
     pub fn chunk_size(&self, len: usize, min: usize) -> usize {

@@ -212,14 +212,7 @@ pub(crate) fn animate_handles(
         return;
     };
     for (anims, mut targets) in tables {
-        let targets = SplitMut::new(&mut targets);
-        pool.for_each_chunk(anims.len(), pool.chunk_size(anims.len(), 16), |r| {
-            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
-            let targets = unsafe { targets.part(r.clone()) };
-            for (anim, t) in anims[r].iter().zip(targets) {
-                anim.sample(time, &mut t.0);
-            }
-        });
+        pool.for_each_row_mut(&mut targets, 16, |i, t| anims[i].sample(time, &mut t.0));
     }
 }
 

@@ -469,13 +469,8 @@ pub(crate) fn blend_layers(
         return;
     };
     for (chs, layers, mut poses, fss) in tables {
-        let poses = SplitMut::new(&mut poses);
-        pool.for_each_chunk(chs.len(), pool.chunk_size(chs.len(), 16), |r| {
-            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
-            let poses = unsafe { poses.part(r.clone()) };
-            for (i, pose) in (r.start..).zip(poses) {
-                one(&chs[i], &layers[i], pose, &fss[i]);
-            }
+        pool.for_each_row_mut(&mut poses, 16, |i, pose| {
+            one(&chs[i], &layers[i], pose, &fss[i]);
         });
     }
 }
@@ -502,13 +497,8 @@ pub(crate) fn compute_model_pose(
         return;
     };
     for (chs, poses, mut models, fss) in tables {
-        let models = SplitMut::new(&mut models);
-        pool.for_each_chunk(chs.len(), pool.chunk_size(chs.len(), 16), |r| {
-            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
-            let models = unsafe { models.part(r.clone()) };
-            for (i, model) in (r.start..).zip(models) {
-                one(&chs[i], &poses[i], model, &fss[i]);
-            }
+        pool.for_each_row_mut(&mut models, 16, |i, model| {
+            one(&chs[i], &poses[i], model, &fss[i]);
         });
     }
 }
@@ -536,14 +526,7 @@ pub(crate) fn follow_joints(
         return;
     };
     for (att, mut outs) in tables {
-        let outs = SplitMut::new(&mut outs);
-        pool.for_each_chunk(att.len(), pool.chunk_size(att.len(), 64), |r| {
-            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
-            let outs = unsafe { outs.part(r.clone()) };
-            for (a, out) in att[r].iter().zip(outs) {
-                one(a, out);
-            }
-        });
+        pool.for_each_row_mut(&mut outs, 64, |i, out| one(&att[i], out));
     }
 }
 
@@ -571,13 +554,8 @@ pub(crate) fn compute_palettes(
         return;
     };
     for (chs, models, mut palettes, fss) in tables {
-        let palettes = SplitMut::new(&mut palettes);
-        pool.for_each_chunk(chs.len(), pool.chunk_size(chs.len(), 16), |r| {
-            // SAFETY: the ranges of one `for_each_chunk` are disjoint.
-            let palettes = unsafe { palettes.part(r.clone()) };
-            for (i, p) in (r.start..).zip(palettes) {
-                one(&chs[i], &models[i], p, &fss[i]);
-            }
+        pool.for_each_row_mut(&mut palettes, 16, |i, p| {
+            one(&chs[i], &models[i], p, &fss[i]);
         });
     }
 }
