@@ -10,51 +10,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use bevy_asset::{AssetServer, Assets, Handle, LoadState};
-use serde_json::Value;
 use sinew_bevy::SinewModel;
 use sinew_ecs::CharacterModel;
-
-/// Splits `glb` into `dir/<stem>.gltf`, its BIN chunk as `dir/<stem> data.bin` and each image
-/// embedded in a buffer view as `dir/tex/imageN.<ext>`.
-fn split_glb(glb: &Path, dir: &Path) -> PathBuf {
-    let bytes = std::fs::read(glb).unwrap();
-    assert_eq!(&bytes[..4], b"glTF");
-    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let json = &bytes[20..20 + json_len];
-    let bin_at = 20 + json_len.div_ceil(4) * 4;
-    let bin_len = u32::from_le_bytes(bytes[bin_at..bin_at + 4].try_into().unwrap()) as usize;
-    let bin = &bytes[bin_at + 8..bin_at + 8 + bin_len];
-    let mut root: Value = serde_json::from_slice(json).unwrap();
-    let stem = glb.file_stem().unwrap().to_string_lossy().into_owned();
-    std::fs::create_dir_all(dir.join("tex")).unwrap();
-    std::fs::write(dir.join(format!("{stem} data.bin")), bin).unwrap();
-    root["buffers"][0]["uri"] = Value::String(format!("{stem}%20data.bin"));
-    let views = root["bufferViews"].clone();
-    if let Some(images) = root.get_mut("images").and_then(Value::as_array_mut) {
-        for (i, img) in images.iter_mut().enumerate() {
-            let Some(v) = img.get("bufferView").and_then(Value::as_u64) else {
-                continue;
-            };
-            let view = &views[v as usize];
-            let off = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
-            let len = view["byteLength"].as_u64().unwrap() as usize;
-            let ext = if img["mimeType"] == "image/jpeg" {
-                "jpg"
-            } else {
-                "png"
-            };
-            let name = format!("tex/image{i}.{ext}");
-            std::fs::write(dir.join(&name), &bin[off..off + len]).unwrap();
-            let o = img.as_object_mut().unwrap();
-            o.remove("bufferView");
-            o.remove("mimeType");
-            o.insert("uri".into(), Value::String(name));
-        }
-    }
-    let out = dir.join(format!("{stem}.gltf"));
-    std::fs::write(&out, serde_json::to_vec_pretty(&root).unwrap()).unwrap();
-    out
-}
 
 fn temp_root(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sinew-bevy-loader-{tag}-{}", std::process::id()));
@@ -101,7 +58,7 @@ fn split_model_loads_like_sinew_gltf(glb_rel: &str, tag: &str) {
         .unwrap()
         .to_string_lossy()
         .into_owned();
-    let gltf = split_glb(&sinew_testdata::gltf(glb_rel), &root.join(&stem));
+    let gltf = sinew_testdata::split_glb(&sinew_testdata::gltf(glb_rel), &root.join(&stem));
     let (mut app, handle) = load(&root, &format!("{stem}/{stem}.gltf"));
     common::wait_loaded(&mut app, &handle);
     let assets = app.world().resource::<Assets<SinewModel>>();
@@ -163,7 +120,7 @@ fn data_uri_gltf_still_loads() {
 #[test]
 fn missing_buffer_fails_the_load_naming_it() {
     let root = temp_root("missing");
-    split_glb(&sinew_testdata::gltf("Fox/Fox.glb"), &root.join("Fox"));
+    sinew_testdata::split_glb(&sinew_testdata::gltf("Fox/Fox.glb"), &root.join("Fox"));
     std::fs::remove_file(root.join("Fox/Fox data.bin")).unwrap();
     let (mut app, handle) = load(&root, "Fox/Fox.gltf");
     let mut failed = None;

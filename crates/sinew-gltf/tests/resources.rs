@@ -4,51 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use serde_json::Value;
 use sinew_gltf::{ErrorKind, LoadOptions, external_files, from_slice_with_resources, load};
-
-/// Splits `glb` into `dir/<stem>.gltf`, its BIN chunk as `dir/<stem> data.bin` (a URI with an
-/// escaped space) and every image embedded in a buffer view as `dir/tex/imageN.<ext>`.
-/// Returns the `.gltf` path.
-pub fn split_glb(glb: &Path, dir: &Path) -> PathBuf {
-    let bytes = std::fs::read(glb).unwrap();
-    assert_eq!(&bytes[..4], b"glTF");
-    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
-    let json = &bytes[20..20 + json_len];
-    let bin_at = 20 + json_len.div_ceil(4) * 4;
-    let bin_len = u32::from_le_bytes(bytes[bin_at..bin_at + 4].try_into().unwrap()) as usize;
-    let bin = &bytes[bin_at + 8..bin_at + 8 + bin_len];
-    let mut root: Value = serde_json::from_slice(json).unwrap();
-    let stem = glb.file_stem().unwrap().to_string_lossy().into_owned();
-    std::fs::create_dir_all(dir.join("tex")).unwrap();
-    std::fs::write(dir.join(format!("{stem} data.bin")), bin).unwrap();
-    root["buffers"][0]["uri"] = Value::String(format!("{stem}%20data.bin"));
-    let views = root["bufferViews"].clone();
-    if let Some(images) = root.get_mut("images").and_then(Value::as_array_mut) {
-        for (i, img) in images.iter_mut().enumerate() {
-            let Some(v) = img.get("bufferView").and_then(Value::as_u64) else {
-                continue;
-            };
-            let view = &views[v as usize];
-            let off = view.get("byteOffset").and_then(Value::as_u64).unwrap_or(0) as usize;
-            let len = view["byteLength"].as_u64().unwrap() as usize;
-            let ext = if img["mimeType"] == "image/jpeg" {
-                "jpg"
-            } else {
-                "png"
-            };
-            let name = format!("tex/image{i}.{ext}");
-            std::fs::write(dir.join(&name), &bin[off..off + len]).unwrap();
-            let o = img.as_object_mut().unwrap();
-            o.remove("bufferView");
-            o.remove("mimeType");
-            o.insert("uri".into(), Value::String(name));
-        }
-    }
-    let out = dir.join(format!("{stem}.gltf"));
-    std::fs::write(&out, serde_json::to_vec_pretty(&root).unwrap()).unwrap();
-    out
-}
 
 fn temp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("sinew-gltf-resources-{tag}-{}", std::process::id()));
@@ -78,7 +34,7 @@ fn load_provided(
 fn same_as_file_and_glb(model: &str, tag: &str) {
     let glb = sinew_testdata::gltf(model);
     let dir = temp_dir(tag);
-    let gltf = split_glb(&glb, &dir);
+    let gltf = sinew_testdata::split_glb(&glb, &dir);
     let from_files = load(&gltf).unwrap();
     let provided = load_provided(&gltf, &LoadOptions::default()).unwrap();
     // Everything equal, warnings and decoded images included.
@@ -149,7 +105,7 @@ fn data_uri_gltf_needs_no_resources() {
 #[test]
 fn missing_buffer_is_an_error_missing_image_a_warning() {
     let dir = temp_dir("missing");
-    let gltf = split_glb(&sinew_testdata::gltf("Fox/Fox.glb"), &dir);
+    let gltf = sinew_testdata::split_glb(&sinew_testdata::gltf("Fox/Fox.glb"), &dir);
     let bytes = std::fs::read(&gltf).unwrap();
     let e = from_slice_with_resources(&bytes, "Fox.gltf", &LoadOptions::default(), &|_| None)
         .unwrap_err();
@@ -188,7 +144,7 @@ fn uris_are_checked_before_the_caller_is_asked() {
 #[test]
 fn provided_buffers_obey_the_limits() {
     let dir = temp_dir("limits");
-    let gltf = split_glb(&sinew_testdata::gltf("Fox/Fox.glb"), &dir);
+    let gltf = sinew_testdata::split_glb(&sinew_testdata::gltf("Fox/Fox.glb"), &dir);
     let options = LoadOptions {
         max_buffer_bytes: 1000,
         ..LoadOptions::default()

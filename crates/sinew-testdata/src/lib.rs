@@ -99,3 +99,52 @@ pub fn diagonal(points: impl IntoIterator<Item = [f64; 3]>) -> f64 {
     }
     (0..3).map(|c| (hi[c] - lo[c]).powi(2)).sum::<f64>().sqrt()
 }
+
+/// Splits `glb` into `dir/<stem>.gltf`, its BIN chunk as `dir/<stem> data.bin` (a URI with an
+/// escaped space) and every image embedded in a buffer view as `dir/tex/imageN.<ext>`.
+/// Returns the `.gltf` path.
+pub fn split_glb(glb: &std::path::Path, dir: &std::path::Path) -> std::path::PathBuf {
+    let bytes = std::fs::read(glb).unwrap();
+    assert_eq!(&bytes[..4], b"glTF");
+    let json_len = u32::from_le_bytes(bytes[12..16].try_into().unwrap()) as usize;
+    let json = &bytes[20..20 + json_len];
+    let bin_at = 20 + json_len.div_ceil(4) * 4;
+    let bin_len = u32::from_le_bytes(bytes[bin_at..bin_at + 4].try_into().unwrap()) as usize;
+    let bin = &bytes[bin_at + 8..bin_at + 8 + bin_len];
+    let mut root: serde_json::Value = serde_json::from_slice(json).unwrap();
+    let stem = glb.file_stem().unwrap().to_string_lossy().into_owned();
+    std::fs::create_dir_all(dir.join("tex")).unwrap();
+    std::fs::write(dir.join(format!("{stem} data.bin")), bin).unwrap();
+    root["buffers"][0]["uri"] = serde_json::Value::String(format!("{stem}%20data.bin"));
+    let views = root["bufferViews"].clone();
+    if let Some(images) = root
+        .get_mut("images")
+        .and_then(serde_json::Value::as_array_mut)
+    {
+        for (i, img) in images.iter_mut().enumerate() {
+            let Some(v) = img.get("bufferView").and_then(serde_json::Value::as_u64) else {
+                continue;
+            };
+            let view = &views[v as usize];
+            let off = view
+                .get("byteOffset")
+                .and_then(serde_json::Value::as_u64)
+                .unwrap_or(0) as usize;
+            let len = view["byteLength"].as_u64().unwrap() as usize;
+            let ext = if img["mimeType"] == "image/jpeg" {
+                "jpg"
+            } else {
+                "png"
+            };
+            let name = format!("tex/image{i}.{ext}");
+            std::fs::write(dir.join(&name), &bin[off..off + len]).unwrap();
+            let o = img.as_object_mut().unwrap();
+            o.remove("bufferView");
+            o.remove("mimeType");
+            o.insert("uri".into(), serde_json::Value::String(name));
+        }
+    }
+    let out = dir.join(format!("{stem}.gltf"));
+    std::fs::write(&out, serde_json::to_vec_pretty(&root).unwrap()).unwrap();
+    out
+}
