@@ -312,20 +312,13 @@ fn build(
                     out
                 }
                 JointSource::SpawnGlobal => {
-                    let model_pose = world
-                        .get::<sinew_ecs::ModelPose>(e)
-                        .map(|m| m.0.clone())
-                        .unwrap_or_default();
                     let mut out: Vec<Entity> = Vec::with_capacity(skeleton.len());
                     for j in 0..skeleton.len() {
-                        let m = model_pose
-                            .get(j)
-                            .copied()
-                            .unwrap_or(glam::Affine3A::IDENTITY);
+                        // Written (placement × model pose) after this frame's propagation.
                         let je = world
                             .spawn((
                                 Name::new(skeleton.names()[j].clone()),
-                                GlobalTransform::from(m),
+                                GlobalTransform::IDENTITY,
                                 SinewJoint {
                                     character: e,
                                     index: j as u16,
